@@ -1,0 +1,5 @@
+//! The `coilc` command-line tool.
+
+fn main() {
+    println!("coilc");
+}

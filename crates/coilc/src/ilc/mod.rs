@@ -1,0 +1,12 @@
+//! Iterative learning control: one update law, three stop rules.
+//!
+//! Standard ILC, the Bounded-Error Algorithm (BEA) and Constrained Output
+//! ILC (COILC) share the learning update law (paper eqs. 2, 8, 14) and
+//! differ only in the [`StopRule`] that ends a trial. Nothing here calls the
+//! simulator: a real robot's control loop fills a [`TrialRecord`] sample by
+//! sample, asks a [`StopMonitor`] whether to go on, and hands the record to
+//! [`LearningLaw::update`] between trials.
+
+mod record;
+
+pub use record::{StopReason, TrialRecord};
