@@ -40,3 +40,17 @@ pub mod signal;
 
 pub use error::{Error, Result};
 pub use signal::{Reference, Signal, TimeGrid};
+pub mod models;
+
+mod data;
+mod dynamics;
+mod model;
+
+pub use data::Data;
+pub use dynamics::{
+    aba, coriolis, crba, forward_kinematics, gravity, joint_friction, nonlinear_effects, rnea,
+};
+pub use model::{
+    Consistency, CoulombLaw, DhConvention, DhRow, JointLimits, JointType, LinkSpec, Model,
+    ModelBuilder, ModelWarning, Motor,
+};

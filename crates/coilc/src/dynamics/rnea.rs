@@ -1,0 +1,157 @@
+//! Recursive Newton–Euler inverse dynamics and its special cases.
+
+use nalgebra::Vector3;
+
+use super::{bias_force, check_q, friction, inertia_times, placements};
+use crate::data::Data;
+use crate::error::{check_vec, Result};
+use crate::model::{JointType, Model};
+
+/// Inverse dynamics by the recursive Newton–Euler algorithm (RNEA):
+///
+/// `τ = M(q)·q̈ + C(q, q̇)·q̇ + g(q) + τ_f(q̇)`
+///
+/// with armature `G²·Jm` in `M` and friction `τ_f` as the model has them
+/// enabled. `q` (rad or m), `q̇` (rad/s), `q̈` (rad/s²): len `model.dof()`.
+/// Returns `τ` (N·m), stored in `data`. Featherstone 2008, §5.3.
+pub fn rnea<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+) -> Result<&'a [f64]> {
+    check_q(model, data, q)?;
+    check_vec("qd", qd, model.dof())?;
+    check_vec("qdd", qdd, model.dof())?;
+    rnea_core(model, data, q, Some(qd), Some(qdd), true);
+    for (i, b) in model.bodies.iter().enumerate() {
+        data.tau[i] += b.armature * qdd[i] + friction(b, model.coulomb_law, qd[i]);
+    }
+    Ok(&data.tau)
+}
+
+/// Gravity torque `g(q) = RNEA(q, 0, 0)`: the torque that holds the arm
+/// still at `q` (N·m). `q` len `model.dof()`. Friction is zero at rest.
+pub fn gravity<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a [f64]> {
+    check_q(model, data, q)?;
+    rnea_core(model, data, q, None, None, true);
+    Ok(&data.tau)
+}
+
+/// Coriolis and centrifugal torque `C(q, q̇)·q̇ = RNEA(q, q̇, 0) − g(q)`
+/// without friction (N·m). `q`, `q̇` len `model.dof()`.
+pub fn coriolis<'a>(model: &Model, data: &'a mut Data, q: &[f64], qd: &[f64]) -> Result<&'a [f64]> {
+    check_q(model, data, q)?;
+    check_vec("qd", qd, model.dof())?;
+    rnea_core(model, data, q, Some(qd), None, false);
+    Ok(&data.tau)
+}
+
+/// Non-linear effects `h(q, q̇) = C(q, q̇)·q̇ + g(q) + τ_f(q̇)` (N·m): what
+/// the actuators must supply at zero acceleration. `q`, `q̇` len
+/// `model.dof()`.
+pub fn nonlinear_effects<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    qd: &[f64],
+) -> Result<&'a [f64]> {
+    check_q(model, data, q)?;
+    check_vec("qd", qd, model.dof())?;
+    rnea_core(model, data, q, Some(qd), None, true);
+    for (i, b) in model.bodies.iter().enumerate() {
+        data.tau[i] += friction(b, model.coulomb_law, qd[i]);
+    }
+    Ok(&data.tau)
+}
+
+/// The rigid-body recursion into `data.tau`; `None` velocities or
+/// accelerations are zero (their terms are skipped, not multiplied by 0).
+/// No armature, no friction: callers add those joint-local terms.
+#[inline(always)]
+pub(crate) fn rnea_core(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    qd: Option<&[f64]>,
+    qdd: Option<&[f64]>,
+    with_gravity: bool,
+) {
+    let links = &mut data.links[..];
+    placements(model, links, q);
+    let n = model.bodies.len();
+    // The base "accelerates upwards" at −g: gravity enters every link's
+    // inertial force without a separate term (Featherstone §5.3).
+    let mut pw = Vector3::zeros();
+    let mut pv = Vector3::zeros();
+    let mut pwd = Vector3::zeros();
+    let mut pa = if with_gravity {
+        -model.gravity
+    } else {
+        Vector3::zeros()
+    };
+    for i in 0..n {
+        let b = &model.bodies[i];
+        let l = &mut links[i];
+        let e = l.rot;
+        let r = l.trans;
+        let (mut w, mut v) = (e.tr_mul(&pw), e.tr_mul(&(pv + pw.cross(&r))));
+        let mut wd = e.tr_mul(&pwd);
+        let mut a = e.tr_mul(&(pa + pwd.cross(&r)));
+        let qdi = qd.map_or(0.0, |x| x[i]);
+        let qddi = qdd.map_or(0.0, |x| x[i]);
+        match b.joint {
+            JointType::Revolute => {
+                // a += v × (S q̇) with S q̇ = q̇ e_z, and e_z cross terms
+                // written out: x × e_z = (x_y, −x_x, 0).
+                if qd.is_some() {
+                    wd += Vector3::new(w.y, -w.x, 0.0) * qdi;
+                    a += Vector3::new(v.y, -v.x, 0.0) * qdi;
+                    w.z += qdi;
+                }
+                wd.z += qddi;
+            }
+            JointType::Prismatic => {
+                if qd.is_some() {
+                    a += Vector3::new(w.y, -w.x, 0.0) * qdi;
+                    v.z += qdi;
+                }
+                a.z += qddi;
+            }
+        }
+        let (mut nn, mut ff) = inertia_times(b, &wd, &a);
+        if qd.is_some() {
+            let (bn, bf) = bias_force(b, &w, &v);
+            nn += bn;
+            ff += bf;
+        }
+        l.w = w;
+        l.v = v;
+        l.wd = wd;
+        l.a = a;
+        l.n = nn;
+        l.f = ff;
+        pw = w;
+        pv = v;
+        pwd = wd;
+        pa = a;
+    }
+    for i in (0..n).rev() {
+        let (nn, ff, e, r) = {
+            let l = &links[i];
+            (l.n, l.f, l.rot, l.trans)
+        };
+        data.tau[i] = match model.bodies[i].joint {
+            JointType::Revolute => nn.z,
+            JointType::Prismatic => ff.z,
+        };
+        if i > 0 {
+            let fp = e * ff;
+            let np = e * nn + r.cross(&fp);
+            let p = &mut links[i - 1];
+            p.n += np;
+            p.f += fp;
+        }
+    }
+}

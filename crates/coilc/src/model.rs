@@ -1,0 +1,813 @@
+//! The immutable description of a serial arm, and its builder.
+//!
+//! A [`Model`] holds no state that depends on `q` (Pinocchio's Model/Data
+//! split): every algorithm takes `&Model` plus a [`crate::Data`] workspace.
+//!
+//! # Frames
+//! Users describe an arm by a standard or modified (Craig) DH table, a base
+//! and a tool transform, and per-link inertial parameters in the DH link
+//! frame. At build time every joint is re-expressed in a *joint frame* whose
+//! `z` axis is the joint axis: the parent-to-joint transform is then a fixed
+//! placement followed by `Rz(q)` (revolute) or `Tz(q)` (prismatic). This is
+//! what lets the algorithms apply each joint motion with one sine/cosine
+//! pair instead of general 6×6 spatial transforms, and treats both DH
+//! conventions with one code path.
+//!
+//! # Motor terms (link side, the Robotics Toolbox convention)
+//! With gear ratio `G`, motor inertia `Jm`, motor viscous friction `B` and
+//! Coulomb friction `Tc = [Tc⁺, Tc⁻]` (motor side), the joint torque is
+//! `τ = τ_rigid + G²·Jm·q̈ + G²·B·q̇ + |G|·Tc±`, with `Tc⁺` used when `q̇ > 0`
+//! and `Tc⁻` (normally negative) when `q̇ < 0`, zero at `q̇ = 0`.
+
+use nalgebra::{Matrix3, Matrix4, Rotation3, Vector3};
+
+use crate::error::{Error, Result};
+
+/// Kind of a joint. Closed set: the algorithms `match` on it, no vtable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointType {
+    /// Rotation about the joint axis; the variable is an angle, rad.
+    Revolute,
+    /// Translation along the joint axis; the variable is a length, m.
+    Prismatic,
+}
+
+/// Which Denavit–Hartenberg convention a table uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DhConvention {
+    /// Standard DH: `ᵢ₋₁Tᵢ = Rz(θᵢ)·Tz(dᵢ)·Tx(aᵢ)·Rx(αᵢ)`; joint `i` moves
+    /// about `z_{i-1}`.
+    Standard,
+    /// Modified DH (Craig): `ᵢ₋₁Tᵢ = Rx(α_{i-1})·Tx(a_{i-1})·Rz(θᵢ)·Tz(dᵢ)`;
+    /// joint `i` moves about `zᵢ`. Row `i` holds `a_{i-1}` and `α_{i-1}`.
+    Modified,
+}
+
+/// One row of a DH table. For a revolute joint `θ = q + offset` (the
+/// `theta` field is ignored); for a prismatic joint `d = q + offset` (the
+/// `d` field is ignored).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DhRow {
+    /// Link length `a`, m.
+    pub a: f64,
+    /// Link twist `α`, rad.
+    pub alpha: f64,
+    /// Link offset `d`, m (constant part for revolute joints).
+    pub d: f64,
+    /// Joint angle `θ`, rad (constant part for prismatic joints).
+    pub theta: f64,
+    /// Joint-variable offset: the DH variable is `q + offset`.
+    pub offset: f64,
+}
+
+/// Motor and transmission of one joint, motor-side values.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Motor {
+    /// Gear ratio `G` (may be negative), motor turns per joint turn.
+    pub gear_ratio: f64,
+    /// Motor rotor inertia `Jm`, kg·m².
+    pub inertia: f64,
+    /// Motor viscous friction `B`, N·m·s/rad.
+    pub viscous: f64,
+    /// Coulomb friction `[Tc⁺, Tc⁻]`, N·m: `Tc⁺` applies for `q̇ > 0`,
+    /// `Tc⁻` (normally ≤ 0) for `q̇ < 0`.
+    pub coulomb: [f64; 2],
+}
+
+/// Limits of one joint. `None` means unlimited.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointLimits {
+    /// `(min, max)` position, rad or m.
+    pub position: Option<(f64, f64)>,
+    /// Symmetric velocity bound `|q̇| ≤ v`, rad/s or m/s.
+    pub velocity: Option<f64>,
+    /// Symmetric actuator torque bound `|τ| ≤ τ_max`, N·m (or N), link side.
+    pub torque: Option<f64>,
+}
+
+/// Everything the builder needs about one link and the joint that moves it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkSpec {
+    /// A name for messages and reports.
+    pub name: String,
+    /// Revolute or prismatic.
+    pub joint: JointType,
+    /// The DH row of this link (convention chosen on the builder).
+    pub dh: DhRow,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Centre of mass in the DH link frame, m.
+    pub com: [f64; 3],
+    /// Inertia tensor about the centre of mass, DH link-frame axes, kg·m².
+    pub inertia: [[f64; 3]; 3],
+    /// Motor and transmission (zero for an ideal joint).
+    pub motor: Motor,
+    /// Joint limits.
+    pub limits: JointLimits,
+}
+
+impl LinkSpec {
+    /// A revolute link with the given DH row, no mass, no motor, no limits.
+    pub fn revolute(name: impl Into<String>, dh: DhRow) -> Self {
+        Self {
+            name: name.into(),
+            joint: JointType::Revolute,
+            dh,
+            mass: 0.0,
+            com: [0.0; 3],
+            inertia: [[0.0; 3]; 3],
+            motor: Motor::default(),
+            limits: JointLimits::default(),
+        }
+    }
+
+    /// A prismatic link with the given DH row, no mass, no motor, no limits.
+    pub fn prismatic(name: impl Into<String>, dh: DhRow) -> Self {
+        Self {
+            joint: JointType::Prismatic,
+            ..Self::revolute(name, dh)
+        }
+    }
+
+    /// Sets mass (kg), centre of mass (m, link frame) and inertia about the
+    /// centre of mass (kg·m², link-frame axes).
+    pub fn with_inertial(mut self, mass: f64, com: [f64; 3], inertia: [[f64; 3]; 3]) -> Self {
+        self.mass = mass;
+        self.com = com;
+        self.inertia = inertia;
+        self
+    }
+
+    /// Sets the motor and transmission.
+    pub fn with_motor(mut self, motor: Motor) -> Self {
+        self.motor = motor;
+        self
+    }
+
+    /// Sets the joint limits.
+    pub fn with_limits(mut self, limits: JointLimits) -> Self {
+        self.limits = limits;
+        self
+    }
+}
+
+/// How the builder treats physically inconsistent inertias (published
+/// parameter sets often contain them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Consistency {
+    /// Record findings as [`ModelWarning`]s and build anyway (default).
+    #[default]
+    Warn,
+    /// Refuse any finding as an error.
+    Strict,
+    /// Do not check physical consistency (hard errors are still refused).
+    Off,
+}
+
+/// A physical-consistency finding that did not stop the build.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelWarning {
+    /// 0-based link index.
+    pub link: usize,
+    /// What was found, in words.
+    pub what: String,
+}
+
+impl std::fmt::Display for ModelWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "link {}: {}", self.link + 1, self.what)
+    }
+}
+
+/// How Coulomb friction is evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum CoulombLaw {
+    /// As published: `Tc⁺` for `q̇ > 0`, `Tc⁻` for `q̇ < 0`, 0 at `q̇ = 0`
+    /// (discontinuous; what the reference values use).
+    #[default]
+    Discontinuous,
+    /// Smoothed for integration: with `s = tanh(q̇ / v_s)`, the Coulomb term
+    /// is `|G|·(max(s,0)·Tc⁺ + max(−s,0)·Tc⁻)`; `v_s` in rad/s (or m/s).
+    Tanh {
+        /// Smoothing velocity `v_s > 0`.
+        v_s: f64,
+    },
+}
+
+/// One body in joint-frame form (derived at build time).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Body {
+    /// Fixed rotation from the parent's joint frame to this joint's frame at
+    /// `q = 0`.
+    pub rot: Matrix3<f64>,
+    /// Fixed translation of this joint frame's origin in the parent's joint
+    /// frame, m.
+    pub trans: Vector3<f64>,
+    pub joint: JointType,
+    /// Mass, kg.
+    pub mass: f64,
+    /// First moment `m·c` in the joint frame, kg·m.
+    pub h: Vector3<f64>,
+    /// Rotational inertia about the joint-frame origin, kg·m².
+    pub ibar: Matrix3<f64>,
+    /// Link-side armature `G²·Jm`, kg·m².
+    pub armature: f64,
+    /// Link-side viscous coefficient `G²·B`, N·m·s/rad.
+    pub viscous: f64,
+    /// Link-side Coulomb levels `|G|·Tc⁺`, `|G|·Tc⁻`, N·m.
+    pub coulomb: [f64; 2],
+    /// Transform from this joint frame to the DH link frame (rotation,
+    /// translation).
+    pub to_link_rot: Matrix3<f64>,
+    pub to_link_trans: Vector3<f64>,
+}
+
+/// An immutable serial-arm model. Build with [`ModelBuilder`] or take one
+/// from [`crate::models`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    name: String,
+    convention: DhConvention,
+    specs: Vec<LinkSpec>,
+    pub(crate) bodies: Vec<Body>,
+    /// World-frame gravity acceleration vector, m/s².
+    pub(crate) gravity: Vector3<f64>,
+    base: Matrix4<f64>,
+    tool: Matrix4<f64>,
+    /// From the last joint frame to the tool frame.
+    pub(crate) tail_rot: Matrix3<f64>,
+    pub(crate) tail_trans: Vector3<f64>,
+    warnings: Vec<ModelWarning>,
+    friction_on: bool,
+    armature_on: bool,
+    pub(crate) coulomb_law: CoulombLaw,
+}
+
+impl Model {
+    /// The model's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Number of joints (degrees of freedom).
+    pub fn dof(&self) -> usize {
+        self.bodies.len()
+    }
+
+    /// The DH convention of the table the model was built from.
+    pub fn convention(&self) -> DhConvention {
+        self.convention
+    }
+
+    /// The links as described by the user (DH rows, inertial parameters in
+    /// the DH link frames, motors, limits).
+    pub fn links(&self) -> &[LinkSpec] {
+        &self.specs
+    }
+
+    /// World-frame gravity acceleration, m/s² (for example `[0, 0, −9.81]`).
+    pub fn gravity_vector(&self) -> [f64; 3] {
+        [self.gravity.x, self.gravity.y, self.gravity.z]
+    }
+
+    /// Base transform (world → frame 0), homogeneous 4×4.
+    pub fn base(&self) -> &Matrix4<f64> {
+        &self.base
+    }
+
+    /// Tool transform (last DH frame → tool), homogeneous 4×4.
+    pub fn tool(&self) -> &Matrix4<f64> {
+        &self.tool
+    }
+
+    /// Physical-consistency findings accepted at build time. The library
+    /// never prints them; callers decide.
+    pub fn warnings(&self) -> &[ModelWarning] {
+        &self.warnings
+    }
+
+    /// Whether joint friction (viscous and Coulomb) is included.
+    pub fn friction_enabled(&self) -> bool {
+        self.friction_on
+    }
+
+    /// Whether motor armature `G²·Jm` is included.
+    pub fn armature_enabled(&self) -> bool {
+        self.armature_on
+    }
+
+    /// How Coulomb friction is evaluated.
+    pub fn coulomb_law(&self) -> CoulombLaw {
+        self.coulomb_law
+    }
+
+    /// Link-side armature `G²·Jm` of each joint, kg·m² (0 when disabled).
+    pub fn armature(&self) -> Vec<f64> {
+        self.bodies.iter().map(|b| b.armature).collect()
+    }
+
+    /// Position limits `(min, max)` per joint.
+    pub fn position_limits(&self) -> Vec<Option<(f64, f64)>> {
+        self.specs.iter().map(|s| s.limits.position).collect()
+    }
+
+    /// Torque limits per joint, N·m.
+    pub fn torque_limits(&self) -> Vec<Option<f64>> {
+        self.specs.iter().map(|s| s.limits.torque).collect()
+    }
+
+    /// Velocity limits per joint, rad/s.
+    pub fn velocity_limits(&self) -> Vec<Option<f64>> {
+        self.specs.iter().map(|s| s.limits.velocity).collect()
+    }
+
+    /// A copy with friction switched on or off.
+    pub fn with_friction(&self, on: bool) -> Model {
+        self.rebuild(|b| b.friction = on)
+    }
+
+    /// A copy with armature switched on or off.
+    pub fn with_armature(&self, on: bool) -> Model {
+        self.rebuild(|b| b.armature = on)
+    }
+
+    /// A copy with the given Coulomb friction law (the simulator needs a
+    /// smooth one; SPEC §5). Refuses `v_s ≤ 0`.
+    pub fn with_coulomb_law(&self, law: CoulombLaw) -> Result<Model> {
+        if let CoulombLaw::Tanh { v_s } = law {
+            if !(v_s.is_finite() && v_s > 0.0) {
+                return Err(Error::InvalidParameter {
+                    name: "v_s".into(),
+                    reason: format!("the Coulomb smoothing velocity must be positive, got {v_s}"),
+                });
+            }
+        }
+        let mut m = self.clone();
+        m.coulomb_law = law;
+        Ok(m)
+    }
+
+    /// A copy with per-joint limits replaced (lengths must match).
+    pub fn with_limits(&self, limits: &[JointLimits]) -> Result<Model> {
+        if limits.len() != self.dof() {
+            return Err(Error::DimensionMismatch {
+                argument: "limits",
+                expected: self.dof(),
+                found: limits.len(),
+            });
+        }
+        let mut specs = self.specs.clone();
+        for (s, l) in specs.iter_mut().zip(limits) {
+            s.limits = *l;
+        }
+        let mut b = self.to_builder();
+        b.links = specs;
+        b.build()
+    }
+
+    /// A copy with a point mass (kg) rigidly attached at `offset` (m, in the
+    /// last DH link frame) — a payload at the flange. The mass is added to
+    /// the last link's inertial parameters (parallel-axis theorem).
+    pub fn with_payload(&self, mass: f64, offset: [f64; 3]) -> Result<Model> {
+        if !(mass.is_finite() && mass >= 0.0) || offset.iter().any(|v| !v.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: "payload".into(),
+                reason: format!("mass {mass} kg at {offset:?} m is not a finite, non-negative mass"),
+            });
+        }
+        let mut b = self.to_builder();
+        let last = b.links.last_mut().ok_or_else(|| Error::InvalidModel {
+            link: None,
+            what: "a model without links cannot carry a payload".into(),
+        })?;
+        let m0 = last.mass;
+        let c0 = Vector3::from(last.com);
+        let p = Vector3::from(offset);
+        let m1 = m0 + mass;
+        let c1 = if m1 > 0.0 {
+            (c0 * m0 + p * mass) / m1
+        } else {
+            c0
+        };
+        // Inertias about the new centre: each part's own inertia about c1.
+        let shift = |m: f64, d: Vector3<f64>| m * (Matrix3::identity() * d.dot(&d) - d * d.transpose());
+        let i0 = Matrix3::from_fn(|r, c| last.inertia[r][c]);
+        let i1 = i0 + shift(m0, c0 - c1) + shift(mass, p - c1);
+        last.mass = m1;
+        last.com = [c1.x, c1.y, c1.z];
+        last.inertia = [
+            [i1[(0, 0)], i1[(0, 1)], i1[(0, 2)]],
+            [i1[(1, 0)], i1[(1, 1)], i1[(1, 2)]],
+            [i1[(2, 0)], i1[(2, 1)], i1[(2, 2)]],
+        ];
+        b.name = format!("{}+payload{mass}kg", self.name);
+        b.build()
+    }
+
+    /// A copy with a new name.
+    pub fn renamed(&self, name: impl Into<String>) -> Model {
+        let mut m = self.clone();
+        m.name = name.into();
+        m
+    }
+
+    /// The builder that reproduces this model.
+    pub fn to_builder(&self) -> ModelBuilder {
+        ModelBuilder {
+            name: self.name.clone(),
+            convention: self.convention,
+            gravity: self.gravity_vector(),
+            base: self.base,
+            tool: self.tool,
+            links: self.specs.clone(),
+            consistency: Consistency::Warn,
+            friction: self.friction_on,
+            armature: self.armature_on,
+            coulomb_law: self.coulomb_law,
+        }
+    }
+
+    fn rebuild(&self, f: impl FnOnce(&mut ModelBuilder)) -> Model {
+        let mut b = self.to_builder();
+        f(&mut b);
+        // The description was valid when built and only a switch changed.
+        b.build_unchecked()
+    }
+}
+
+/// Builds a [`Model`], validating every field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelBuilder {
+    name: String,
+    convention: DhConvention,
+    gravity: [f64; 3],
+    base: Matrix4<f64>,
+    tool: Matrix4<f64>,
+    links: Vec<LinkSpec>,
+    consistency: Consistency,
+    friction: bool,
+    armature: bool,
+    coulomb_law: CoulombLaw,
+}
+
+impl ModelBuilder {
+    /// An empty arm with gravity `[0, 0, −9.81]` m/s², identity base and
+    /// tool, friction and armature on, consistency findings as warnings.
+    pub fn new(name: impl Into<String>, convention: DhConvention) -> Self {
+        Self {
+            name: name.into(),
+            convention,
+            gravity: [0.0, 0.0, -9.81],
+            base: Matrix4::identity(),
+            tool: Matrix4::identity(),
+            links: Vec::new(),
+            consistency: Consistency::Warn,
+            friction: true,
+            armature: true,
+            coulomb_law: CoulombLaw::Discontinuous,
+        }
+    }
+
+    /// Adds revolute links from the columns of a DH table; the columns must
+    /// have equal lengths (the error names the column that differs).
+    pub fn dh_table(
+        mut self,
+        a: &[f64],
+        alpha: &[f64],
+        d: &[f64],
+        offset: &[f64],
+    ) -> Result<Self> {
+        let n = a.len();
+        for (name, col) in [("alpha", alpha), ("d", d), ("offset", offset)] {
+            if col.len() != n {
+                return Err(Error::InvalidModel {
+                    link: None,
+                    what: format!(
+                        "DH table column `{name}` has {} rows, column `a` has {n}",
+                        col.len()
+                    ),
+                });
+            }
+        }
+        let start = self.links.len();
+        for i in 0..n {
+            self.links.push(LinkSpec::revolute(
+                format!("link{}", start + i + 1),
+                DhRow {
+                    a: a[i],
+                    alpha: alpha[i],
+                    d: d[i],
+                    theta: 0.0,
+                    offset: offset[i],
+                },
+            ));
+        }
+        Ok(self)
+    }
+
+    /// Appends one link.
+    pub fn link(mut self, spec: LinkSpec) -> Self {
+        self.links.push(spec);
+        self
+    }
+
+    /// Mutable access to link `i` (0-based) already added, for example to
+    /// set inertial parameters after [`ModelBuilder::dh_table`].
+    pub fn link_mut(&mut self, i: usize) -> Option<&mut LinkSpec> {
+        self.links.get_mut(i)
+    }
+
+    /// World-frame gravity, m/s².
+    pub fn gravity(mut self, g: [f64; 3]) -> Self {
+        self.gravity = g;
+        self
+    }
+
+    /// Base transform (world → frame 0).
+    pub fn base(mut self, t: Matrix4<f64>) -> Self {
+        self.base = t;
+        self
+    }
+
+    /// Tool transform (last DH frame → tool).
+    pub fn tool(mut self, t: Matrix4<f64>) -> Self {
+        self.tool = t;
+        self
+    }
+
+    /// How physical-consistency findings are treated.
+    pub fn consistency(mut self, c: Consistency) -> Self {
+        self.consistency = c;
+        self
+    }
+
+    /// Include joint friction (default on).
+    pub fn friction(mut self, on: bool) -> Self {
+        self.friction = on;
+        self
+    }
+
+    /// Include motor armature (default on).
+    pub fn armature(mut self, on: bool) -> Self {
+        self.armature = on;
+        self
+    }
+
+    /// Validates and builds.
+    pub fn build(self) -> Result<Model> {
+        let warnings = self.validate()?;
+        let mut m = self.build_unchecked();
+        m.warnings = warnings;
+        Ok(m)
+    }
+
+    fn validate(&self) -> Result<Vec<ModelWarning>> {
+        if self.links.is_empty() {
+            return Err(Error::InvalidModel {
+                link: None,
+                what: "the model has no links".into(),
+            });
+        }
+        if self.gravity.iter().any(|v| !v.is_finite()) {
+            return Err(Error::InvalidModel {
+                link: None,
+                what: format!("gravity {:?} is not finite", self.gravity),
+            });
+        }
+        for (what, t) in [("base", &self.base), ("tool", &self.tool)] {
+            check_transform(what, t)?;
+        }
+        let mut warnings = Vec::new();
+        for (i, l) in self.links.iter().enumerate() {
+            let bad = |what: String| Error::InvalidModel {
+                link: Some(i),
+                what,
+            };
+            let dh = [l.dh.a, l.dh.alpha, l.dh.d, l.dh.theta, l.dh.offset];
+            if dh.iter().any(|v| !v.is_finite()) {
+                return Err(bad(format!("DH row {dh:?} is not finite")));
+            }
+            if !(l.mass.is_finite() && l.mass >= 0.0) {
+                return Err(bad(format!("mass {} kg is negative or not finite", l.mass)));
+            }
+            if l.com.iter().any(|v| !v.is_finite()) {
+                return Err(bad(format!("centre of mass {:?} is not finite", l.com)));
+            }
+            let it = &l.inertia;
+            if it.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(bad("inertia is not finite".into()));
+            }
+            let scale = it.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-12);
+            for (r, c) in [(0, 1), (0, 2), (1, 2)] {
+                if (it[r][c] - it[c][r]).abs() > 1e-9 * scale {
+                    return Err(bad(format!(
+                        "inertia is not symmetric: I[{r}][{c}] = {} but I[{c}][{r}] = {}",
+                        it[r][c], it[c][r]
+                    )));
+                }
+            }
+            let im = Matrix3::from_fn(|r, c| it[r][c]);
+            let eig = im.symmetric_eigenvalues();
+            if eig.iter().any(|&e| e < -1e-12 * scale) {
+                return Err(bad(format!(
+                    "inertia about the centre of mass is not positive semi-definite (eigenvalues {:.3e}, {:.3e}, {:.3e})",
+                    eig[0], eig[1], eig[2]
+                )));
+            }
+            let mo = &l.motor;
+            if [mo.gear_ratio, mo.inertia, mo.viscous, mo.coulomb[0], mo.coulomb[1]]
+                .iter()
+                .any(|v| !v.is_finite())
+            {
+                return Err(bad("motor parameters are not finite".into()));
+            }
+            if mo.inertia < 0.0 || mo.viscous < 0.0 {
+                return Err(bad(format!(
+                    "motor inertia {} and viscous friction {} must not be negative",
+                    mo.inertia, mo.viscous
+                )));
+            }
+            if let Some((lo, hi)) = l.limits.position {
+                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                    return Err(bad(format!("position limits ({lo}, {hi}) need min < max, both finite")));
+                }
+            }
+            for (what, v) in [("velocity", l.limits.velocity), ("torque", l.limits.torque)] {
+                if let Some(v) = v {
+                    if !(v.is_finite() && v > 0.0) {
+                        return Err(bad(format!("{what} limit {v} must be positive and finite")));
+                    }
+                }
+            }
+            if self.consistency == Consistency::Off {
+                continue;
+            }
+            // Physical consistency: principal moments obey the triangle
+            // inequality, and a massless link carries no inertia.
+            let mut findings = Vec::new();
+            let (a, b, c) = (eig[0], eig[1], eig[2]);
+            let tol = 1e-9 * scale;
+            if a + b < c - tol || b + c < a - tol || a + c < b - tol {
+                findings.push(format!(
+                    "principal moments {a:.4e}, {b:.4e}, {c:.4e} kg·m² break the triangle inequality (no rigid body has them)"
+                ));
+            }
+            if l.mass == 0.0 && eig.iter().any(|&e| e > 0.0) {
+                findings.push(
+                    "zero mass but non-zero inertia (only possible as an effective, lumped parameter)".into(),
+                );
+            }
+            for what in findings {
+                if self.consistency == Consistency::Strict {
+                    return Err(bad(what));
+                }
+                warnings.push(ModelWarning { link: i, what });
+            }
+        }
+        Ok(warnings)
+    }
+
+    fn build_unchecked(self) -> Model {
+        let conv = self.convention;
+        let (base_rot, base_trans) = split(&self.base);
+        let (tool_rot, tool_trans) = split(&self.tool);
+        let mut bodies: Vec<Body> = Vec::with_capacity(self.links.len());
+        // Standard DH: the transform that follows the previous joint frame
+        // (its Tz(d)·Tx(a)·Rx(α) part) precedes the next joint.
+        let mut pending_rot = base_rot;
+        let mut pending_trans = base_trans;
+        for l in &self.links {
+            let dh = &l.dh;
+            // Fixed placement of the joint frame, and the transform from the
+            // joint frame to the DH link frame.
+            let (pre_r, pre_t, post_r, post_t) = match (conv, l.joint) {
+                (DhConvention::Standard, JointType::Revolute) => {
+                    let (r, t) = rz(dh.offset);
+                    let (pr, pt) = tz_tx_rx(dh.d, dh.a, dh.alpha);
+                    (r, t, pr, pt)
+                }
+                (DhConvention::Standard, JointType::Prismatic) => {
+                    let (r1, _) = rz(dh.theta);
+                    let t = Vector3::new(0.0, 0.0, dh.offset);
+                    let (pr, pt) = tz_tx_rx(0.0, dh.a, dh.alpha);
+                    (r1, r1 * t, pr, pt)
+                }
+                (DhConvention::Modified, JointType::Revolute) => {
+                    let (r, t) = rx_tx(dh.alpha, dh.a);
+                    let (rzr, _) = rz(dh.offset);
+                    (r * rzr, t + r * Vector3::new(0.0, 0.0, dh.d), Matrix3::identity(), Vector3::zeros())
+                }
+                (DhConvention::Modified, JointType::Prismatic) => {
+                    let (r, t) = rx_tx(dh.alpha, dh.a);
+                    let (rzr, _) = rz(dh.theta);
+                    let rr = r * rzr;
+                    (rr, t + rr * Vector3::new(0.0, 0.0, dh.offset), Matrix3::identity(), Vector3::zeros())
+                }
+            };
+            let rot = pending_rot * pre_r;
+            let trans = pending_trans + pending_rot * pre_t;
+            pending_rot = post_r;
+            pending_trans = post_t;
+
+            // Inertia: from the DH link frame (COM frame axes) to the joint
+            // frame, about the joint-frame origin.
+            let c = post_r * Vector3::from(l.com) + post_t;
+            let ic = post_r * Matrix3::from_fn(|r, cc| l.inertia[r][cc]) * post_r.transpose();
+            let m = l.mass;
+            let ibar = ic + m * (Matrix3::identity() * c.dot(&c) - c * c.transpose());
+            let g = l.motor.gear_ratio;
+            let (armature, viscous, coulomb) = (
+                if self.armature { g * g * l.motor.inertia } else { 0.0 },
+                if self.friction { g * g * l.motor.viscous } else { 0.0 },
+                if self.friction {
+                    [g.abs() * l.motor.coulomb[0], g.abs() * l.motor.coulomb[1]]
+                } else {
+                    [0.0, 0.0]
+                },
+            );
+            bodies.push(Body {
+                rot,
+                trans,
+                joint: l.joint,
+                mass: m,
+                h: c * m,
+                ibar: (ibar + ibar.transpose()) * 0.5,
+                armature,
+                viscous,
+                coulomb,
+                to_link_rot: post_r,
+                to_link_trans: post_t,
+            });
+        }
+        let tail_rot = pending_rot * tool_rot;
+        let tail_trans = pending_trans + pending_rot * tool_trans;
+        Model {
+            name: self.name,
+            convention: conv,
+            specs: self.links,
+            bodies,
+            gravity: Vector3::from(self.gravity),
+            base: self.base,
+            tool: self.tool,
+            tail_rot,
+            tail_trans,
+            warnings: Vec::new(),
+            friction_on: self.friction,
+            armature_on: self.armature,
+            coulomb_law: self.coulomb_law,
+        }
+    }
+}
+
+fn check_transform(what: &str, t: &Matrix4<f64>) -> Result<()> {
+    let bad = |why: &str| Error::InvalidModel {
+        link: None,
+        what: format!("{what} transform {why}"),
+    };
+    if t.iter().any(|v| !v.is_finite()) {
+        return Err(bad("is not finite"));
+    }
+    let (r, _) = split(t);
+    if (r.transpose() * r - Matrix3::identity()).abs().max() > 1e-9 || (r.determinant() - 1.0).abs() > 1e-9 {
+        return Err(bad("does not hold a proper rotation"));
+    }
+    if (t.fixed_view::<1, 4>(3, 0) - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)).abs().max() > 1e-12 {
+        return Err(bad("has a last row other than [0, 0, 0, 1]"));
+    }
+    Ok(())
+}
+
+pub(crate) fn split(t: &Matrix4<f64>) -> (Matrix3<f64>, Vector3<f64>) {
+    (
+        t.fixed_view::<3, 3>(0, 0).into_owned(),
+        t.fixed_view::<3, 1>(0, 3).into_owned(),
+    )
+}
+
+fn rz(theta: f64) -> (Matrix3<f64>, Vector3<f64>) {
+    (*Rotation3::from_axis_angle(&Vector3::z_axis(), theta).matrix(), Vector3::zeros())
+}
+
+/// `Tz(d)·Tx(a)·Rx(α)` as (rotation, translation).
+fn tz_tx_rx(d: f64, a: f64, alpha: f64) -> (Matrix3<f64>, Vector3<f64>) {
+    (
+        *Rotation3::from_axis_angle(&Vector3::x_axis(), alpha).matrix(),
+        Vector3::new(a, 0.0, d),
+    )
+}
+
+/// `Rx(α)·Tx(a)` as (rotation, translation).
+fn rx_tx(alpha: f64, a: f64) -> (Matrix3<f64>, Vector3<f64>) {
+    (
+        *Rotation3::from_axis_angle(&Vector3::x_axis(), alpha).matrix(),
+        Vector3::new(a, 0.0, 0.0),
+    )
+}
+
+/// Homogeneous transform from rotation and translation.
+pub(crate) fn homogeneous(r: &Matrix3<f64>, t: &Vector3<f64>) -> Matrix4<f64> {
+    let mut m = Matrix4::identity();
+    m.fixed_view_mut::<3, 3>(0, 0).copy_from(r);
+    m.fixed_view_mut::<3, 1>(0, 3).copy_from(t);
+    m
+}
