@@ -7,6 +7,15 @@
 //! sample, asks a [`StopMonitor`] whether to go on, and hands the record to
 //! [`LearningLaw::update`] between trials.
 
+pub mod admissibility;
+pub mod diagnostics;
+mod law;
+pub mod metrics;
 mod record;
+mod stop;
 
+pub use law::{
+    AfterStop, LawWorkspace, LearningLaw, LearningSignal, LearningState, QFilter, Weighting,
+};
 pub use record::{StopReason, TrialRecord};
+pub use stop::{ConstraintBox, Method, StopMonitor, StopRule, Verdict};

@@ -1,0 +1,557 @@
+//! The one learning update law shared by all three methods (SPEC §2–3,
+//! paper eqs. 2, 8, 14), applied in place between trials.
+//!
+//! ```text
+//! u_{l+1}[k] = (1 − γ) u_l[k] + γ u_0[k] + u*[k],        k = 0 … N−1
+//! u*[k]      = W(q_l[k+lead]) · s[k+lead]   if k + lead ≤ K,   else 0
+//! ```
+//!
+//! `K` is the last grid sample of the trial (`t_K ≤ S_l`), `s` the learning
+//! signal ([`LearningSignal`]), `W` the weighting ([`Weighting`]). Then the
+//! optional zero-phase [`QFilter`] runs over the executed range `0 … K`, and
+//! the optional torque clamp limits the whole input.
+
+use crate::error::{check_vec, Error, Result};
+use crate::ilc::record::TrialRecord;
+use crate::signal::{Reference, Signal, TimeGrid};
+
+/// The learning signal `s[k]` (per joint, `⊙` the element-wise product).
+/// Gains have one entry per joint.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LearningSignal {
+    /// D-type, the paper's literal form: `s = Γ_d ⊙ (q̇_d − q̇)`;
+    /// `gd` in 1/s (so `s` is rad/s² — an acceleration — before weighting).
+    D {
+        /// `Γ_d`, per joint.
+        gd: Vec<f64>,
+    },
+    /// PD-type: `s = Γ_p ⊙ (q_d − q) + Γ_d ⊙ (q̇_d − q̇)`; `gp` in 1/s²,
+    /// `gd` in 1/s. P-type is `gd = 0`.
+    Pd {
+        /// `Γ_p`, per joint.
+        gp: Vec<f64>,
+        /// `Γ_d`, per joint.
+        gd: Vec<f64>,
+    },
+    /// Acceleration error (Heinzinger/Arimoto reading, SPEC §2):
+    /// `s = Γ_a ⊙ (q̈_d − q̈)` with `q̈` from `record.qdd` (at `t_k⁺`);
+    /// `ga` dimensionless.
+    Acceleration {
+        /// `Γ_a`, per joint.
+        ga: Vec<f64>,
+    },
+}
+
+impl LearningSignal {
+    /// `"d"`, `"pd"` or `"acceleration"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            LearningSignal::D { .. } => "d",
+            LearningSignal::Pd { .. } => "pd",
+            LearningSignal::Acceleration { .. } => "acceleration",
+        }
+    }
+}
+
+/// The weighting `W` of the learning signal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Weighting {
+    /// `W = I`: `u* = s` (the gains carry the units).
+    #[default]
+    Constant,
+    /// `W = M̂(q_l[k+lead])`, the estimated mass matrix (kg·m²): `u*` is a
+    /// torque, N·m. Needs the estimate model in the [`LawWorkspace`].
+    ModelBased,
+}
+
+/// Zero-phase low-pass Q-filter: a 2nd-order Butterworth (bilinear
+/// transform with pre-warping, DC gain exactly 1) run forward and backward,
+/// so the magnitude response is `|H(e^{jωh})|²` and the phase is zero. The
+/// ends are extended by odd reflection (`2x₀ − x_i`) and each pass starts
+/// from the filter's steady state for its first value, so a constant
+/// passes unchanged, edges included (a straight line passes up to a
+/// start-up transient that decays over the padding).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QFilter {
+    /// −3 dB frequency of one pass, Hz; `0 < cutoff_hz < 1/(2h)`.
+    pub cutoff_hz: f64,
+}
+
+/// What the updated input is on `(S_l, T]`, where the trial did not run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AfterStop {
+    /// As the paper (eqs. 8, 14): `u* = 0` there, so the input becomes
+    /// `(1 − γ) u_l + γ u_0` (unchanged with `γ = 0`).
+    #[default]
+    Keep,
+}
+
+/// The learning update law (SPEC §2–3). Build with [`LearningLaw::new`] and
+/// adjust the public fields; [`LearningLaw::validate`] checks them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearningLaw {
+    /// The learning signal and its gains.
+    pub signal: LearningSignal,
+    /// Constant or model-based weighting.
+    pub weighting: Weighting,
+    /// Forgetting/bias factor `γ ∈ [0, 1)`.
+    pub gamma: f64,
+    /// The signal at sample `k + lead` drives `u[k]` (default 1).
+    pub lead: usize,
+    /// Optional zero-phase low-pass on the updated input.
+    pub q_filter: Option<QFilter>,
+    /// Optional per-joint torque limits (N·m, > 0): after filtering, the
+    /// input is clamped to `±limit` (no wind-up while saturated).
+    pub torque_limit: Option<Vec<f64>>,
+    /// The input on `(S_l, T]`.
+    pub after_stop: AfterStop,
+}
+
+impl LearningLaw {
+    /// `signal` with the defaults: constant weighting, `γ = 0`, lead 1, no
+    /// Q-filter, no clamp, [`AfterStop::Keep`].
+    pub fn new(signal: LearningSignal) -> Self {
+        Self {
+            signal,
+            weighting: Weighting::Constant,
+            gamma: 0.0,
+            lead: 1,
+            q_filter: None,
+            torque_limit: None,
+            after_stop: AfterStop::Keep,
+        }
+    }
+
+    /// Checks the fields for a system with `dof` joints; the error names the
+    /// field (`gd`, `gp`, `ga`, `gamma`, `q_filter.cutoff_hz`,
+    /// `torque_limit`). The Q-filter's Nyquist limit is checked by
+    /// [`LawWorkspace::new`], which knows the step.
+    pub fn validate(&self, dof: usize) -> Result<()> {
+        match &self.signal {
+            LearningSignal::D { gd } => check_vec("gd", gd, dof)?,
+            LearningSignal::Pd { gp, gd } => {
+                check_vec("gp", gp, dof)?;
+                check_vec("gd", gd, dof)?;
+            }
+            LearningSignal::Acceleration { ga } => check_vec("ga", ga, dof)?,
+        }
+        if !(self.gamma.is_finite() && (0.0..1.0).contains(&self.gamma)) {
+            return Err(Error::InvalidParameter {
+                name: "gamma".into(),
+                reason: format!(
+                    "the forgetting factor must lie in [0, 1), got {}",
+                    self.gamma
+                ),
+            });
+        }
+        if let Some(f) = self.q_filter {
+            if !(f.cutoff_hz.is_finite() && f.cutoff_hz > 0.0) {
+                return Err(Error::InvalidParameter {
+                    name: "q_filter.cutoff_hz".into(),
+                    reason: format!(
+                        "the cutoff must be positive and finite, got {}",
+                        f.cutoff_hz
+                    ),
+                });
+            }
+        }
+        if let Some(lim) = &self.torque_limit {
+            check_vec("torque_limit", lim, dof)?;
+            if let Some(j) = lim.iter().position(|v| *v <= 0.0) {
+                return Err(Error::InvalidParameter {
+                    name: "torque_limit".into(),
+                    reason: format!(
+                        "joint {}: the limit must be positive, got {}",
+                        j + 1,
+                        lim[j]
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// One update, in place: `u ← (1 − γ) u + γ u_0 + u*` (see the module
+    /// docs), then the Q-filter over samples `0 … min(K, N−1)`, then the
+    /// clamp.
+    ///
+    /// - `record`: the trial just run, on `reference.grid`; only its grid
+    ///   rows `0 … K` (`K = record.grid_rows() − 1`) are used, not the stop
+    ///   row. `q`, `q̇`, `q̈` in rad, rad/s, rad/s².
+    /// - `reference`: `q_d`, `q̇_d`, `q̈_d` (`N + 1` samples).
+    /// - `u0`: the initial feedforward `u_0`, `N × dof`.
+    /// - `u`: the input `u_l` of the trial on entry, `u_{l+1}` on return,
+    ///   `N × dof` (N·m with model-based weighting).
+    /// - `ws`: built by [`LawWorkspace::new`] for this law and grid.
+    ///
+    /// Allocation-free except on the error path. On error `u` may be
+    /// partly updated.
+    pub fn update(
+        &self,
+        record: &TrialRecord,
+        reference: &Reference,
+        u0: &Signal,
+        u: &mut Signal,
+        ws: &mut LawWorkspace,
+    ) -> Result<()> {
+        let dof = reference.dof();
+        let n = reference.grid.intervals;
+        if ws.dof != dof || ws.intervals != n {
+            return Err(Error::InvalidParameter {
+                name: "workspace".into(),
+                reason: format!(
+                    "built for {} joints and {} intervals, the reference has {dof} and {n}",
+                    ws.dof, ws.intervals
+                ),
+            });
+        }
+        if record.dof() != dof {
+            return Err(Error::DimensionMismatch {
+                argument: "record",
+                expected: dof,
+                found: record.dof(),
+            });
+        }
+        if record.grid() != reference.grid {
+            return Err(Error::InvalidParameter {
+                name: "record".into(),
+                reason: "the record's grid differs from the reference's".into(),
+            });
+        }
+        for (name, s) in [("u0", &*u0), ("u", &*u)] {
+            if s.dof() != dof {
+                return Err(Error::DimensionMismatch {
+                    argument: name,
+                    expected: dof,
+                    found: s.dof(),
+                });
+            }
+            if s.samples() != n {
+                return Err(Error::DimensionMismatch {
+                    argument: name,
+                    expected: n,
+                    found: s.samples(),
+                });
+            }
+        }
+        if record.grid_rows() == 0 {
+            return Err(Error::InvalidParameter {
+                name: "record".into(),
+                reason: "the trial recorded no grid sample".into(),
+            });
+        }
+        let last = record.grid_rows() - 1; // K
+        let g = self.gamma;
+
+        for k in 0..n {
+            let i = k + self.lead;
+            let active = i <= last;
+            if active {
+                self.signal_at(record, reference, i, &mut ws.s);
+                match (&self.weighting, ws.estimate.as_mut()) {
+                    (Weighting::Constant, _) => ws.ustar.copy_from_slice(&ws.s),
+                    (Weighting::ModelBased, Some(est)) => {
+                        est.weigh(record.q.sample(i), &ws.s, &mut ws.ustar)?
+                    }
+                    (Weighting::ModelBased, None) => {
+                        return Err(Error::InvalidParameter {
+                            name: "weighting".into(),
+                            reason: "model-based weighting needs a workspace built with the \
+                                     estimate model"
+                                .into(),
+                        })
+                    }
+                }
+                if let Some(j) = ws.ustar.iter().position(|v| !v.is_finite()) {
+                    return Err(Error::InvalidParameter {
+                        name: "record".into(),
+                        reason: format!(
+                            "the learning signal is not finite at sample {i} joint {}",
+                            j + 1
+                        ),
+                    });
+                }
+            }
+            let (uk, u0k) = (u.sample_mut(k), u0.sample(k));
+            for j in 0..dof {
+                let learned = if active { ws.ustar[j] } else { 0.0 };
+                uk[j] = (1.0 - g) * uk[j] + g * u0k[j] + learned;
+            }
+        }
+
+        if let Some(c) = ws.filter {
+            let m = last.min(n - 1) + 1; // executed input samples 0 … min(K, N−1)
+            for j in 0..dof {
+                for k in 0..m {
+                    ws.column[k] = u.get(k, j);
+                }
+                c.filtfilt(&mut ws.column[..m], &mut ws.padded, ws.pad);
+                for k in 0..m {
+                    u.sample_mut(k)[j] = ws.column[k];
+                }
+            }
+        }
+
+        if let Some(lim) = &self.torque_limit {
+            for k in 0..n {
+                for (v, l) in u.sample_mut(k).iter_mut().zip(lim) {
+                    *v = v.clamp(-l, *l);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `s[i]` into `out` (len `dof`).
+    #[inline]
+    fn signal_at(&self, r: &TrialRecord, d: &Reference, i: usize, out: &mut [f64]) {
+        match &self.signal {
+            LearningSignal::D { gd } => {
+                let (vd, v) = (d.qd.sample(i), r.qd.sample(i));
+                for j in 0..out.len() {
+                    out[j] = gd[j] * (vd[j] - v[j]);
+                }
+            }
+            LearningSignal::Pd { gp, gd } => {
+                let (qd, q) = (d.q.sample(i), r.q.sample(i));
+                let (vd, v) = (d.qd.sample(i), r.qd.sample(i));
+                for j in 0..out.len() {
+                    out[j] = gp[j] * (qd[j] - q[j]) + gd[j] * (vd[j] - v[j]);
+                }
+            }
+            LearningSignal::Acceleration { ga } => {
+                let (ad, a) = (d.qdd.sample(i), r.qdd.sample(i));
+                for j in 0..out.len() {
+                    out[j] = ga[j] * (ad[j] - a[j]);
+                }
+            }
+        }
+    }
+}
+
+/// Biquad coefficients, direct form II transposed, `a0 = 1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Biquad {
+    b: [f64; 3],
+    a: [f64; 2],
+}
+
+impl Biquad {
+    /// 2nd-order Butterworth low-pass at `fc` Hz for step `h` s:
+    /// `K = tan(π fc h)`, `b = K²(1, 2, 1)/D`, `a = (2(K²−1), 1 − √2K + K²)/D`,
+    /// `D = 1 + √2K + K²`.
+    fn butterworth(fc: f64, h: f64) -> Self {
+        let k = (std::f64::consts::PI * fc * h).tan();
+        let s2 = std::f64::consts::SQRT_2;
+        let d = 1.0 + s2 * k + k * k;
+        let b0 = k * k / d;
+        Self {
+            b: [b0, 2.0 * b0, b0],
+            a: [2.0 * (k * k - 1.0) / d, (1.0 - s2 * k + k * k) / d],
+        }
+    }
+
+    /// One pass over `x` in place, starting from the steady state for
+    /// input `x[0]` (DC gain 1, so the output starts at `x[0]`).
+    fn pass<'a>(&self, x: impl Iterator<Item = &'a mut f64>) {
+        let [b0, b1, b2] = self.b;
+        let [a1, a2] = self.a;
+        let mut z: Option<(f64, f64)> = None;
+        for v in x {
+            let xin = *v;
+            let (z1, z2) = *z.get_or_insert_with(|| {
+                let z2 = (b2 - a2) * xin;
+                ((b1 - a1) * xin + z2, z2)
+            });
+            let y = b0 * xin + z1;
+            z = Some((b1 * xin - a1 * y + z2, b2 * xin - a2 * y));
+            *v = y;
+        }
+    }
+
+    /// Forward–backward filtering of `x` with odd-reflection padding of up
+    /// to `pad` samples each side; `buf` has room for `x.len() + 2·pad`.
+    fn filtfilt(&self, x: &mut [f64], buf: &mut [f64], pad: usize) {
+        let n = x.len();
+        if n < 2 {
+            return;
+        }
+        let p = pad.min(n - 1);
+        let ext = &mut buf[..n + 2 * p];
+        for i in 0..p {
+            ext[i] = 2.0 * x[0] - x[p - i];
+            ext[p + n + i] = 2.0 * x[n - 1] - x[n - 2 - i];
+        }
+        ext[p..p + n].copy_from_slice(x);
+        self.pass(ext.iter_mut());
+        self.pass(ext.iter_mut().rev());
+        x.copy_from_slice(&ext[p..p + n]);
+    }
+}
+
+/// The estimate model used by [`Weighting::ModelBased`] (filled in once the
+/// dynamics core is available).
+#[derive(Debug, Clone)]
+struct Estimate;
+
+impl Estimate {
+    fn weigh(&mut self, _q: &[f64], _s: &[f64], _out: &mut [f64]) -> Result<()> {
+        Err(Error::InvalidParameter {
+            name: "weighting".into(),
+            reason: "model-based weighting is not available yet".into(),
+        })
+    }
+}
+
+/// Preallocated scratch for [`LearningLaw::update`]: the learning signal
+/// and `u*` of one sample, the Q-filter's column and padded buffers, and —
+/// for model-based weighting — the estimate model and its `Data`.
+#[derive(Debug, Clone)]
+pub struct LawWorkspace {
+    dof: usize,
+    intervals: usize,
+    s: Vec<f64>,
+    ustar: Vec<f64>,
+    filter: Option<Biquad>,
+    pad: usize,
+    column: Vec<f64>,
+    padded: Vec<f64>,
+    estimate: Option<Estimate>,
+}
+
+impl LawWorkspace {
+    /// Scratch for `law` on `reference`'s grid and joints. Validates the law
+    /// (including the Q-filter cutoff below the Nyquist frequency
+    /// `1/(2h)`). Model-based weighting needs the estimate model.
+    pub fn new(law: &LearningLaw, reference: &Reference) -> Result<Self> {
+        let dof = reference.dof();
+        law.validate(dof)?;
+        let grid = reference.grid;
+        let (filter, pad) = match law.q_filter {
+            Some(f) => {
+                check_nyquist(f, grid)?;
+                // Pad by about one period of the cutoff (at least 9 samples,
+                // the usual 3·(order + 1)), so the reflected start-up settles.
+                let pad = ((1.0 / (f.cutoff_hz * grid.h)).ceil() as usize).max(9);
+                (Some(Biquad::butterworth(f.cutoff_hz, grid.h)), pad)
+            }
+            None => (None, 0),
+        };
+        let n = grid.intervals;
+        Ok(Self {
+            dof,
+            intervals: n,
+            s: vec![0.0; dof],
+            ustar: vec![0.0; dof],
+            filter,
+            pad,
+            column: vec![0.0; if filter.is_some() { n } else { 0 }],
+            padded: vec![0.0; if filter.is_some() { n + 2 * pad } else { 0 }],
+            estimate: None,
+        })
+    }
+}
+
+fn check_nyquist(f: QFilter, grid: TimeGrid) -> Result<()> {
+    let nyquist = 0.5 / grid.h;
+    if f.cutoff_hz >= nyquist {
+        return Err(Error::InvalidParameter {
+            name: "q_filter.cutoff_hz".into(),
+            reason: format!(
+                "{} Hz is not below the Nyquist frequency {nyquist} Hz of the {} s step",
+                f.cutoff_hz, grid.h
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The learning state to persist after every trial (SPEC §6), as plain
+/// data: the driver serialises it (e.g. as JSON) and writes it atomically.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearningState {
+    /// Index of the trial this input is for (0-based): after trial `l` was
+    /// learned from, `trial = l + 1`.
+    pub trial: usize,
+    /// Joints per input sample.
+    pub dof: usize,
+    /// The feedforward `u[k]`, N·m (or the signal's unit with constant
+    /// weighting), sample-major: `u[k·dof + j]`, `N·dof` values.
+    pub u: Vec<f64>,
+}
+
+impl LearningState {
+    /// Captures `u` (N × dof) as the input for trial `trial`.
+    pub fn from_input(trial: usize, u: &Signal) -> Self {
+        Self {
+            trial,
+            dof: u.dof(),
+            u: u.as_slice().to_vec(),
+        }
+    }
+
+    /// The input as a [`Signal`] for a grid of `intervals` steps; refuses a
+    /// state of the wrong size or with non-finite values.
+    pub fn to_input(&self, intervals: usize) -> Result<Signal> {
+        if self.dof == 0 || self.u.len() != intervals * self.dof {
+            return Err(Error::DimensionMismatch {
+                argument: "learning state u",
+                expected: intervals * self.dof.max(1),
+                found: self.u.len(),
+            });
+        }
+        if let Some(i) = self.u.iter().position(|v| !v.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: "learning state u".into(),
+                reason: format!(
+                    "not finite at sample {} joint {}",
+                    i / self.dof,
+                    i % self.dof + 1
+                ),
+            });
+        }
+        Signal::from_vec(self.dof, self.u.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn butterworth_dc_gain_is_one_and_cutoff_is_half_power() {
+        let (fc, h) = (5.0, 1e-3);
+        let c = Biquad::butterworth(fc, h);
+        let dc = c.b.iter().sum::<f64>() / (1.0 + c.a[0] + c.a[1]);
+        assert!((dc - 1.0).abs() < 1e-12);
+        // |H(e^{jωh})| at ω = 2π fc is 1/√2 (bilinear with pre-warping).
+        let w = 2.0 * std::f64::consts::PI * fc * h;
+        let z = |k: f64| (-(k * w)).sin_cos();
+        let eval = |coef: [f64; 3]| {
+            let (mut re, mut im) = (0.0, 0.0);
+            for (k, c) in coef.iter().enumerate() {
+                let (s, co) = z(k as f64);
+                re += c * co;
+                im += c * s;
+            }
+            (re * re + im * im).sqrt()
+        };
+        let mag = eval(c.b) / eval([1.0, c.a[0], c.a[1]]);
+        assert!(
+            (mag - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-9,
+            "{mag}"
+        );
+    }
+
+    #[test]
+    fn filtfilt_passes_constants_exactly() {
+        let c = Biquad::butterworth(2.0, 1e-2);
+        let mut x = vec![0.7; 40];
+        let orig = x.clone();
+        let mut buf = vec![0.0; 40 + 2 * 50];
+        c.filtfilt(&mut x, &mut buf, 50);
+        for (a, b) in x.iter().zip(&orig) {
+            assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+        }
+    }
+}
