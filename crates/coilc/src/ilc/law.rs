@@ -14,6 +14,7 @@
 use crate::error::{check_vec, Error, Result};
 use crate::ilc::record::TrialRecord;
 use crate::signal::{Reference, Signal, TimeGrid};
+use crate::{crba, Data, Model};
 
 /// The learning signal `s[k]` (per joint, `⊙` the element-wise product).
 /// Gains have one entry per joint.
@@ -389,17 +390,26 @@ impl Biquad {
     }
 }
 
-/// The estimate model used by [`Weighting::ModelBased`] (filled in once the
-/// dynamics core is available).
+/// The estimate model used by [`Weighting::ModelBased`] and its workspace.
 #[derive(Debug, Clone)]
-struct Estimate;
+struct Estimate {
+    model: Model,
+    data: Data,
+}
 
 impl Estimate {
-    fn weigh(&mut self, _q: &[f64], _s: &[f64], _out: &mut [f64]) -> Result<()> {
-        Err(Error::InvalidParameter {
-            name: "weighting".into(),
-            reason: "model-based weighting is not available yet".into(),
-        })
+    /// `out = M̂(q) s` (N·m), allocation-free.
+    #[inline]
+    fn weigh(&mut self, q: &[f64], s: &[f64], out: &mut [f64]) -> Result<()> {
+        let m = crba(&self.model, &mut self.data, q)?;
+        for (r, o) in out.iter_mut().enumerate() {
+            let mut acc = 0.0;
+            for (c, sc) in s.iter().enumerate() {
+                acc += m[(r, c)] * sc;
+            }
+            *o = acc;
+        }
+        Ok(())
     }
 }
 
@@ -422,8 +432,44 @@ pub struct LawWorkspace {
 impl LawWorkspace {
     /// Scratch for `law` on `reference`'s grid and joints. Validates the law
     /// (including the Q-filter cutoff below the Nyquist frequency
-    /// `1/(2h)`). Model-based weighting needs the estimate model.
+    /// `1/(2h)`). Refuses [`Weighting::ModelBased`], which needs
+    /// [`LawWorkspace::with_estimate`].
     pub fn new(law: &LearningLaw, reference: &Reference) -> Result<Self> {
+        if law.weighting == Weighting::ModelBased {
+            return Err(Error::InvalidParameter {
+                name: "weighting".into(),
+                reason: "model-based weighting needs the estimate model \
+                         (LawWorkspace::with_estimate)"
+                    .into(),
+            });
+        }
+        Self::build(law, reference)
+    }
+
+    /// Scratch for `law` with the controller's estimate model `estimate`
+    /// (cloned, with its own [`Data`]), used for `W = M̂(q)` when the law is
+    /// [`Weighting::ModelBased`]. The model must have the reference's `dof`.
+    pub fn with_estimate(
+        law: &LearningLaw,
+        reference: &Reference,
+        estimate: &Model,
+    ) -> Result<Self> {
+        if estimate.dof() != reference.dof() {
+            return Err(Error::DimensionMismatch {
+                argument: "estimate model",
+                expected: reference.dof(),
+                found: estimate.dof(),
+            });
+        }
+        let mut ws = Self::build(law, reference)?;
+        ws.estimate = Some(Estimate {
+            model: estimate.clone(),
+            data: Data::new(estimate),
+        });
+        Ok(ws)
+    }
+
+    fn build(law: &LearningLaw, reference: &Reference) -> Result<Self> {
         let dof = reference.dof();
         law.validate(dof)?;
         let grid = reference.grid;
