@@ -98,9 +98,9 @@ fn pd_update_with_forgetting_and_truncation_matches_closed_form() {
     update(&law, &rec, &r, &u0, &mut u);
     for k in 0..N {
         for j in 0..2 {
-            // u* from sample k + 1 while k + 1 ≤ K, then 0 (SPEC §3); the
+            // u* from sample k + 1 while k + 1 ≤ K (k < K), then 0 (SPEC §3); the
             // garbage stop row never enters.
-            let star = if k + 1 <= last {
+            let star = if k < last {
                 gp[j] * eq(k + 1, j) + gd[j] * ev(k + 1, j)
             } else {
                 0.0

@@ -219,7 +219,7 @@ impl LearningLaw {
                 reason: "the record's grid differs from the reference's".into(),
             });
         }
-        for (name, s) in [("u0", &*u0), ("u", &*u)] {
+        for (name, s) in [("u0", u0), ("u", &*u)] {
             if s.dof() != dof {
                 return Err(Error::DimensionMismatch {
                     argument: name,
