@@ -356,6 +356,23 @@ fn update_refuses_bad_shapes() {
     assert!(law
         .update(&empty, &r, &Signal::zeros(N, 2), &mut u, &mut ws)
         .is_err());
+    // A workspace built for another Q-filter, or a law edited into bad
+    // shape after the workspace was built, is refused (no panic).
+    let mut filtered = law.clone();
+    filtered.q_filter = Some(QFilter { cutoff_hz: 5.0 });
+    let e = filtered
+        .update(&rec, &r, &Signal::zeros(N, 2), &mut u, &mut ws)
+        .unwrap_err();
+    assert!(e.to_string().contains("workspace"), "{e}");
+    let mut short_gain = law.clone();
+    short_gain.signal = LearningSignal::D { gd: vec![1.0] };
+    let e = short_gain
+        .update(&rec, &r, &Signal::zeros(N, 2), &mut u, &mut ws)
+        .unwrap_err();
+    assert!(
+        matches!(e, Error::DimensionMismatch { argument: "gd", .. }),
+        "{e}"
+    );
     let mut bad = record(&r, 5, false, |_, _| 0.0, |_, _| 0.0, |_, _| 0.0);
     bad.qd.sample_mut(3)[1] = f64::NAN;
     let e = law

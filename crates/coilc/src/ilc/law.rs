@@ -197,6 +197,13 @@ impl LearningLaw {
     ) -> Result<()> {
         let dof = reference.dof();
         let n = reference.grid.intervals;
+        self.validate(dof)?;
+        if ws.cutoff_hz != self.q_filter.map(|f| f.cutoff_hz) || ws.h != reference.grid.h {
+            return Err(Error::InvalidParameter {
+                name: "workspace".into(),
+                reason: "built for a different Q-filter or step; rebuild it for this law".into(),
+            });
+        }
         if ws.dof != dof || ws.intervals != n {
             return Err(Error::InvalidParameter {
                 name: "workspace".into(),
@@ -420,6 +427,8 @@ impl Estimate {
 pub struct LawWorkspace {
     dof: usize,
     intervals: usize,
+    h: f64,
+    cutoff_hz: Option<f64>,
     s: Vec<f64>,
     ustar: Vec<f64>,
     filter: Option<Biquad>,
@@ -487,6 +496,8 @@ impl LawWorkspace {
         Ok(Self {
             dof,
             intervals: n,
+            h: grid.h,
+            cutoff_hz: law.q_filter.map(|f| f.cutoff_hz),
             s: vec![0.0; dof],
             ustar: vec![0.0; dof],
             filter,

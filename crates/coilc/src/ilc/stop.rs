@@ -264,8 +264,10 @@ impl StopRule {
                 margin,
             } => {
                 let mut best = (f64::INFINITY, StopReason::Completed);
-                for ((j, &yj), &vj) in y.iter().enumerate().zip(ydot).take(bounds.dof()) {
-                    let two_a = 2.0 * a_max[j];
+                for (((j, &yj), &vj), &aj) in
+                    y.iter().enumerate().zip(ydot).zip(a_max).take(bounds.dof())
+                {
+                    let two_a = 2.0 * aj;
                     let up = vj.max(0.0);
                     let down = (-vj).max(0.0);
                     take_min(
