@@ -28,7 +28,7 @@ fn states() -> Vec<[[f64; 6]; 4]> {
         .map(|_| {
             let mut s = [[0.0; 6]; 4];
             for j in 0..6 {
-                s[0][j] = r.uniform(-3.14, 3.14);
+                s[0][j] = r.uniform(-std::f64::consts::PI, std::f64::consts::PI);
                 s[1][j] = r.uniform(-1.0, 1.0);
                 s[2][j] = r.uniform(-1.0, 1.0);
                 s[3][j] = r.uniform(-1.0, 1.0);

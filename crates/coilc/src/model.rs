@@ -372,7 +372,9 @@ impl Model {
         if !(mass.is_finite() && mass >= 0.0) || offset.iter().any(|v| !v.is_finite()) {
             return Err(Error::InvalidParameter {
                 name: "payload".into(),
-                reason: format!("mass {mass} kg at {offset:?} m is not a finite, non-negative mass"),
+                reason: format!(
+                    "mass {mass} kg at {offset:?} m is not a finite, non-negative mass"
+                ),
             });
         }
         let mut b = self.to_builder();
@@ -390,7 +392,8 @@ impl Model {
             c0
         };
         // Inertias about the new centre: each part's own inertia about c1.
-        let shift = |m: f64, d: Vector3<f64>| m * (Matrix3::identity() * d.dot(&d) - d * d.transpose());
+        let shift =
+            |m: f64, d: Vector3<f64>| m * (Matrix3::identity() * d.dot(&d) - d * d.transpose());
         let i0 = Matrix3::from_fn(|r, c| last.inertia[r][c]);
         let i1 = i0 + shift(m0, c0 - c1) + shift(mass, p - c1);
         last.mass = m1;
@@ -470,13 +473,7 @@ impl ModelBuilder {
 
     /// Adds revolute links from the columns of a DH table; the columns must
     /// have equal lengths (the error names the column that differs).
-    pub fn dh_table(
-        mut self,
-        a: &[f64],
-        alpha: &[f64],
-        d: &[f64],
-        offset: &[f64],
-    ) -> Result<Self> {
+    pub fn dh_table(mut self, a: &[f64], alpha: &[f64], d: &[f64], offset: &[f64]) -> Result<Self> {
         let n = a.len();
         for (name, col) in [("alpha", alpha), ("d", d), ("offset", offset)] {
             if col.len() != n {
@@ -597,7 +594,11 @@ impl ModelBuilder {
             if it.iter().flatten().any(|v| !v.is_finite()) {
                 return Err(bad("inertia is not finite".into()));
             }
-            let scale = it.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-12);
+            let scale = it
+                .iter()
+                .flatten()
+                .fold(0.0f64, |a, v| a.max(v.abs()))
+                .max(1e-12);
             for (r, c) in [(0, 1), (0, 2), (1, 2)] {
                 if (it[r][c] - it[c][r]).abs() > 1e-9 * scale {
                     return Err(bad(format!(
@@ -615,9 +616,15 @@ impl ModelBuilder {
                 )));
             }
             let mo = &l.motor;
-            if [mo.gear_ratio, mo.inertia, mo.viscous, mo.coulomb[0], mo.coulomb[1]]
-                .iter()
-                .any(|v| !v.is_finite())
+            if [
+                mo.gear_ratio,
+                mo.inertia,
+                mo.viscous,
+                mo.coulomb[0],
+                mo.coulomb[1],
+            ]
+            .iter()
+            .any(|v| !v.is_finite())
             {
                 return Err(bad("motor parameters are not finite".into()));
             }
@@ -629,7 +636,9 @@ impl ModelBuilder {
             }
             if let Some((lo, hi)) = l.limits.position {
                 if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                    return Err(bad(format!("position limits ({lo}, {hi}) need min < max, both finite")));
+                    return Err(bad(format!(
+                        "position limits ({lo}, {hi}) need min < max, both finite"
+                    )));
                 }
             }
             for (what, v) in [("velocity", l.limits.velocity), ("torque", l.limits.torque)] {
@@ -695,13 +704,23 @@ impl ModelBuilder {
                 (DhConvention::Modified, JointType::Revolute) => {
                     let (r, t) = rx_tx(dh.alpha, dh.a);
                     let (rzr, _) = rz(dh.offset);
-                    (r * rzr, t + r * Vector3::new(0.0, 0.0, dh.d), Matrix3::identity(), Vector3::zeros())
+                    (
+                        r * rzr,
+                        t + r * Vector3::new(0.0, 0.0, dh.d),
+                        Matrix3::identity(),
+                        Vector3::zeros(),
+                    )
                 }
                 (DhConvention::Modified, JointType::Prismatic) => {
                     let (r, t) = rx_tx(dh.alpha, dh.a);
                     let (rzr, _) = rz(dh.theta);
                     let rr = r * rzr;
-                    (rr, t + rr * Vector3::new(0.0, 0.0, dh.offset), Matrix3::identity(), Vector3::zeros())
+                    (
+                        rr,
+                        t + rr * Vector3::new(0.0, 0.0, dh.offset),
+                        Matrix3::identity(),
+                        Vector3::zeros(),
+                    )
                 }
             };
             let rot = pending_rot * pre_r;
@@ -717,8 +736,16 @@ impl ModelBuilder {
             let ibar = ic + m * (Matrix3::identity() * c.dot(&c) - c * c.transpose());
             let g = l.motor.gear_ratio;
             let (armature, viscous, coulomb) = (
-                if self.armature { g * g * l.motor.inertia } else { 0.0 },
-                if self.friction { g * g * l.motor.viscous } else { 0.0 },
+                if self.armature {
+                    g * g * l.motor.inertia
+                } else {
+                    0.0
+                },
+                if self.friction {
+                    g * g * l.motor.viscous
+                } else {
+                    0.0
+                },
                 if self.friction {
                     [g.abs() * l.motor.coulomb[0], g.abs() * l.motor.coulomb[1]]
                 } else {
@@ -768,10 +795,16 @@ fn check_transform(what: &str, t: &Matrix4<f64>) -> Result<()> {
         return Err(bad("is not finite"));
     }
     let (r, _) = split(t);
-    if (r.transpose() * r - Matrix3::identity()).abs().max() > 1e-9 || (r.determinant() - 1.0).abs() > 1e-9 {
+    if (r.transpose() * r - Matrix3::identity()).abs().max() > 1e-9
+        || (r.determinant() - 1.0).abs() > 1e-9
+    {
         return Err(bad("does not hold a proper rotation"));
     }
-    if (t.fixed_view::<1, 4>(3, 0) - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)).abs().max() > 1e-12 {
+    if (t.fixed_view::<1, 4>(3, 0) - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0))
+        .abs()
+        .max()
+        > 1e-12
+    {
         return Err(bad("has a last row other than [0, 0, 0, 1]"));
     }
     Ok(())
@@ -785,7 +818,10 @@ pub(crate) fn split(t: &Matrix4<f64>) -> (Matrix3<f64>, Vector3<f64>) {
 }
 
 fn rz(theta: f64) -> (Matrix3<f64>, Vector3<f64>) {
-    (*Rotation3::from_axis_angle(&Vector3::z_axis(), theta).matrix(), Vector3::zeros())
+    (
+        *Rotation3::from_axis_angle(&Vector3::z_axis(), theta).matrix(),
+        Vector3::zeros(),
+    )
 }
 
 /// `Tz(d)·Tx(a)·Rx(α)` as (rotation, translation).

@@ -17,11 +17,17 @@
 //! mass and a degenerate inertia; link 3 of the consensus set breaks the
 //! triangle inequality); these models carry [`crate::ModelWarning`]s.
 
+// The tables hold the published values as printed (1.5707963267948966 is
+// the toolbox's π/2); they are data, not approximations of constants.
+#![allow(clippy::approx_constant)]
+
 use std::f64::consts::PI;
 
 use nalgebra::{Matrix4, Rotation3, Translation3, Vector3};
 
-use crate::model::{DhConvention, DhRow, JointLimits, JointType, LinkSpec, Model, ModelBuilder, Motor};
+use crate::model::{
+    DhConvention, DhRow, JointLimits, JointType, LinkSpec, Model, ModelBuilder, Motor,
+};
 
 /// Names accepted by [`by_name`].
 pub const NAMES: [&str; 4] = ["puma560", "puma560-akb", "puma560-akb-mapped", "planar2r"];
@@ -45,7 +51,8 @@ pub fn puma560() -> Model {
     for l in puma560_links() {
         b = b.link(l);
     }
-    b.build().expect("the built-in puma560 parameters are valid")
+    b.build()
+        .expect("the built-in puma560 parameters are valid")
 }
 
 /// PUMA 560, Armstrong, Khatib & Burdick 1986 parameters, modified DH, in
@@ -56,7 +63,8 @@ pub fn puma560_akb() -> Model {
     for l in puma560_akb_links() {
         b = b.link(l);
     }
-    b.build().expect("the built-in puma560-akb parameters are valid")
+    b.build()
+        .expect("the built-in puma560-akb parameters are valid")
 }
 
 /// The AKB set expressed in the joint coordinates of [`puma560`]:
@@ -73,7 +81,8 @@ pub fn puma560_akb_mapped() -> Model {
         l.limits = lim.limits;
         b = b.link(l);
     }
-    b.build().expect("the built-in puma560-akb-mapped parameters are valid")
+    b.build()
+        .expect("the built-in puma560-akb-mapped parameters are valid")
 }
 
 /// `Tz(0.67183 m)·Rz(π)`: the consensus model's pedestal, then a half turn.
@@ -89,12 +98,24 @@ pub fn planar_2r(l1: f64, l2: f64, m1: f64, m2: f64) -> Model {
     ModelBuilder::new("planar2r", DhConvention::Standard)
         .gravity([0.0, -9.81, 0.0])
         .link(
-            LinkSpec::revolute("link1", DhRow { a: l1, ..DhRow::default() })
-                .with_inertial(m1, [0.0; 3], [[0.0; 3]; 3]),
+            LinkSpec::revolute(
+                "link1",
+                DhRow {
+                    a: l1,
+                    ..DhRow::default()
+                },
+            )
+            .with_inertial(m1, [0.0; 3], [[0.0; 3]; 3]),
         )
         .link(
-            LinkSpec::revolute("link2", DhRow { a: l2, ..DhRow::default() })
-                .with_inertial(m2, [0.0; 3], [[0.0; 3]; 3]),
+            LinkSpec::revolute(
+                "link2",
+                DhRow {
+                    a: l2,
+                    ..DhRow::default()
+                },
+            )
+            .with_inertial(m2, [0.0; 3], [[0.0; 3]; 3]),
         )
         .build()
         .expect("planar 2R parameters are valid")
@@ -107,62 +128,152 @@ fn puma560_links() -> Vec<LinkSpec> {
         LinkSpec {
             name: "link1".into(),
             joint: JointType::Revolute,
-            dh: DhRow { a: 0.0, alpha: 1.5707963267948966, d: 0.6718299999999999, theta: 0.0, offset: 0.0 },
+            dh: DhRow {
+                a: 0.0,
+                alpha: 1.5707963267948966,
+                d: 0.6718299999999999,
+                theta: 0.0,
+                offset: 0.0,
+            },
             mass: 0.0,
             com: [0.0, 0.0, 0.0],
             inertia: [[0.0, 0.0, 0.0], [0.0, 0.35, 0.0], [0.0, 0.0, 0.0]],
-            motor: Motor { gear_ratio: -62.6111, inertia: 0.0002, viscous: 0.00148, coulomb: [0.395, -0.435] },
-            limits: JointLimits { position: Some((-2.792526803190927, 2.792526803190927)), velocity: None, torque: None },
+            motor: Motor {
+                gear_ratio: -62.6111,
+                inertia: 0.0002,
+                viscous: 0.00148,
+                coulomb: [0.395, -0.435],
+            },
+            limits: JointLimits {
+                position: Some((-2.792526803190927, 2.792526803190927)),
+                velocity: None,
+                torque: None,
+            },
         },
         LinkSpec {
             name: "link2".into(),
             joint: JointType::Revolute,
-            dh: DhRow { a: 0.4318, alpha: 0.0, d: 0.0, theta: 0.0, offset: 0.0 },
+            dh: DhRow {
+                a: 0.4318,
+                alpha: 0.0,
+                d: 0.0,
+                theta: 0.0,
+                offset: 0.0,
+            },
             mass: 17.4,
             com: [-0.3638, 0.006, 0.2275],
             inertia: [[0.13, 0.0, 0.0], [0.0, 0.524, 0.0], [0.0, 0.0, 0.539]],
-            motor: Motor { gear_ratio: 107.815, inertia: 0.0002, viscous: 0.000817, coulomb: [0.126, -0.071] },
-            limits: JointLimits { position: Some((-0.7853981633974483, 3.9269908169872414)), velocity: None, torque: None },
+            motor: Motor {
+                gear_ratio: 107.815,
+                inertia: 0.0002,
+                viscous: 0.000817,
+                coulomb: [0.126, -0.071],
+            },
+            limits: JointLimits {
+                position: Some((-0.7853981633974483, 3.9269908169872414)),
+                velocity: None,
+                torque: None,
+            },
         },
         LinkSpec {
             name: "link3".into(),
             joint: JointType::Revolute,
-            dh: DhRow { a: 0.0203, alpha: -1.5707963267948966, d: 0.15005, theta: 0.0, offset: 0.0 },
+            dh: DhRow {
+                a: 0.0203,
+                alpha: -1.5707963267948966,
+                d: 0.15005,
+                theta: 0.0,
+                offset: 0.0,
+            },
             mass: 4.8,
             com: [-0.0203, -0.0141, 0.07],
             inertia: [[0.066, 0.0, 0.0], [0.0, 0.086, 0.0], [0.0, 0.0, 0.0125]],
-            motor: Motor { gear_ratio: -53.7063, inertia: 0.0002, viscous: 0.00138, coulomb: [0.132, -0.105] },
-            limits: JointLimits { position: Some((-3.9269908169872414, 0.7853981633974483)), velocity: None, torque: None },
+            motor: Motor {
+                gear_ratio: -53.7063,
+                inertia: 0.0002,
+                viscous: 0.00138,
+                coulomb: [0.132, -0.105],
+            },
+            limits: JointLimits {
+                position: Some((-3.9269908169872414, 0.7853981633974483)),
+                velocity: None,
+                torque: None,
+            },
         },
         LinkSpec {
             name: "link4".into(),
             joint: JointType::Revolute,
-            dh: DhRow { a: 0.0, alpha: 1.5707963267948966, d: 0.4318, theta: 0.0, offset: 0.0 },
+            dh: DhRow {
+                a: 0.0,
+                alpha: 1.5707963267948966,
+                d: 0.4318,
+                theta: 0.0,
+                offset: 0.0,
+            },
             mass: 0.82,
             com: [0.0, 0.019, 0.0],
             inertia: [[0.0018, 0.0, 0.0], [0.0, 0.0013, 0.0], [0.0, 0.0, 0.0018]],
-            motor: Motor { gear_ratio: 76.0364, inertia: 3.3e-05, viscous: 7.12e-05, coulomb: [0.0112, -0.0169] },
-            limits: JointLimits { position: Some((-1.9198621771937625, 2.9670597283903604)), velocity: None, torque: None },
+            motor: Motor {
+                gear_ratio: 76.0364,
+                inertia: 3.3e-05,
+                viscous: 7.12e-05,
+                coulomb: [0.0112, -0.0169],
+            },
+            limits: JointLimits {
+                position: Some((-1.9198621771937625, 2.9670597283903604)),
+                velocity: None,
+                torque: None,
+            },
         },
         LinkSpec {
             name: "link5".into(),
             joint: JointType::Revolute,
-            dh: DhRow { a: 0.0, alpha: -1.5707963267948966, d: 0.0, theta: 0.0, offset: 0.0 },
+            dh: DhRow {
+                a: 0.0,
+                alpha: -1.5707963267948966,
+                d: 0.0,
+                theta: 0.0,
+                offset: 0.0,
+            },
             mass: 0.34,
             com: [0.0, 0.0, 0.0],
             inertia: [[0.0003, 0.0, 0.0], [0.0, 0.0004, 0.0], [0.0, 0.0, 0.0003]],
-            motor: Motor { gear_ratio: 71.923, inertia: 3.3e-05, viscous: 8.26e-05, coulomb: [0.00926, -0.0145] },
-            limits: JointLimits { position: Some((-1.7453292519943295, 1.7453292519943295)), velocity: None, torque: None },
+            motor: Motor {
+                gear_ratio: 71.923,
+                inertia: 3.3e-05,
+                viscous: 8.26e-05,
+                coulomb: [0.00926, -0.0145],
+            },
+            limits: JointLimits {
+                position: Some((-1.7453292519943295, 1.7453292519943295)),
+                velocity: None,
+                torque: None,
+            },
         },
         LinkSpec {
             name: "link6".into(),
             joint: JointType::Revolute,
-            dh: DhRow { a: 0.0, alpha: 0.0, d: 0.0, theta: 0.0, offset: 0.0 },
+            dh: DhRow {
+                a: 0.0,
+                alpha: 0.0,
+                d: 0.0,
+                theta: 0.0,
+                offset: 0.0,
+            },
             mass: 0.09,
             com: [0.0, 0.0, 0.032],
             inertia: [[0.00015, 0.0, 0.0], [0.0, 0.00015, 0.0], [0.0, 0.0, 4e-05]],
-            motor: Motor { gear_ratio: 76.686, inertia: 3.3e-05, viscous: 3.67e-05, coulomb: [0.00396, -0.0105] },
-            limits: JointLimits { position: Some((-4.642575810304916, 4.642575810304916)), velocity: None, torque: None },
+            motor: Motor {
+                gear_ratio: 76.686,
+                inertia: 3.3e-05,
+                viscous: 3.67e-05,
+                coulomb: [0.00396, -0.0105],
+            },
+            limits: JointLimits {
+                position: Some((-4.642575810304916, 4.642575810304916)),
+                velocity: None,
+                torque: None,
+            },
         },
     ]
 }
@@ -174,62 +285,152 @@ fn puma560_akb_links() -> Vec<LinkSpec> {
         LinkSpec {
             name: "link1".into(),
             joint: JointType::Revolute,
-            dh: DhRow { a: 0.0, alpha: 0.0, d: 0.0, theta: 0.0, offset: 0.0 },
+            dh: DhRow {
+                a: 0.0,
+                alpha: 0.0,
+                d: 0.0,
+                theta: 0.0,
+                offset: 0.0,
+            },
             mass: 0.0,
             com: [0.0, 0.0, 0.0],
             inertia: [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.35]],
-            motor: Motor { gear_ratio: -62.6111, inertia: 0.000291, viscous: 0.0, coulomb: [0.0, 0.0] },
-            limits: JointLimits { position: None, velocity: None, torque: None },
+            motor: Motor {
+                gear_ratio: -62.6111,
+                inertia: 0.000291,
+                viscous: 0.0,
+                coulomb: [0.0, 0.0],
+            },
+            limits: JointLimits {
+                position: None,
+                velocity: None,
+                torque: None,
+            },
         },
         LinkSpec {
             name: "link2".into(),
             joint: JointType::Revolute,
-            dh: DhRow { a: 0.0, alpha: -1.5707963267948966, d: 0.2435, theta: 0.0, offset: 0.0 },
+            dh: DhRow {
+                a: 0.0,
+                alpha: -1.5707963267948966,
+                d: 0.2435,
+                theta: 0.0,
+                offset: 0.0,
+            },
             mass: 17.4,
             com: [0.068, 0.006, -0.016],
             inertia: [[0.13, 0.0, 0.0], [0.0, 0.524, 0.0], [0.0, 0.0, 0.539]],
-            motor: Motor { gear_ratio: 107.815, inertia: 0.000409, viscous: 0.0, coulomb: [0.0, 0.0] },
-            limits: JointLimits { position: None, velocity: None, torque: None },
+            motor: Motor {
+                gear_ratio: 107.815,
+                inertia: 0.000409,
+                viscous: 0.0,
+                coulomb: [0.0, 0.0],
+            },
+            limits: JointLimits {
+                position: None,
+                velocity: None,
+                torque: None,
+            },
         },
         LinkSpec {
             name: "link3".into(),
             joint: JointType::Revolute,
-            dh: DhRow { a: 0.4318, alpha: 0.0, d: -0.0934, theta: 0.0, offset: 0.0 },
+            dh: DhRow {
+                a: 0.4318,
+                alpha: 0.0,
+                d: -0.0934,
+                theta: 0.0,
+                offset: 0.0,
+            },
             mass: 4.8,
             com: [0.0, -0.07, 0.014],
             inertia: [[0.066, 0.0, 0.0], [0.0, 0.0125, 0.0], [0.0, 0.0, 0.066]],
-            motor: Motor { gear_ratio: -53.7063, inertia: 0.000299, viscous: 0.0, coulomb: [0.0, 0.0] },
-            limits: JointLimits { position: None, velocity: None, torque: None },
+            motor: Motor {
+                gear_ratio: -53.7063,
+                inertia: 0.000299,
+                viscous: 0.0,
+                coulomb: [0.0, 0.0],
+            },
+            limits: JointLimits {
+                position: None,
+                velocity: None,
+                torque: None,
+            },
         },
         LinkSpec {
             name: "link4".into(),
             joint: JointType::Revolute,
-            dh: DhRow { a: -0.0203, alpha: 1.5707963267948966, d: 0.4331, theta: 0.0, offset: 0.0 },
+            dh: DhRow {
+                a: -0.0203,
+                alpha: 1.5707963267948966,
+                d: 0.4331,
+                theta: 0.0,
+                offset: 0.0,
+            },
             mass: 0.82,
             com: [0.0, 0.0, -0.019],
             inertia: [[0.0018, 0.0, 0.0], [0.0, 0.0018, 0.0], [0.0, 0.0, 0.0013]],
-            motor: Motor { gear_ratio: 76.0364, inertia: 3.5e-05, viscous: 0.0, coulomb: [0.0, 0.0] },
-            limits: JointLimits { position: None, velocity: None, torque: None },
+            motor: Motor {
+                gear_ratio: 76.0364,
+                inertia: 3.5e-05,
+                viscous: 0.0,
+                coulomb: [0.0, 0.0],
+            },
+            limits: JointLimits {
+                position: None,
+                velocity: None,
+                torque: None,
+            },
         },
         LinkSpec {
             name: "link5".into(),
             joint: JointType::Revolute,
-            dh: DhRow { a: 0.0, alpha: -1.5707963267948966, d: 0.0, theta: 0.0, offset: 0.0 },
+            dh: DhRow {
+                a: 0.0,
+                alpha: -1.5707963267948966,
+                d: 0.0,
+                theta: 0.0,
+                offset: 0.0,
+            },
             mass: 0.34,
             com: [0.0, 0.0, 0.0],
             inertia: [[0.0003, 0.0, 0.0], [0.0, 0.0003, 0.0], [0.0, 0.0, 0.0004]],
-            motor: Motor { gear_ratio: 71.923, inertia: 3.5e-05, viscous: 0.0, coulomb: [0.0, 0.0] },
-            limits: JointLimits { position: None, velocity: None, torque: None },
+            motor: Motor {
+                gear_ratio: 71.923,
+                inertia: 3.5e-05,
+                viscous: 0.0,
+                coulomb: [0.0, 0.0],
+            },
+            limits: JointLimits {
+                position: None,
+                velocity: None,
+                torque: None,
+            },
         },
         LinkSpec {
             name: "link6".into(),
             joint: JointType::Revolute,
-            dh: DhRow { a: 0.0, alpha: 1.5707963267948966, d: 0.0, theta: 0.0, offset: 0.0 },
+            dh: DhRow {
+                a: 0.0,
+                alpha: 1.5707963267948966,
+                d: 0.0,
+                theta: 0.0,
+                offset: 0.0,
+            },
             mass: 0.09,
             com: [0.0, 0.0, 0.032],
             inertia: [[0.00015, 0.0, 0.0], [0.0, 0.00015, 0.0], [0.0, 0.0, 4e-05]],
-            motor: Motor { gear_ratio: 76.686, inertia: 3.5e-05, viscous: 0.0, coulomb: [0.0, 0.0] },
-            limits: JointLimits { position: None, velocity: None, torque: None },
+            motor: Motor {
+                gear_ratio: 76.686,
+                inertia: 3.5e-05,
+                viscous: 0.0,
+                coulomb: [0.0, 0.0],
+            },
+            limits: JointLimits {
+                position: None,
+                velocity: None,
+                torque: None,
+            },
         },
     ]
 }

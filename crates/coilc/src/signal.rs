@@ -170,7 +170,11 @@ impl Reference {
     /// of the same width.
     pub fn new(grid: TimeGrid, q: Signal, qd: Signal, qdd: Signal) -> Result<Self> {
         let n = grid.samples();
-        for (name, s) in [("reference q", &q), ("reference qd", &qd), ("reference qdd", &qdd)] {
+        for (name, s) in [
+            ("reference q", &q),
+            ("reference qd", &qd),
+            ("reference qdd", &qdd),
+        ] {
             if s.samples() != n {
                 return Err(Error::DimensionMismatch {
                     argument: name,

@@ -13,18 +13,26 @@ const AKB: &str = include_str!("fixtures/puma560akb_rtb.json");
 const TOL: f64 = 1e-9;
 
 fn vec(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 fn mat(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().flat_map(|r| vec(r)).collect()
+    v.as_array().unwrap().iter().flat_map(vec).collect()
 }
 
 /// SPEC §7 deviation of `a` from reference `b`.
 fn dev(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
     let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / scale
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+        / scale
 }
 
 /// Checks one state's fields against `model`; returns the largest deviation
@@ -33,18 +41,48 @@ fn check_state(model: &Model, s: &Value, fields: &Value, fk: &Value) -> Vec<(&'s
     let mut d = Data::new(model);
     let (q, qd, qdd) = (vec(&s["q"]), vec(&s["qd"]), vec(&s["qdd"]));
     let mut out = Vec::new();
-    out.push(("tau_rne", dev(coilc::rnea(model, &mut d, &q, &qd, &qdd).unwrap(), &vec(&fields["tau_rne"]))));
+    out.push((
+        "tau_rne",
+        dev(
+            coilc::rnea(model, &mut d, &q, &qd, &qdd).unwrap(),
+            &vec(&fields["tau_rne"]),
+        ),
+    ));
     let m: Vec<f64> = {
         let m = coilc::crba(model, &mut d, &q).unwrap();
-        (0..6).flat_map(|r| (0..6).map(move |c| (r, c))).map(|(r, c)| m[(r, c)]).collect()
+        (0..6)
+            .flat_map(|r| (0..6).map(move |c| (r, c)))
+            .map(|(r, c)| m[(r, c)])
+            .collect()
     };
     out.push(("M", dev(&m, &mat(&fields["M"]))));
-    out.push(("g", dev(coilc::gravity(model, &mut d, &q).unwrap(), &vec(&fields["g"]))));
-    out.push(("C_qd", dev(coilc::coriolis(model, &mut d, &q, &qd).unwrap(), &vec(&fields["C_qd"]))));
+    out.push((
+        "g",
+        dev(
+            coilc::gravity(model, &mut d, &q).unwrap(),
+            &vec(&fields["g"]),
+        ),
+    ));
+    out.push((
+        "C_qd",
+        dev(
+            coilc::coriolis(model, &mut d, &q, &qd).unwrap(),
+            &vec(&fields["C_qd"]),
+        ),
+    ));
     let tau = vec(&fields["tau_test"]);
-    out.push(("qdd_accel", dev(coilc::aba(model, &mut d, &q, &qd, &tau).unwrap(), &vec(&fields["qdd_accel"]))));
+    out.push((
+        "qdd_accel",
+        dev(
+            coilc::aba(model, &mut d, &q, &qd, &tau).unwrap(),
+            &vec(&fields["qdd_accel"]),
+        ),
+    ));
     let p = coilc::forward_kinematics(model, &mut d, &q).unwrap();
-    let p: Vec<f64> = (0..4).flat_map(|r| (0..4).map(move |c| (r, c))).map(|(r, c)| p[(r, c)]).collect();
+    let p: Vec<f64> = (0..4)
+        .flat_map(|r| (0..4).map(move |c| (r, c)))
+        .map(|(r, c)| p[(r, c)])
+        .collect();
     out.push(("fkine", dev(&p, &mat(fk))));
     if let Some(f) = fields.get("friction_tau") {
         // RTB's friction() is the torque friction applies (−τ_f).
@@ -65,7 +103,12 @@ fn run(model: &Model, json: &str, variant: Option<&str>) -> f64 {
             None => s,
         };
         for (name, d) in check_state(model, s, fields, &s["fkine"]) {
-            assert!(d <= TOL, "{} state {}: {name} deviates by {d:e}", model.name(), s["index"]);
+            assert!(
+                d <= TOL,
+                "{} state {}: {name} deviates by {d:e}",
+                model.name(),
+                s["index"]
+            );
             worst = worst.max(d);
         }
     }

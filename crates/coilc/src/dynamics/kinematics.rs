@@ -11,7 +11,11 @@ use crate::model::{homogeneous, Model};
 /// tool` as a homogeneous 4×4 (rotation, translation in m), world ← tool.
 /// Also stores the world pose of every DH link frame
 /// ([`Data::link_poses`]). `q` len `model.dof()`.
-pub fn forward_kinematics<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a Matrix4<f64>> {
+pub fn forward_kinematics<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+) -> Result<&'a Matrix4<f64>> {
     check_q(model, data, q)?;
     placements(model, &mut data.links, q);
     let mut rot = Matrix3::identity();
@@ -19,8 +23,7 @@ pub fn forward_kinematics<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> R
     for (i, (l, b)) in data.links.iter().zip(&model.bodies).enumerate() {
         pos += rot * l.trans;
         rot *= l.rot;
-        data.link_poses[i] =
-            homogeneous(&(rot * b.to_link_rot), &(pos + rot * b.to_link_trans));
+        data.link_poses[i] = homogeneous(&(rot * b.to_link_rot), &(pos + rot * b.to_link_trans));
     }
     pos += rot * model.tail_trans;
     rot *= model.tail_rot;

@@ -98,7 +98,11 @@ pub(crate) fn inertia_times(
 
 /// Bias force `v ×* (I v)` of a rigid body moving with `(ω, v)`.
 #[inline(always)]
-pub(crate) fn bias_force(b: &Body, w: &Vector3<f64>, v: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+pub(crate) fn bias_force(
+    b: &Body,
+    w: &Vector3<f64>,
+    v: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
     let (n0, f0) = inertia_times(b, w, v);
     (w.cross(&n0) + v.cross(&f0), w.cross(&f0))
 }
