@@ -16,11 +16,13 @@ mod aba;
 mod crba;
 mod kinematics;
 mod rnea;
+mod unchecked;
 
 pub use aba::aba;
 pub use crba::crba;
 pub use kinematics::forward_kinematics;
 pub use rnea::{coriolis, gravity, nonlinear_effects, rnea};
+pub(crate) use unchecked::{aba_unchecked, rnea_unchecked};
 
 use nalgebra::{Matrix3, Vector3};
 
