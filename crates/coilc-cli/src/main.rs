@@ -1,5 +1,48 @@
 //! The `coilc` command-line tool.
+//!
+//! `main` only parses, dispatches and reports: each command lives in its own
+//! module, writes to the writer it is given and returns an error rather than
+//! printing one. Errors are printed once, here, with their whole chain
+//! (`{:#}`), and exit with code 2 (as ripgrep does); clap's own usage errors
+//! also exit with 2. A closed stdout (`coilc … | head`) ends quietly.
 
-fn main() {
-    println!("coilc");
+mod cli;
+mod model_cmd;
+
+use std::io::{self, BufWriter, Write};
+use std::process::ExitCode;
+
+use clap::Parser;
+
+use cli::{Cli, Command};
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Dispatches one command; its output goes to a buffered stdout.
+fn run(cli: Cli) -> anyhow::Result<()> {
+    let stdout = io::stdout();
+    let mut out = BufWriter::new(stdout.lock());
+    match cli.command {
+        Command::Model(args) => model_cmd::run(args, &mut out)?,
+    }
+    out.flush()?;
+    Ok(())
+}
+
+/// Whether the error is a write to a closed pipe.
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<io::Error>()
+            .is_some_and(|io| io.kind() == io::ErrorKind::BrokenPipe)
+    })
 }

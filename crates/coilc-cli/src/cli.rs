@@ -1,0 +1,81 @@
+//! Command-line definitions (clap derive).
+//!
+//! One top-level [`Command`] variant per sub-command family; each carries
+//! its own argument struct and is dispatched in `main.rs`. Adding a command
+//! means adding a variant here, a module that implements it and one match
+//! arm in `main.rs`.
+
+use clap::{Args, Parser, Subcommand};
+
+/// Iterative learning control for constrained robot arms.
+#[derive(Debug, Parser)]
+#[command(name = "coilc", version)]
+#[command(propagate_version = true, arg_required_else_help = true)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The top-level commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Inspect the built-in robot models: list them, show their parameters,
+    /// evaluate their dynamics at a state.
+    Model(ModelArgs),
+}
+
+/// `coilc model …`
+#[derive(Debug, Args)]
+#[command(arg_required_else_help = true)]
+pub struct ModelArgs {
+    /// What to do with a model.
+    #[command(subcommand)]
+    pub command: ModelCommand,
+}
+
+/// The `model` sub-commands.
+#[derive(Debug, Subcommand)]
+pub enum ModelCommand {
+    /// List the built-in model names with a one-line description.
+    List,
+    /// Print a model's parameters: DH table, inertias, motors, limits and
+    /// consistency warnings.
+    Show {
+        /// Model name (see `coilc model list`).
+        name: String,
+    },
+    /// Evaluate the dynamics at one state: inverse dynamics, mass matrix,
+    /// gravity, Coriolis vector, forward dynamics and tool pose.
+    Eval(EvalArgs),
+}
+
+/// `coilc model eval NAME --q … [--qd …] [--qdd …] [--tau …] [--rigid] [--json]`
+///
+/// Vectors are comma-separated, one entry per joint (`--q 0.1,0.2,0.3,0,0,0`);
+/// a leading minus sign is fine (`--q -0.1,0,0,0,0,0`).
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// Model name (see `coilc model list`).
+    pub name: String,
+    /// Joint positions, rad (m for prismatic joints).
+    #[arg(long, value_name = "Q1,Q2,…", allow_hyphen_values = true)]
+    pub q: String,
+    /// Joint velocities, rad/s [default: all zero].
+    #[arg(long, value_name = "QD1,QD2,…", allow_hyphen_values = true)]
+    pub qd: Option<String>,
+    /// Joint accelerations for inverse dynamics, rad/s² [default: all zero].
+    #[arg(long, value_name = "QDD1,QDD2,…", allow_hyphen_values = true)]
+    pub qdd: Option<String>,
+    /// Joint torques for forward dynamics, N·m; without it no forward
+    /// dynamics is computed (`qdd` is null in the JSON output).
+    #[arg(long, value_name = "TAU1,TAU2,…", allow_hyphen_values = true)]
+    pub tau: Option<String>,
+    /// Rigid-body dynamics only: switch the model's friction and motor
+    /// armature off.
+    #[arg(long)]
+    pub rigid: bool,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
