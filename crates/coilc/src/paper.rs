@@ -152,14 +152,21 @@ impl Default for PaperExperiment {
     }
 }
 
-/// The default desired trajectory (consensus-model coordinates, rad).
+/// The default desired trajectory (consensus-model coordinates, rad): joint 2
+/// rises to 2.885 rad (0.105 rad below its 2.99 rad link limit, inside the
+/// BEA `y_d` limit 2.89), dwells there for 0.6 s while the other joints
+/// move, and returns; every joint's desired speed stays at or below 70 % of
+/// its Table 1 limit.
 fn default_waypoints() -> Waypoints {
-    let home = [0.0, 2.30, -1.60, 0.80, 0.0, 0.0];
-    let up = [0.60, 2.86, -1.00, 1.10, 0.50, 1.00];
-    let down = [-0.40, 2.10, -2.10, 0.50, -0.50, -0.80];
     Waypoints {
-        times: vec![0.0, 1.2, 1.6, 2.6, 3.0],
-        positions: vec![home.to_vec(), up.to_vec(), up.to_vec(), down.to_vec(), home.to_vec()],
+        times: vec![0.0, 1.6, 2.2, 3.6, 4.0],
+        positions: vec![
+            vec![0.0, 2.25, -0.8, 0.8, 0.6, 0.0],
+            vec![0.5, 2.885, -0.4, 1.1, 1.40, 1.0],
+            vec![0.35, 2.885, -0.5, 1.05, 1.35, 0.7],
+            vec![-0.15, 2.35, -1.2, 0.6, 0.5, -0.3],
+            vec![-0.2, 2.30, -1.25, 0.6, 0.45, -0.35],
+        ],
     }
 }
 
