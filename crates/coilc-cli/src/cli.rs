@@ -23,6 +23,31 @@ pub enum Command {
     /// Inspect the built-in robot models: list them, show their parameters,
     /// evaluate their dynamics at a state.
     Model(ModelArgs),
+    /// Run the paper experiment (PUMA 560; standard ILC, BEA and COILC,
+    /// main and aggressive learning gain) and write its report.
+    Run(RunArgs),
+}
+
+/// `coilc run [--out DIR] [--trials N] …`: with no arguments, the paper
+/// experiment of SPEC §5 as built in.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Results folder (created if missing; files in it are overwritten).
+    #[arg(long, value_name = "DIR", default_value = "coilc-results")]
+    pub out: std::path::PathBuf,
+    /// Iteration budget per method [default: the experiment's, 50].
+    #[arg(long, value_name = "N")]
+    pub trials: Option<usize>,
+    /// End each run at its first accurate trial instead of spending the
+    /// whole budget.
+    #[arg(long)]
+    pub stop_when_accurate: bool,
+    /// Skip the transient-growth part (aggressive learning gain).
+    #[arg(long)]
+    pub skip_transient_growth: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// `coilc model …`

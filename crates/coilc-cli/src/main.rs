@@ -8,6 +8,12 @@
 
 mod cli;
 mod model_cmd;
+// The charting layer is a small general API (styles, ranges, sizes); the
+// current figures use part of it, so unused builders are expected here.
+#[allow(dead_code)]
+mod report;
+mod results;
+mod run_cmd;
 
 use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
@@ -34,6 +40,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     let mut out = BufWriter::new(stdout.lock());
     match cli.command {
         Command::Model(args) => model_cmd::run(args, &mut out)?,
+        Command::Run(args) => run_cmd::run(args, &mut out)?,
     }
     out.flush()?;
     Ok(())
