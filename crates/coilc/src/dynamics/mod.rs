@@ -108,7 +108,6 @@ pub(crate) fn bias_force(
 }
 
 pub(crate) fn check_q(model: &Model, data: &Data, q: &[f64]) -> crate::Result<()> {
-    debug_assert_eq!(data.dof(), model.dof(), "Data built for another model");
     if data.dof() != model.dof() {
         return Err(crate::Error::DimensionMismatch {
             argument: "data",
