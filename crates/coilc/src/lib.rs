@@ -34,6 +34,10 @@
 //! assert!(qdd.iter().all(|a| a.abs() < 1e-9));
 //! ```
 
+// No unsafe code in the library (the workspace lint is only `deny`, so that
+// a test binary can install a counting allocator).
+#![forbid(unsafe_code)]
+
 pub mod error;
 pub mod ilc;
 pub mod signal;
