@@ -1,0 +1,213 @@
+//! The dynamics algorithms allocate nothing after `Data::new`: `rnea`,
+//! `crba`, `aba`, `gravity`, `coriolis`, `nonlinear_effects`,
+//! `forward_kinematics` and `joint_friction`, on the PUMA 560 models (with
+//! the discontinuous and the smoothed Coulomb law) and on random arms with
+//! prismatic joints in both DH conventions — and neither does their error
+//! path for non-finite input (a real-time loop may meet a NaN). A counting
+//! `#[global_allocator]` wraps `std::alloc::System` in this test binary
+//! only. It counts allocations (`alloc`, `alloc_zeroed`, `realloc`) made on
+//! a thread whose thread-local flag is set, into a thread-local counter, so
+//! the harness's other threads (and the other tests, run in parallel)
+//! cannot disturb a measurement. The counter is itself tested: a `Vec` made
+//! inside a measured section must be counted.
+
+// The one place in the workspace with unsafe code: a `GlobalAlloc` impl
+// must be `unsafe`. Every method forwards to `System` with the caller's
+// arguments unchanged, so `System`'s contract is the caller's contract.
+#![allow(unsafe_code)]
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::hint::black_box;
+
+use coilc::{models, CoulombLaw, Data, DhConvention, Model};
+use common::{random_arm, random_nonzero, random_q, Rng};
+
+thread_local! {
+    // Const-initialised `Cell`s of `Copy` types: no lazy initialisation
+    // and no destructor, so reading them inside the allocator cannot
+    // allocate or recurse.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+}
+
+struct CountingAlloc;
+
+fn note() {
+    let on = COUNTING.try_with(|c| c.get()).unwrap_or(false);
+    if on {
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+    }
+}
+
+unsafe impl GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAlloc = CountingAlloc;
+
+/// Number of allocations `f` makes on this thread.
+fn allocations(f: impl FnOnce()) -> u64 {
+    COUNT.with(|c| c.set(0));
+    COUNTING.with(|c| c.set(true));
+    f();
+    COUNTING.with(|c| c.set(false));
+    COUNT.with(|c| c.get())
+}
+
+/// Calls per algorithm in a measured section.
+const CALLS: usize = 500;
+
+/// Inputs prepared before measuring (making them allocates).
+struct Inputs {
+    q: Vec<Vec<f64>>,
+    qd: Vec<Vec<f64>>,
+    x: Vec<Vec<f64>>,
+}
+
+fn inputs(model: &Model, seed: u64) -> Inputs {
+    let mut rng = Rng::new(seed);
+    let n = model.dof();
+    Inputs {
+        q: (0..CALLS).map(|_| random_q(&mut rng, model)).collect(),
+        qd: (0..CALLS)
+            .map(|_| random_nonzero(&mut rng, n, 1.5))
+            .collect(),
+        x: (0..CALLS).map(|_| rng.vec(n, -5.0, 5.0)).collect(),
+    }
+}
+
+fn models_under_test() -> Vec<Model> {
+    let mut rng = Rng::new(61);
+    vec![
+        models::puma560(),
+        models::puma560()
+            .with_coulomb_law(CoulombLaw::Tanh { v_s: 0.01 })
+            .unwrap(),
+        models::puma560_akb_mapped(),
+        models::planar_2r(1.0, 0.8, 2.0, 1.0),
+        random_arm(&mut rng, DhConvention::Standard),
+        random_arm(&mut rng, DhConvention::Modified),
+    ]
+}
+
+#[test]
+fn counter_sees_allocations() {
+    // Without this the zero counts below could come from a dead counter.
+    let n = allocations(|| {
+        let v: Vec<f64> = black_box(vec![1.0; 16]);
+        black_box(&v);
+    });
+    assert!(n >= 1, "a Vec made inside the section was not counted");
+    let n = allocations(|| {
+        let mut v: Vec<u8> = Vec::with_capacity(1);
+        v.extend_from_slice(black_box(&[0u8; 64]));
+        black_box(&v);
+    });
+    assert!(n >= 2, "alloc + realloc counted {n}");
+    // Data::new allocates (it is the one place that may).
+    let m = models::puma560();
+    let n = allocations(|| {
+        black_box(Data::new(&m));
+    });
+    assert!(n >= 1, "Data::new allocated nothing?");
+}
+
+/// Runs `f` over all inputs once to warm up, then counts over all inputs.
+fn measure(
+    what: &str,
+    model: &Model,
+    inp: &Inputs,
+    d: &mut Data,
+    mut f: impl FnMut(&mut Data, &[f64], &[f64], &[f64]),
+) {
+    f(d, &inp.q[0], &inp.qd[0], &inp.x[0]);
+    let n = allocations(|| {
+        for k in 0..CALLS {
+            f(d, &inp.q[k], &inp.qd[k], &inp.x[k]);
+        }
+    });
+    assert_eq!(
+        n,
+        0,
+        "{}: {what} allocated {n} times in {CALLS} calls",
+        model.name()
+    );
+}
+
+#[test]
+fn algorithms_do_not_allocate() {
+    for model in models_under_test() {
+        let inp = inputs(&model, 62);
+        let mut d = Data::new(&model);
+        let m = &model;
+        measure("rnea", m, &inp, &mut d, |d, q, qd, x| {
+            black_box(coilc::rnea(m, d, q, qd, x).unwrap());
+        });
+        measure("crba", m, &inp, &mut d, |d, q, _, _| {
+            black_box(coilc::crba(m, d, q).unwrap());
+        });
+        measure("aba", m, &inp, &mut d, |d, q, qd, x| {
+            black_box(coilc::aba(m, d, q, qd, x).unwrap());
+        });
+        measure("gravity", m, &inp, &mut d, |d, q, _, _| {
+            black_box(coilc::gravity(m, d, q).unwrap());
+        });
+        measure("coriolis", m, &inp, &mut d, |d, q, qd, _| {
+            black_box(coilc::coriolis(m, d, q, qd).unwrap());
+        });
+        measure("nonlinear_effects", m, &inp, &mut d, |d, q, qd, _| {
+            black_box(coilc::nonlinear_effects(m, d, q, qd).unwrap());
+        });
+        measure("forward_kinematics", m, &inp, &mut d, |d, q, _, _| {
+            black_box(coilc::forward_kinematics(m, d, q).unwrap());
+            black_box(d.link_poses());
+        });
+        let mut out = vec![0.0; m.dof()];
+        measure("joint_friction", m, &inp, &mut d, |_, _, qd, _| {
+            coilc::joint_friction(m, qd, &mut out);
+            black_box(&out);
+        });
+        println!(
+            "{}: 0 allocations in {CALLS} calls of each algorithm",
+            m.name()
+        );
+    }
+}
+
+#[test]
+fn error_path_does_not_allocate() {
+    let model = models::puma560();
+    let mut d = Data::new(&model);
+    let mut q = [0.1; 6];
+    q[2] = f64::NAN;
+    let z = [0.0; 6];
+    let n = allocations(|| {
+        for _ in 0..CALLS {
+            black_box(coilc::rnea(&model, &mut d, &q, &z, &z).unwrap_err());
+            black_box(coilc::aba(&model, &mut d, &z, &q, &z).unwrap_err());
+            black_box(coilc::crba(&model, &mut d, &q[..5]).unwrap_err());
+        }
+    });
+    assert_eq!(n, 0, "the error path allocated {n} times");
+}
