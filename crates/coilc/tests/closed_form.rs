@@ -23,10 +23,10 @@ const TOL: f64 = 1e-12;
 /// Tip positions: `p1 = l1(c1, s1)`, `p2 = p1 + l2(c12, s12)`. Height is `y`
 /// (gravity `−G·ŷ`), so `V = m1 G l1 s1 + m2 G (l1 s1 + l2 s12)` and
 /// `g = ∂V/∂q = [(m1+m2) G l1 c1 + m2 G l2 c12, m2 G l2 c12]`.
-/// `T = ½ m1 |ṗ1|² + ½ m2 |ṗ2|²` gives `M11 = m1 l1² + m2(l1² + 2 l1 l2 c2
-/// + l2²)`, `M12 = m2(l1 l2 c2 + l2²)`, `M22 = m2 l2²`, and with `hc = −m2
-/// l1 l2 s2` the Christoffel terms give `C q̇ = [hc(2 q̇1 q̇2 + q̇2²), −hc
-/// q̇1²]`.
+/// `T = ½ m1 |ṗ1|² + ½ m2 |ṗ2|²` gives
+/// `M11 = m1 l1² + m2(l1² + 2 l1 l2 c2 + l2²)`, `M12 = m2(l1 l2 c2 + l2²)`,
+/// `M22 = m2 l2²`, and with `hc = −m2 l1 l2 s2` the Christoffel terms give
+/// `C q̇ = [hc(2 q̇1 q̇2 + q̇2²), −hc q̇1²]`.
 struct TwoR {
     l1: f64,
     l2: f64,

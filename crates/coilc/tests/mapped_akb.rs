@@ -101,7 +101,8 @@ fn gravity_torques_agree_within_half_a_newton_metre() {
     // consensus masses are (a wrong π on joint 2 or 3 flips a ~20 N·m
     // term).
     assert!(scale > 30.0, "implausibly small gravity torques ({scale})");
-    println!("gravity: largest |Δg| per joint {worst:.3e?} N·m (max |g| {scale:.1} N·m)");
+    let worst = worst.map(|w| format!("{w:.3e}"));
+    println!("gravity: largest |Δg| per joint {worst:?} N·m (max |g| {scale:.1} N·m)");
 }
 
 #[test]
