@@ -42,7 +42,7 @@ impl Waypoints {
                 });
             }
         }
-        if self.times[0] != 0.0 || self.times.windows(2).any(|w| !(w[1] > w[0])) {
+        if self.times[0] != 0.0 || self.times.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan()) {
             return Err(Error::InvalidParameter {
                 name: "waypoints.times".into(),
                 reason: "must start at 0 and increase strictly".into(),

@@ -211,3 +211,50 @@ fn error_path_does_not_allocate() {
     });
     assert_eq!(n, 0, "the error path allocated {n} times");
 }
+
+/// The per-sample loop of a whole trial (controller, RK4 steps, stop
+/// monitor, stop-time bisection, recording) and the learning update between
+/// trials allocate nothing once the simulator, record, workspace and input
+/// exist — for each of the three stop rules, on the paper experiment.
+#[test]
+fn trial_loop_and_update_allocate_nothing() {
+    use coilc::ilc::{LawWorkspace, Method, StopMonitor, TrialRecord, Verdict};
+    use coilc::paper::PaperExperiment;
+
+    let mut exp = PaperExperiment::default();
+    // A shorter trial keeps the test fast; the loop is the same.
+    exp.waypoints.times = exp.waypoints.times.iter().map(|t| t * 0.25).collect();
+    let reference = exp.reference().unwrap();
+    let mut sim = exp.simulator().unwrap();
+    let mut record = TrialRecord::new(reference.grid, 6);
+    let u0 = exp.u0().unwrap();
+    for method in Method::ALL {
+        for aggressive in [false, true] {
+            let s = exp.settings(method, aggressive).unwrap();
+            let mut ws = LawWorkspace::with_estimate(&s.law, &reference, sim.estimate()).unwrap();
+            let mut u = u0.clone();
+            // Warm-up trial outside the measurement.
+            sim.run_trial(0, &reference, &u, &s.rule, &mut record).unwrap();
+            let n = allocations(|| {
+                for l in 1..4 {
+                    sim.run_trial(l, &reference, &u, &s.rule, &mut record).unwrap();
+                    s.law.update(&record, &reference, &u0, &mut u, &mut ws).unwrap();
+                }
+            });
+            assert_eq!(n, 0, "{method} (aggressive {aggressive}) allocated {n} times");
+        }
+    }
+    // The hardware-side monitor, sample by sample.
+    let s = exp.settings(Method::Coilc, false).unwrap();
+    let monitor = StopMonitor::new(&s.rule, &reference).unwrap();
+    let mut stops = 0;
+    let n = allocations(|| {
+        for k in 0..reference.grid.samples() {
+            if let Verdict::Stop(_) = monitor.check(k, reference.q.sample(k), reference.qd.sample(k)).unwrap() {
+                stops += 1;
+            }
+        }
+    });
+    assert_eq!(n, 0);
+    assert_eq!(stops, 0, "the desired trajectory itself is inside the box");
+}
