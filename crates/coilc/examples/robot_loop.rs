@@ -1,0 +1,87 @@
+//! How a real robot's 1 kHz control loop uses coilc without the simulator.
+//!
+//! The "robot" here is a stand-in — a planar two-link arm integrated by the
+//! example itself (semi-implicit Euler, 1 ms) — because what matters is the
+//! shape of the loop: every sample the driver reads `(q, q̇)`, asks the
+//! [`StopMonitor`] whether to go on, computes its torque, and appends the
+//! sample to a preallocated [`TrialRecord`]; between trials the
+//! [`LearningLaw`] turns the record into the next feedforward, and the
+//! driver persists the learned input (here: prints its size; a driver would
+//! write `LearningState` atomically). Run:
+//! `cargo run --release -p coilc --example robot_loop`.
+
+use coilc::ilc::{
+    ConstraintBox, LawWorkspace, LearningLaw, LearningSignal, LearningState, StopMonitor,
+    StopReason, StopRule, TrialRecord, Verdict, Weighting,
+};
+use coilc::models::planar_2r;
+use coilc::trajectory::Waypoints;
+use coilc::{Data, Signal, TimeGrid};
+
+fn main() -> coilc::Result<()> {
+    let robot = planar_2r(0.6, 0.5, 2.5, 1.5); // the real arm (unknown to the controller)
+    let model = planar_2r(0.6, 0.5, 2.0, 1.0); // the controller's estimate
+    let grid = TimeGrid::new(1e-3, 1500)?;
+    let reference = Waypoints {
+        times: vec![0.0, 0.75, 1.5],
+        positions: vec![vec![-0.5, 0.3], vec![0.6, 1.1], vec![-0.2, 0.5]],
+    }
+    .sample(grid)?;
+    let bounds = ConstraintBox::positions(vec![-1.0, -0.2], vec![0.75, 1.16])?;
+    let monitor = StopMonitor::new(&StopRule::OutputConstraint { bounds }, &reference)?;
+    let (kp, kd) = (36.0, 12.0);
+    // L = M̂(q)·(Kp e + Kd ė): the learned torque is what the feedback
+    // would have added, one sample ahead (lead 1).
+    let mut law = LearningLaw::new(LearningSignal::Pd { gp: vec![kp; 2], gd: vec![kd; 2] });
+    law.weighting = Weighting::ModelBased;
+    let mut ws = LawWorkspace::with_estimate(&law, &reference, &model)?;
+
+    let mut record = TrialRecord::new(grid, 2);
+    let u0 = Signal::zeros(grid.intervals, 2);
+    let mut u = u0.clone();
+    let (mut d_robot, mut d_model) = (Data::new(&robot), Data::new(&model));
+    for trial in 0..8 {
+        record.clear();
+        let mut q = reference.q.sample(0).to_vec();
+        let mut qd = reference.qd.sample(0).to_vec();
+        let (mut tau, mut e, mut acc) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        let mut stop = (grid.duration(), StopReason::Completed);
+        for k in 0..=grid.intervals {
+            // 1. Read the sample and ask the monitor (allocation-free).
+            if let Verdict::Stop(why) = monitor.check(k, &q, &qd)? {
+                stop = (grid.time(k), why);
+                break;
+            }
+            // 2. Feedback on the estimate plus the learned feedforward.
+            let (qd_des, qdd_des) = (reference.qd.sample(k), reference.qdd.sample(k));
+            for j in 0..2 {
+                e[j] = reference.q.get(k, j) - q[j];
+                acc[j] = qdd_des[j] + kd * (qd_des[j] - qd[j]) + kp * e[j];
+            }
+            let uk = u.sample(k.min(grid.intervals - 1));
+            let fb = coilc::rnea(&model, &mut d_model, &q, &qd, &acc)?;
+            for j in 0..2 {
+                tau[j] = fb[j] + uk[j];
+            }
+            // 3. The robot moves for one sample (stand-in for the hardware).
+            let qdd = coilc::aba(&robot, &mut d_robot, &q, &qd, &tau)?.to_vec();
+            record.push(grid.time(k), true, &q, &qd, &qdd, &tau, uk, &e)?;
+            for j in 0..2 {
+                qd[j] += grid.h * qdd[j];
+                q[j] += grid.h * qd[j];
+            }
+        }
+        record.finish(stop.0, stop.1);
+        println!(
+            "trial {trial}: S = {:.3} s ({}), max |e| = {:.4} rad",
+            record.stop_time,
+            record.reason,
+            record.max_error_norm()
+        );
+        // 4. Between trials: learn from what was executed, then persist.
+        law.update(&record, &reference, &u0, &mut u, &mut ws)?;
+        let state = LearningState::from_input(trial + 1, &u);
+        assert_eq!(state.u.len(), grid.intervals * 2);
+    }
+    Ok(())
+}
