@@ -32,7 +32,13 @@ pub fn write_trial_csv(path: &Path, r: &TrialRecord) -> Result<()> {
     let n = r.dof();
     let mut s = String::with_capacity(r.len() * n * 5 * 12);
     s.push_str("t_s");
-    for (prefix, unit) in [("q", "rad"), ("qd", "rad_s"), ("tau", "Nm"), ("u", "Nm"), ("e", "rad")] {
+    for (prefix, unit) in [
+        ("q", "rad"),
+        ("qd", "rad_s"),
+        ("tau", "Nm"),
+        ("u", "Nm"),
+        ("e", "rad"),
+    ] {
         for j in 1..=n {
             let _ = write!(s, ",{prefix}{j}_{unit}");
         }
@@ -126,7 +132,10 @@ pub fn print_tables(out: &mut dyn Write, ctx: &RunContext, runs: &[MethodRun]) -
         let title = match part {
             Part::Main => format!("Main comparison — {}", law_name(&ctx.exp.law)),
             Part::TransientGrowth => {
-                format!("Transient growth (Fig. 1) — {}", law_name(&ctx.exp.aggressive_law))
+                format!(
+                    "Transient growth (Fig. 1) — {}",
+                    law_name(&ctx.exp.aggressive_law)
+                )
             }
         };
         writeln!(out, "\n{title}")?;
@@ -200,7 +209,9 @@ fn summary_table(ctx: &RunContext, rs: &[&MethodRun], part: Part) -> Table {
 pub fn law_name(law: &LearningLaw) -> String {
     let sig = match &law.signal {
         LearningSignal::D { gd } => format!("D-type, Γd = {}", fmt_vec(gd)),
-        LearningSignal::Pd { gp, gd } => format!("PD-type, Γp = {}, Γd = {}", fmt_vec(gp), fmt_vec(gd)),
+        LearningSignal::Pd { gp, gd } => {
+            format!("PD-type, Γp = {}, Γd = {}", fmt_vec(gp), fmt_vec(gd))
+        }
         LearningSignal::Acceleration { ga } => format!("acceleration error, Γa = {}", fmt_vec(ga)),
     };
     let w = match law.weighting {
@@ -368,7 +379,11 @@ fn stopping_joint(runs: &[MethodRun]) -> usize {
             }
         }
     }
-    let (j, c) = count.iter().enumerate().max_by_key(|(_, c)| **c).expect("non-empty");
+    let (j, c) = count
+        .iter()
+        .enumerate()
+        .max_by_key(|(_, c)| **c)
+        .expect("non-empty");
     if *c == 0 {
         1
     } else {
@@ -385,12 +400,22 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
     let tg: Vec<&MethodRun> = runs_of(runs, Part::TransientGrowth).collect();
     if !tg.is_empty() {
         let mut a = Chart::new("sup ‖e‖ per trial", "trial", "max tracking error (rad)").log_y();
-        let mut b = Chart::new("closest approach to a limit", "trial", "min distance to bound (rad)")
-            .hline(HLine::new(0.0, "limit").solid());
+        let mut b = Chart::new(
+            "closest approach to a limit",
+            "trial",
+            "min distance to bound (rad)",
+        )
+        .hline(HLine::new(0.0, "limit").solid());
         for r in &tg {
-            let pts: Vec<(f64, f64)> =
-                r.outcome.trials.iter().enumerate().map(|(l, m)| (l as f64, m.max_error_norm.max(1e-12))).collect();
-            a = a.series(Series::line_markers(r.method.as_str(), pts).color(method_color(r.method)));
+            let pts: Vec<(f64, f64)> = r
+                .outcome
+                .trials
+                .iter()
+                .enumerate()
+                .map(|(l, m)| (l as f64, m.max_error_norm.max(1e-12)))
+                .collect();
+            a = a
+                .series(Series::line_markers(r.method.as_str(), pts).color(method_color(r.method)));
             let pts: Vec<(f64, f64)> = r
                 .outcome
                 .trials
@@ -398,11 +423,15 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
                 .enumerate()
                 .map(|(l, m)| (l as f64, m.min_bound_distance))
                 .collect();
-            b = b.series(Series::line_markers(r.method.as_str(), pts).color(method_color(r.method)));
+            b = b
+                .series(Series::line_markers(r.method.as_str(), pts).color(method_color(r.method)));
         }
         a = a.hline(HLine::new(mu, "μ"));
         let svg = render_panels(
-            &format!("Fig. 1 — transient growth with {}", law_name(&e.aggressive_law)),
+            &format!(
+                "Fig. 1 — transient growth with {}",
+                law_name(&e.aggressive_law)
+            ),
             &[a, b],
             2,
         )?;
@@ -429,12 +458,17 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
             let mut c = Chart::new(r.method.as_str(), "t (s)", format!("q{} (rad)", j + 1))
                 .band(Band::tube("y_d ± ε", &yd, e.eps()))
                 .series(Series::line("y_d", yd.clone()).color("#000000").dashed())
-                .hline(HLine::new(b.q_min[j], "link limits").solid().color("#CC0000"))
+                .hline(
+                    HLine::new(b.q_min[j], "link limits")
+                        .solid()
+                        .color("#CC0000"),
+                )
                 .hline(HLine::new(b.q_max[j], "").solid().color("#CC0000"))
                 .hline(HLine::new(bea_lo[j], "BEA y_d limits").color("#009E73"))
                 .hline(HLine::new(bea_hi[j], "").color("#009E73"));
             for tr in r.traces.iter().filter(|t| t.trial <= 5 || t.trial == 10) {
-                let pts: Vec<(f64, f64)> = tr.t.iter().copied().zip(tr.q[j].iter().copied()).collect();
+                let pts: Vec<(f64, f64)> =
+                    tr.t.iter().copied().zip(tr.q[j].iter().copied()).collect();
                 c = c.series(Series::line(format!("trial {}", tr.trial), pts));
             }
             panels.push(c);
@@ -444,7 +478,11 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
         } else {
             format!("fig5_joint{}_trajectories.svg", j + 1)
         };
-        let svg = render_panels(&format!("Fig. 5 — joint {} in selected trials", j + 1), &panels, 3)?;
+        let svg = render_panels(
+            &format!("Fig. 5 — joint {} in selected trials", j + 1),
+            &panels,
+            3,
+        )?;
         out.push((
             name,
             format!(
@@ -457,13 +495,21 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
     // Fig. 6: S_l and max error per trial.
     let main: Vec<&MethodRun> = runs_of(runs, Part::Main).collect();
     let mut a = Chart::new("trial duration S_l", "trial", "S_l (s)");
-    let mut bb = Chart::new("max tracking error", "trial", "sup ‖e‖ (rad)").log_y().hline(HLine::new(mu, "μ"));
+    let mut bb = Chart::new("max tracking error", "trial", "sup ‖e‖ (rad)")
+        .log_y()
+        .hline(HLine::new(mu, "μ"));
     let mut c7 = Chart::new("tracking process", "robot time Σ S_l (s)", "sup ‖e‖ (rad)")
         .log_y()
         .hline(HLine::new(mu, "μ"));
     for r in &main {
         let col = method_color(r.method);
-        let s: Vec<(f64, f64)> = r.outcome.trials.iter().enumerate().map(|(l, m)| (l as f64, m.stop_time)).collect();
+        let s: Vec<(f64, f64)> = r
+            .outcome
+            .trials
+            .iter()
+            .enumerate()
+            .map(|(l, m)| (l as f64, m.stop_time))
+            .collect();
         a = a.series(Series::line_markers(r.method.as_str(), s).color(col));
         let me: Vec<(f64, f64)> = r
             .outcome
@@ -487,7 +533,8 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
     }
     out.push((
         "fig6_duration_and_error.svg".into(),
-        "Fig. 6 — (a) trial duration S_l per trial, (b) max tracking error per trial (log scale).".into(),
+        "Fig. 6 — (a) trial duration S_l per trial, (b) max tracking error per trial (log scale)."
+            .into(),
         render_panels("Fig. 6 — BEA vs COILC (and standard ILC)", &[a, bb], 2)?,
     ));
     out.push((
@@ -498,22 +545,61 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
     Ok(out)
 }
 
-fn report_html(ctx: &RunContext, runs: &[MethodRun], figures: &[(String, String, String)]) -> String {
+fn report_html(
+    ctx: &RunContext,
+    runs: &[MethodRun],
+    figures: &[(String, String, String)],
+) -> String {
     let e = &ctx.exp;
     let mut rep = HtmlReport::new("coilc — Constrained Output ILC on the PUMA 560")
         .subtitle("Reproduction of Yovchev 2020 §4 (SPEC §5): standard ILC, BEA and COILC");
     let mut s = Section::new("Settings")
-        .setting("robot (simulated)", "puma560: Corke & Armstrong-Hélouvry 1994, armature and friction")
-        .setting("controller estimate", "puma560-akb-mapped: Armstrong, Khatib & Burdick 1986")
-        .setting("unknown payload", format!("{} kg at {:?} m in the flange frame", e.payload_kg, e.payload_offset))
-        .setting("Coulomb smoothing", format!("tanh(q̇ / {} rad/s)", e.coulomb_vs))
-        .setting("feedback", format!("computed torque, ω_n = {:?} rad/s, ζ = {:?}", e.omega_n, e.zeta))
+        .setting(
+            "robot (simulated)",
+            "puma560: Corke & Armstrong-Hélouvry 1994, armature and friction",
+        )
+        .setting(
+            "controller estimate",
+            "puma560-akb-mapped: Armstrong, Khatib & Burdick 1986",
+        )
+        .setting(
+            "unknown payload",
+            format!(
+                "{} kg at {:?} m in the flange frame",
+                e.payload_kg, e.payload_offset
+            ),
+        )
+        .setting(
+            "Coulomb smoothing",
+            format!("tanh(q̇ / {} rad/s)", e.coulomb_vs),
+        )
+        .setting(
+            "feedback",
+            format!(
+                "computed torque, ω_n = {:?} rad/s, ζ = {:?}",
+                e.omega_n, e.zeta
+            ),
+        )
         .setting("main learning law", law_name(&e.law))
         .setting("aggressive learning law", law_name(&e.aggressive_law))
-        .setting("grid", format!("h = {} s, T = {} s, RK4 ({} sub-step)", e.h, ctx.reference.grid.duration(), e.sim.substeps))
-        .setting("accuracy", format!("μ = {} rad, δ = {} rad, ε = {} rad", e.mu, e.delta, e.eps()))
+        .setting(
+            "grid",
+            format!(
+                "h = {} s, T = {} s, RK4 ({} sub-step)",
+                e.h,
+                ctx.reference.grid.duration(),
+                e.sim.substeps
+            ),
+        )
+        .setting(
+            "accuracy",
+            format!("μ = {} rad, δ = {} rad, ε = {} rad", e.mu, e.delta, e.eps()),
+        )
         .setting("trials", e.trials.to_string())
-        .setting("Table 1 coordinates", "q_table = q + [0, 0, π, π/2, π/2, 0]");
+        .setting(
+            "Table 1 coordinates",
+            "q_table = q + [0, 0, π, π/2, π/2, 0]",
+        );
     for (name, d) in [("main", &ctx.diag_main), ("aggressive", &ctx.diag_aggr)] {
         s = s.setting(
             format!("diagnostic ({name})"),
@@ -536,7 +622,14 @@ fn report_html(ctx: &RunContext, runs: &[MethodRun], figures: &[(String, String,
             Part::TransientGrowth => "Summary — transient growth (aggressive gain)",
         };
         let mut sec = Section::new(heading).table(summary_table(ctx, &rs, part));
-        let mut t = Table::new(["trial", "method", "S_l (s)", "max |e| (rad)", "stop reason", "samples outside"]);
+        let mut t = Table::new([
+            "trial",
+            "method",
+            "S_l (s)",
+            "max |e| (rad)",
+            "stop reason",
+            "samples outside",
+        ]);
         for r in &rs {
             for (l, m) in r.outcome.trials.iter().enumerate() {
                 t.push_row([

@@ -121,14 +121,23 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
         .collect();
     let bar = ProgressBar::new((jobs.len() * exp.trials) as u64);
     bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} trials {msg}")
-            .expect("valid template"),
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} trials {msg}",
+        )
+        .expect("valid template"),
     );
     if args.quiet {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let started = std::time::Instant::now();
-    let runs = run_jobs(&exp, &reference, &jobs, &out_dir, &bar, args.stop_when_accurate)?;
+    let runs = run_jobs(
+        &exp,
+        &reference,
+        &jobs,
+        &out_dir,
+        &bar,
+        args.stop_when_accurate,
+    )?;
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
 
@@ -177,14 +186,26 @@ fn run_jobs(
                 let Some(&(part, method)) = jobs.get(i) else {
                     break;
                 };
-                let r = run_one(exp, reference, part, method, out_dir, bar, stop_when_accurate);
+                let r = run_one(
+                    exp,
+                    reference,
+                    part,
+                    method,
+                    out_dir,
+                    bar,
+                    stop_when_accurate,
+                );
                 *slots[i].lock().expect("no poisoned slot") = Some(r);
             });
         }
     });
     slots
         .into_iter()
-        .map(|m| m.into_inner().expect("no poisoned slot").expect("every job ran"))
+        .map(|m| {
+            m.into_inner()
+                .expect("no poisoned slot")
+                .expect("every job ran")
+        })
         .collect()
 }
 

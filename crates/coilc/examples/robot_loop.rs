@@ -32,7 +32,10 @@ fn main() -> coilc::Result<()> {
     let (kp, kd) = (36.0, 12.0);
     // L = M̂(q)·(Kp e + Kd ė): the learned torque is what the feedback
     // would have added, one sample ahead (lead 1).
-    let mut law = LearningLaw::new(LearningSignal::Pd { gp: vec![kp; 2], gd: vec![kd; 2] });
+    let mut law = LearningLaw::new(LearningSignal::Pd {
+        gp: vec![kp; 2],
+        gd: vec![kd; 2],
+    });
     law.weighting = Weighting::ModelBased;
     let mut ws = LawWorkspace::with_estimate(&law, &reference, &model)?;
 

@@ -58,6 +58,6 @@ pub use model::{
     Consistency, CoulombLaw, DhConvention, DhRow, JointLimits, JointType, LinkSpec, Model,
     ModelBuilder, ModelWarning, Motor,
 };
+pub mod paper;
 pub mod sim;
 pub mod trajectory;
-pub mod paper;

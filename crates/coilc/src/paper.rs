@@ -57,8 +57,12 @@ impl Table1 {
     /// TABLE_OFFSET`).
     pub fn position_box(&self) -> Result<ConstraintBox> {
         ConstraintBox::positions(
-            (0..6).map(|j| self.position_min[j] - TABLE_OFFSET[j]).collect(),
-            (0..6).map(|j| self.position_max[j] - TABLE_OFFSET[j]).collect(),
+            (0..6)
+                .map(|j| self.position_min[j] - TABLE_OFFSET[j])
+                .collect(),
+            (0..6)
+                .map(|j| self.position_max[j] - TABLE_OFFSET[j])
+                .collect(),
         )
     }
 
@@ -201,7 +205,9 @@ impl PaperExperiment {
             })
             .collect();
         base.with_limits(&limits)?
-            .with_coulomb_law(CoulombLaw::Tanh { v_s: self.coulomb_vs })
+            .with_coulomb_law(CoulombLaw::Tanh {
+                v_s: self.coulomb_vs,
+            })
     }
 
     /// The controller's estimate: the AKB set in the consensus coordinates.
@@ -216,7 +222,12 @@ impl PaperExperiment {
 
     /// A simulator for this experiment.
     pub fn simulator(&self) -> Result<Simulator> {
-        Simulator::new(self.truth()?, self.estimate(), self.controller()?, self.sim.clone())
+        Simulator::new(
+            self.truth()?,
+            self.estimate(),
+            self.controller()?,
+            self.sim.clone(),
+        )
     }
 
     /// The constraint box (Table 1 link limits, model coordinates).

@@ -234,14 +234,21 @@ fn trial_loop_and_update_allocate_nothing() {
             let mut ws = LawWorkspace::with_estimate(&s.law, &reference, sim.estimate()).unwrap();
             let mut u = u0.clone();
             // Warm-up trial outside the measurement.
-            sim.run_trial(0, &reference, &u, &s.rule, &mut record).unwrap();
+            sim.run_trial(0, &reference, &u, &s.rule, &mut record)
+                .unwrap();
             let n = allocations(|| {
                 for l in 1..4 {
-                    sim.run_trial(l, &reference, &u, &s.rule, &mut record).unwrap();
-                    s.law.update(&record, &reference, &u0, &mut u, &mut ws).unwrap();
+                    sim.run_trial(l, &reference, &u, &s.rule, &mut record)
+                        .unwrap();
+                    s.law
+                        .update(&record, &reference, &u0, &mut u, &mut ws)
+                        .unwrap();
                 }
             });
-            assert_eq!(n, 0, "{method} (aggressive {aggressive}) allocated {n} times");
+            assert_eq!(
+                n, 0,
+                "{method} (aggressive {aggressive}) allocated {n} times"
+            );
         }
     }
     // The hardware-side monitor, sample by sample.
@@ -250,7 +257,10 @@ fn trial_loop_and_update_allocate_nothing() {
     let mut stops = 0;
     let n = allocations(|| {
         for k in 0..reference.grid.samples() {
-            if let Verdict::Stop(_) = monitor.check(k, reference.q.sample(k), reference.qd.sample(k)).unwrap() {
+            if let Verdict::Stop(_) = monitor
+                .check(k, reference.q.sample(k), reference.qd.sample(k))
+                .unwrap()
+            {
                 stops += 1;
             }
         }

@@ -15,7 +15,13 @@ use coilc::{DhConvention, DhRow, LinkSpec, ModelBuilder, Reference, Signal, Time
 fn slider(mass: f64) -> coilc::Model {
     ModelBuilder::new("slider", DhConvention::Standard)
         .gravity([0.0, 0.0, 0.0])
-        .link(LinkSpec::prismatic("slide", DhRow::default()).with_inertial(mass, [0.0; 3], [[0.0; 3]; 3]))
+        .link(
+            LinkSpec::prismatic("slide", DhRow::default()).with_inertial(
+                mass,
+                [0.0; 3],
+                [[0.0; 3]; 3],
+            ),
+        )
         .build()
         .unwrap()
 }
@@ -25,8 +31,14 @@ fn run(rule: &StopRule, force: f64, mass: f64, substeps: usize) -> TrialRecord {
     let grid = TimeGrid::new(1e-3, 1000).unwrap();
     let zeros = || Signal::zeros(grid.samples(), 1);
     let reference = Reference::new(grid, zeros(), zeros(), zeros()).unwrap();
-    let config = SimConfig { substeps, ..SimConfig::default() };
-    let ctl = ComputedTorque { kp: vec![0.0], kd: vec![0.0] };
+    let config = SimConfig {
+        substeps,
+        ..SimConfig::default()
+    };
+    let ctl = ComputedTorque {
+        kp: vec![0.0],
+        kd: vec![0.0],
+    };
     let mut sim = Simulator::new(model.clone(), model, ctl, config).unwrap();
     let u = Signal::from_fn(grid.intervals, 1, |_, r| r[0] = force);
     let mut rec = TrialRecord::new(grid, 1);
@@ -44,7 +56,11 @@ fn constraint_crossing_matches_closed_form() {
         let bounds = ConstraintBox::positions(vec![-1.0], vec![y]).unwrap();
         let rec = run(&StopRule::OutputConstraint { bounds }, f, m, substeps);
         assert_eq!(rec.reason, StopReason::PositionMax(0));
-        assert!((rec.stop_time - t_star).abs() <= 1e-9, "S = {} vs t* = {t_star}", rec.stop_time);
+        assert!(
+            (rec.stop_time - t_star).abs() <= 1e-9,
+            "S = {} vs t* = {t_star}",
+            rec.stop_time
+        );
         // The last row is the stop row, on the allowed side and on the bound.
         let last = rec.len() - 1;
         assert_eq!(rec.t[last], rec.stop_time);

@@ -47,7 +47,14 @@ fn case() -> impl Strategy<Value = Case> {
                         .collect()
                 })
                 .collect();
-            Case { lo, hi, waypoints, mass_scale, u, eps }
+            Case {
+                lo,
+                hi,
+                waypoints,
+                mass_scale,
+                u,
+                eps,
+            }
         })
 }
 
@@ -55,9 +62,12 @@ fn simulate(c: &Case, rule: &StopRule) -> TrialRecord {
     let truth = planar_2r(0.6, 0.5, 2.0, 1.0);
     let estimate = planar_2r(0.6, 0.5, 2.0 * c.mass_scale[0], 1.0 * c.mass_scale[1]);
     let grid = TimeGrid::new(1e-3, 600).unwrap();
-    let reference = Waypoints { times: vec![0.0, 0.3, 0.6], positions: c.waypoints.clone() }
-        .sample(grid)
-        .unwrap();
+    let reference = Waypoints {
+        times: vec![0.0, 0.3, 0.6],
+        positions: c.waypoints.clone(),
+    }
+    .sample(grid)
+    .unwrap();
     let ctl = ComputedTorque::from_bandwidth(&[6.0, 6.0], &[0.7, 0.7]).unwrap();
     let mut sim = Simulator::new(truth, estimate, ctl, SimConfig::default()).unwrap();
     let u = Signal::from_fn(grid.intervals, 2, |_, r| r.copy_from_slice(&c.u));
@@ -107,5 +117,9 @@ fn the_random_cases_do_reach_the_limits() {
     let free = simulate(&c, &StopRule::Never);
     assert!(!inside(&free, &bounds));
     let coilc = simulate(&c, &StopRule::OutputConstraint { bounds });
-    assert!(coilc.reason.joint().is_some(), "stopped for {}", coilc.reason);
+    assert!(
+        coilc.reason.joint().is_some(),
+        "stopped for {}",
+        coilc.reason
+    );
 }

@@ -2,7 +2,9 @@
 
 use crate::error::Result;
 use crate::ilc::metrics::{run_summary, trial_metrics, RunSummary, TrialMetrics};
-use crate::ilc::{ConstraintBox, LawWorkspace, LearningLaw, Method, StopRule, TrialRecord, Weighting};
+use crate::ilc::{
+    ConstraintBox, LawWorkspace, LearningLaw, Method, StopRule, TrialRecord, Weighting,
+};
 use crate::signal::{Reference, Signal};
 
 use super::Simulator;
@@ -78,7 +80,9 @@ where
         if accurate && settings.stop_when_accurate {
             break;
         }
-        settings.law.update(&record, reference, u0, &mut u, &mut ws)?;
+        settings
+            .law
+            .update(&record, reference, u0, &mut u, &mut ws)?;
     }
     let summary = run_summary(&trials, settings.mu);
     Ok(IlcOutcome {

@@ -297,7 +297,9 @@ impl Simulator {
             for j in 0..n {
                 self.e[j] = reference.q.get(k, j) - self.q[j];
             }
-            record.push(t, true, &self.q, &self.v, &self.acc0, &self.tau, uk, &self.e)?;
+            record.push(
+                t, true, &self.q, &self.v, &self.acc0, &self.tau, uk, &self.e,
+            )?;
             if saturated {
                 record.saturated_samples += 1;
             }
@@ -410,8 +412,20 @@ impl Simulator {
     /// the held torque, into `self.acc0` (the RK4 stage `k1`, and `q̈(t⁺)` of
     /// a row).
     fn acceleration_at(&mut self, t: f64) {
-        add_disturbance(&self.config.disturbance, &self.phases, t, &self.tau, &mut self.rk.tau);
-        let a = aba_unchecked(&self.truth, &mut self.d_truth, &self.q, &self.v, &self.rk.tau);
+        add_disturbance(
+            &self.config.disturbance,
+            &self.phases,
+            t,
+            &self.tau,
+            &mut self.rk.tau,
+        );
+        let a = aba_unchecked(
+            &self.truth,
+            &mut self.d_truth,
+            &self.q,
+            &self.v,
+            &self.rk.tau,
+        );
         self.acc0.copy_from_slice(a);
     }
 
@@ -428,7 +442,13 @@ impl Simulator {
                 q[j] = self.q_start[j] + c * kq[stage - 1][j];
                 v[j] = self.v_start[j] + c * kv[stage - 1][j];
             }
-            add_disturbance(&self.config.disturbance, &self.phases, t0 + c, &self.tau, tau);
+            add_disturbance(
+                &self.config.disturbance,
+                &self.phases,
+                t0 + c,
+                &self.tau,
+                tau,
+            );
             let a = aba_unchecked(&self.truth, &mut self.d_truth, q, v, tau);
             kv[stage].copy_from_slice(a);
             kq[stage].copy_from_slice(v);
@@ -483,7 +503,9 @@ impl Simulator {
         // A stop found at the very start of a sample's first sub-step is that
         // sample's row, already recorded.
         if ts != record.t[record.len() - 1] {
-            record.push(ts, false, &self.q, &self.v, &self.acc0, &self.tau, uk, &self.e)?;
+            record.push(
+                ts, false, &self.q, &self.v, &self.acc0, &self.tau, uk, &self.e,
+            )?;
         }
         record.finish(ts, reason);
         Ok(())
