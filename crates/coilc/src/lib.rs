@@ -61,3 +61,8 @@ pub use model::{
 pub mod paper;
 pub mod sim;
 pub mod trajectory;
+
+/// The README's code blocks, compiled and run as doc tests.
+#[doc = include_str!("../../../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
