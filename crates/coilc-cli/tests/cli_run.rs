@@ -14,20 +14,35 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn coilc(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_coilc")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_coilc"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 fn csv(path: &PathBuf) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut lines = text.lines();
     let header = lines.next().unwrap().split(',').map(String::from).collect();
-    (header, lines.map(|l| l.split(',').map(String::from).collect()).collect())
+    (
+        header,
+        lines
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect(),
+    )
 }
 
 #[test]
 fn short_run_writes_a_consistent_report() {
     let out = tmp("short");
-    let o = coilc(&["run", "--trials", "3", "--quiet", "--out", out.to_str().unwrap()]);
+    let o = coilc(&[
+        "run",
+        "--trials",
+        "3",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("first accurate trial"), "{stdout}");
@@ -49,7 +64,10 @@ fn short_run_writes_a_consistent_report() {
     for m in ["standard", "bea", "coilc"] {
         let dir = out.join(m);
         let (header, rows) = csv(&dir.join("trials.csv"));
-        assert_eq!(header[..4], ["trial", "stop_time_s", "stop_reason", "max_error_rad"]);
+        assert_eq!(
+            header[..4],
+            ["trial", "stop_time_s", "stop_reason", "max_error_rad"]
+        );
         let trials = summary["methods"][m]["trials"].as_array().unwrap();
         for (row, t) in rows.iter().zip(trials) {
             let s: f64 = row[1].parse().unwrap();
@@ -80,13 +98,23 @@ fn short_run_writes_a_consistent_report() {
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("<svg") && !html.contains("src=\"http"));
-    assert_eq!(html.matches("<figure").count(), html.matches("</figure>").count());
+    assert_eq!(
+        html.matches("<figure").count(),
+        html.matches("</figure>").count()
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
 fn bad_arguments_fail_cleanly() {
-    let o = coilc(&["run", "--trials", "0", "--quiet", "--out", tmp("bad").to_str().unwrap()]);
+    let o = coilc(&[
+        "run",
+        "--trials",
+        "0",
+        "--quiet",
+        "--out",
+        tmp("bad").to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--trials"), "{err}");

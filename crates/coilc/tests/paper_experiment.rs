@@ -19,11 +19,20 @@ fn run(exp: &PaperExperiment, method: Method, aggressive: bool) -> IlcOutcome {
     let mut sim = exp.simulator().unwrap();
     let mut s = exp.settings(method, aggressive).unwrap();
     s.trials = TRIALS;
-    run_ilc(&mut sim, &reference, &s, &exp.u0().unwrap(), |_, _, _, _| {}).unwrap()
+    run_ilc(
+        &mut sim,
+        &reference,
+        &s,
+        &exp.u0().unwrap(),
+        |_, _, _, _| {},
+    )
+    .unwrap()
 }
 
 fn first_accurate(trials: &[TrialMetrics], mu: f64) -> Option<usize> {
-    trials.iter().position(|m| m.reason.is_completed() && m.max_error_norm <= mu)
+    trials
+        .iter()
+        .position(|m| m.reason.is_completed() && m.max_error_norm <= mu)
 }
 
 #[test]
@@ -37,7 +46,12 @@ fn default_trajectory_is_admissible_with_velocity_margin() {
     let v = velocity_margin(&r, &full).unwrap().unwrap();
     // At least 20 % of each joint's velocity limit stays unused.
     let j = v.output;
-    assert!(v.margin >= 0.2 * exp.table.velocity[j], "joint {} margin {}", j + 1, v.margin);
+    assert!(
+        v.margin >= 0.2 * exp.table.velocity[j],
+        "joint {} margin {}",
+        j + 1,
+        v.margin
+    );
     // The trajectory passes close to link 2's limits: within 0.15 rad.
     let near = (0..r.grid.samples())
         .map(|k| (r.q.get(k, 1) - b.q_min[1]).min(b.q_max[1] - r.q.get(k, 1)))
@@ -55,12 +69,24 @@ fn shortened_experiment_shows_what_the_paper_reports() {
     for out in [&bea, &coilc] {
         let outside: usize = out.trials.iter().map(|m| m.samples_outside).sum();
         assert_eq!(outside, 0, "{} left the box", out.method);
-        assert!(out.summary.first_accurate_trial.is_some(), "{} did not converge", out.method);
-        assert!(!out.trials[0].reason.is_completed(), "{} trial 0 ran to the end", out.method);
+        assert!(
+            out.summary.first_accurate_trial.is_some(),
+            "{} did not converge",
+            out.method
+        );
+        assert!(
+            !out.trials[0].reason.is_completed(),
+            "{} trial 0 ran to the end",
+            out.method
+        );
     }
     // COILC's first trial stops on a link limit, and in that trial the
     // unconstrained arm leaves the box.
-    assert!(coilc.trials[0].reason.joint().is_some(), "COILC trial 0: {}", coilc.trials[0].reason);
+    assert!(
+        coilc.trials[0].reason.joint().is_some(),
+        "COILC trial 0: {}",
+        coilc.trials[0].reason
+    );
     assert!(std_.trials[0].samples_outside > 0);
     // COILC runs at least as long as BEA in trial 0 (same input u_0).
     assert!(coilc.trials[0].stop_time >= bea.trials[0].stop_time);
@@ -84,8 +110,15 @@ fn aggressive_gain_grows_for_standard_ilc_and_the_stop_rules_contain_it() {
     let exp = PaperExperiment::default();
     let std_ = run(&exp, Method::Standard, true);
     let e0 = std_.trials[0].max_error_norm;
-    let peak = std_.trials.iter().map(|m| m.max_error_norm).fold(0.0, f64::max);
-    assert!(peak > 3.0 * e0, "no transient growth: peak {peak} vs trial 0 {e0}");
+    let peak = std_
+        .trials
+        .iter()
+        .map(|m| m.max_error_norm)
+        .fold(0.0, f64::max);
+    assert!(
+        peak > 3.0 * e0,
+        "no transient growth: peak {peak} vs trial 0 {e0}"
+    );
     assert!(std_.trials.iter().any(|m| m.samples_outside > 0));
     for m in [Method::Bea, Method::Coilc] {
         let out = run(&exp, m, true);
