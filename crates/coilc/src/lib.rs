@@ -46,6 +46,7 @@ pub use error::{Error, Result};
 pub use signal::{Reference, Signal, TimeGrid};
 pub mod models;
 
+mod convenience;
 mod data;
 mod dynamics;
 mod model;
