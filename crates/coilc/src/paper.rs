@@ -57,8 +57,12 @@ impl Table1 {
     /// TABLE_OFFSET`).
     pub fn position_box(&self) -> Result<ConstraintBox> {
         ConstraintBox::positions(
-            (0..6).map(|j| self.position_min[j] - TABLE_OFFSET[j]).collect(),
-            (0..6).map(|j| self.position_max[j] - TABLE_OFFSET[j]).collect(),
+            (0..6)
+                .map(|j| self.position_min[j] - TABLE_OFFSET[j])
+                .collect(),
+            (0..6)
+                .map(|j| self.position_max[j] - TABLE_OFFSET[j])
+                .collect(),
         )
     }
 
@@ -84,33 +88,80 @@ impl Table1 {
 
 /// Every setting of the paper experiment. See the field docs for why each
 /// default is what it is.
+///
+/// How the defaults make the experiment exercise the constraints (SPEC §5):
+/// the trajectory swings an unknown 2.5 kg payload on a 0.2 m tool from
+/// "tool pointing down" (no payload torque on the wrist) to "tool
+/// horizontal" with the wrist pitch (joint 5) 0.121 rad below its upper
+/// link limit and joint 2 0.105 rad below its own. The payload's gravity
+/// then pulls joint 5 *outward* with ≈4.9 N·m against ≈0.7 N·m of Coulomb
+/// friction and a closed-loop stiffness of only `M̂₅₅·ω_n² ≈ 18 N·m/rad`, so
+/// in trial 0 the wrist overshoots its desired angle by ≈0.25 rad: standard
+/// ILC leaves the box by ≈0.13 rad, COILC's first trials stop at
+/// `position_max:5`, BEA's (whose `ε` counts all six joints) earlier still.
+/// Joint 2 cannot play that role with realistic settings: at `ω_n = 10`
+/// its stiffness is `M̂₂₂·ω_n² ≈ 760 N·m/rad`, and the outward push of the
+/// payload (≈16 N·m) barely exceeds its Coulomb friction (13.6 N·m), so
+/// its errors at the turning point point into the box.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PaperExperiment {
-    /// Sample step `h`, s (1 ms).
+    /// Sample step `h`, s (1 ms, SPEC §3).
     pub h: f64,
-    /// The desired trajectory, in the consensus model's coordinates.
+    /// The desired trajectory, in the consensus model's coordinates; see
+    /// `default_waypoints` (3.2 s, rest to rest).
     pub waypoints: Waypoints,
     /// Table 1.
     pub table: Table1,
-    /// Acceptable accuracy `μ`, rad.
+    /// Acceptable accuracy `μ`, rad (paper: 0.065).
     pub mu: f64,
-    /// BEA margin `δ`, rad (`ε = μ + δ`).
+    /// BEA margin `δ`, rad (`ε = μ + δ`; paper: 0.035).
     pub delta: f64,
-    /// Iteration budget.
+    /// Iteration budget (paper: 50).
     pub trials: usize,
     /// Payload at the flange that the controller's model does not know, kg.
+    /// Default 2.5 kg, the PUMA 560's rated payload: the unmodelled load is
+    /// the error source that points *out of* the box (its gravity drags the
+    /// wrist past its desired angle), where friction and lag only ever
+    /// point into it. The qualitative result holds from 2.0 to 3.0 kg.
     pub payload_kg: f64,
-    /// Where the payload sits in the last DH link frame, m.
+    /// Where the payload sits in the last DH link frame, m. Default
+    /// `[0, 0, 0.2]`: 0.2 m along the approach axis, a realistic tool
+    /// length, which is the lever of the payload about the wrist pitch axis
+    /// (≈4.9 N·m at 2.5 kg with the tool horizontal).
     pub payload_offset: [f64; 3],
-    /// Smoothing velocity of the simulated Coulomb friction, rad/s.
+    /// Smoothing velocity of the simulated Coulomb friction, rad/s (0.01:
+    /// stable with RK4 at 1 ms, SPEC §5).
     pub coulomb_vs: f64,
-    /// Closed-loop natural frequency per joint, rad/s.
+    /// Closed-loop natural frequency per joint, rad/s. Default 10 on every
+    /// joint (SPEC §5's example): weak enough that the unknown payload
+    /// gives the wrist a 0.25 rad error for learning to remove, and no
+    /// joint needs a special, softer tuning to make the experiment work
+    /// (the result holds for 9 and 11).
     pub omega_n: [f64; 6],
-    /// Closed-loop damping ratio per joint.
+    /// Closed-loop damping ratio per joint (1: critically damped, so
+    /// feedback alone never overshoots).
     pub zeta: [f64; 6],
-    /// The learning law of the main comparison.
+    /// The learning law of the main comparison. Default: D-type (the
+    /// paper's literal form) with model weighting, `L = M̂(q)·Γ_d`,
+    /// `Γ_d = 1.5·K_d`, lead 1, clamped to Table 1's torque limits. With
+    /// `Γ_d < 2K_d` every frequency contracts (SPEC §2), so standard ILC
+    /// converges without transient growth, at a pace that leaves the stop
+    /// rules something to show: in the default run standard ILC is
+    /// accurate at trial 9, COILC at 12, BEA at 23. A PD law with
+    /// `Γ_p = K_p`, `Γ_d = K_d` learns the payload's quasi-static sag in one
+    /// or two trials (standard ILC accurate at trial 2), so the comparison
+    /// then measures little but how many ε-stops BEA's early trials take
+    /// (BEA 22 against COILC 8); `Γ_d = K_d` is slower (34 against 19),
+    /// `1.9·K_d` sits at the monotonicity edge (19 against 10). 1.5 is the
+    /// middle of the monotone range and a fixed fifth of the aggressive
+    /// gain.
     pub law: LearningLaw,
-    /// The aggressive law of the transient-growth part (Fig. 1).
+    /// The aggressive law of the transient-growth part (paper Fig. 1):
+    /// the main law with five times the gain, `Γ_d = 7.5·K_d` — above
+    /// `2K_d`, so not monotone, but `Γ_d·h = 0.15 < 2`, so asymptotically
+    /// convergent in discrete time with lead 1 (SPEC §2). Standard ILC's
+    /// error grows ≈5× within five trials and leaves the box by up to
+    /// ≈1 rad; BEA and COILC stay inside.
     pub aggressive_law: LearningLaw,
     /// Simulator settings (sub-steps, event tolerance, robustness terms).
     pub sim: SimConfig,
@@ -120,11 +171,9 @@ impl Default for PaperExperiment {
     fn default() -> Self {
         let omega_n = [10.0; 6];
         let zeta = [1.0; 6];
-        let kp: Vec<f64> = omega_n.iter().map(|w| w * w).collect();
         let kd: Vec<f64> = omega_n.iter().zip(zeta).map(|(w, z)| 2.0 * z * w).collect();
-        let mut law = LearningLaw::new(LearningSignal::Pd {
-            gp: kp.clone(),
-            gd: kd.clone(),
+        let mut law = LearningLaw::new(LearningSignal::D {
+            gd: kd.iter().map(|k| 1.5 * k).collect(),
         });
         law.weighting = Weighting::ModelBased;
         law.torque_limit = Some(Table1::default().torque.to_vec());
@@ -141,7 +190,7 @@ impl Default for PaperExperiment {
             delta: 0.035,
             trials: 50,
             payload_kg: 2.5,
-            payload_offset: [0.0, 0.0, 0.1],
+            payload_offset: [0.0, 0.0, 0.2],
             coulomb_vs: 0.01,
             omega_n,
             zeta,
@@ -152,20 +201,36 @@ impl Default for PaperExperiment {
     }
 }
 
-/// The default desired trajectory (consensus-model coordinates, rad): joint 2
-/// rises to 2.885 rad (0.105 rad below its 2.99 rad link limit, inside the
-/// BEA `y_d` limit 2.89), dwells there for 0.6 s while the other joints
-/// move, and returns; every joint's desired speed stays at or below 70 % of
-/// its Table 1 limit.
+/// The default desired trajectory (consensus-model coordinates, rad; three
+/// rest-to-rest quintic segments, 3.2 s):
+///
+/// - 0 → 1.35 s: the arm lifts (joint 2 2.40 → 2.885, 0.105 rad below its
+///   2.99 link limit and inside the BEA `y_d` limit 2.89) while the wrist
+///   pitches up (joint 5 0.6 → 1.45, 0.121 rad below its π/2 link limit
+///   and inside the BEA limit 1.4708). The start pose has the tool
+///   pointing down (`q2 + q3 + q5 ≈ 0.15`), so the unknown payload loads
+///   the wrist hardly at all at t = 0 and the error builds during the
+///   motion, not from the first sample; the end pose has the tool
+///   horizontal, where the payload's pull on joint 5 is largest and
+///   outward.
+/// - 1.35 → 1.85 s: joints 2 and 5 dwell at their near-limit angles while
+///   joints 1, 3, 4, 6 keep moving.
+/// - 1.85 → 3.2 s: back to the start pose (an ILC trial starts from the
+///   same state every time).
+///
+/// Joint 1 turns 0.2 rad and joint 6 0.5 rad so that every joint moves (and
+/// BEA's `ε`, a norm over all six, sees every joint's error). Desired
+/// speeds peak at 67 % (joint 2), 59 % (joint 5) and ≤ 35 % (the others) of
+/// Table 1's velocity limits. T = 3.2 s keeps the whole default run fast.
 fn default_waypoints() -> Waypoints {
+    let start = vec![0.1, 2.40, -2.85, 0.2, 0.6, 0.0];
     Waypoints {
-        times: vec![0.0, 1.6, 2.2, 3.6, 4.0],
+        times: vec![0.0, 1.35, 1.85, 3.2],
         positions: vec![
-            vec![0.0, 2.25, -0.8, 0.8, 0.6, 0.0],
-            vec![0.5, 2.885, -0.4, 1.1, 1.40, 1.0],
-            vec![0.35, 2.885, -0.5, 1.05, 1.35, 0.7],
-            vec![-0.15, 2.35, -1.2, 0.6, 0.5, -0.3],
-            vec![-0.2, 2.30, -1.25, 0.6, 0.45, -0.35],
+            start.clone(),
+            vec![0.3, 2.885, -2.75, 0.3, 1.45, 0.5],
+            vec![0.25, 2.885, -2.70, 0.35, 1.45, 0.45],
+            start,
         ],
     }
 }
@@ -201,7 +266,9 @@ impl PaperExperiment {
             })
             .collect();
         base.with_limits(&limits)?
-            .with_coulomb_law(CoulombLaw::Tanh { v_s: self.coulomb_vs })
+            .with_coulomb_law(CoulombLaw::Tanh {
+                v_s: self.coulomb_vs,
+            })
     }
 
     /// The controller's estimate: the AKB set in the consensus coordinates.
@@ -216,7 +283,12 @@ impl PaperExperiment {
 
     /// A simulator for this experiment.
     pub fn simulator(&self) -> Result<Simulator> {
-        Simulator::new(self.truth()?, self.estimate(), self.controller()?, self.sim.clone())
+        Simulator::new(
+            self.truth()?,
+            self.estimate(),
+            self.controller()?,
+            self.sim.clone(),
+        )
     }
 
     /// The constraint box (Table 1 link limits, model coordinates).
