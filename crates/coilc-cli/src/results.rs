@@ -114,6 +114,10 @@ fn violations(r: &MethodRun) -> usize {
     r.outcome.trials.iter().map(|m| m.samples_outside).sum()
 }
 
+fn too_fast(r: &MethodRun) -> usize {
+    r.outcome.trials.iter().map(|m| m.velocity_violations).sum()
+}
+
 fn saturated(r: &MethodRun) -> usize {
     r.outcome.trials.iter().map(|m| m.saturated_samples).sum()
 }
@@ -179,6 +183,7 @@ fn summary_table(ctx: &RunContext, rs: &[&MethodRun], part: Part) -> Table {
         "first accurate trial",
         "robot time Σ S_l (s)",
         "samples outside box",
+        "samples over a velocity limit",
         "samples saturated",
         "final max|e| (rad)",
         "diagnostic",
@@ -190,6 +195,7 @@ fn summary_table(ctx: &RunContext, rs: &[&MethodRun], part: Part) -> Table {
             fmt_opt(s.first_accurate_trial),
             s.robot_time_s.map_or("-".into(), |v| format!("{v:.3}")),
             violations(r).to_string(),
+            too_fast(r).to_string(),
             saturated(r).to_string(),
             r.outcome
                 .trials
@@ -309,6 +315,7 @@ fn method_json(r: &MethodRun) -> Value {
         "first_accurate_trial": s.first_accurate_trial,
         "robot_time_s": s.robot_time_s,
         "violations": violations(r),
+        "velocity_violations": too_fast(r),
         "saturated_samples": saturated(r),
         "total_time_s": s.total_time_s,
         "trials": r.outcome.trials.iter().enumerate().map(|(l, m)| json!({
@@ -317,6 +324,7 @@ fn method_json(r: &MethodRun) -> Value {
             "max_error": m.max_error_norm,
             "stop_reason": m.reason.to_string(),
             "samples_outside": m.samples_outside,
+            "velocity_violations": m.velocity_violations,
             "min_bound_distance": m.min_bound_distance,
         })).collect::<Vec<_>>(),
     })

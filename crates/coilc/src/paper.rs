@@ -297,10 +297,13 @@ impl PaperExperiment {
     }
 
     /// The settings of one method's run, with the main or the aggressive
-    /// law.
+    /// law. COILC stops on the link (position) limits, as in the paper;
+    /// every trial of every method is *measured* against the full Table 1
+    /// box, so velocity-limit violations are reported (SPEC §7: a reported
+    /// check for the methods whose stop rule does not include them).
     pub fn settings(&self, method: Method, aggressive: bool) -> Result<IlcSettings> {
-        let bounds = self.bounds()?;
-        let rule: StopRule = method.stop_rule(&bounds, self.eps())?;
+        let rule: StopRule = method.stop_rule(&self.bounds()?, self.eps())?;
+        let bounds = self.table.full_box()?;
         Ok(IlcSettings {
             method,
             rule,

@@ -12,7 +12,7 @@ use coilc::paper::PaperExperiment;
 use coilc::sim::{run_ilc, IlcOutcome};
 
 /// Trials of the shortened run; the default run spends 50.
-const TRIALS: usize = 25;
+const TRIALS: usize = 30;
 
 fn run(exp: &PaperExperiment, method: Method, aggressive: bool) -> IlcOutcome {
     let reference = exp.reference().unwrap();
