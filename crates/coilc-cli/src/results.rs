@@ -474,12 +474,30 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
                 .hline(HLine::new(b.q_max[j], "").solid().color("#CC0000"))
                 .hline(HLine::new(bea_lo[j], "BEA y_d limits").color("#009E73"))
                 .hline(HLine::new(bea_hi[j], "").color("#009E73"));
+            // Zoom on the data and the tube, with each limit shown when it
+            // is near (a far limit would squash the curves to a line).
+            let (mut lo, mut hi) = yd
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                    (a.min(p.1 - e.eps()), b.max(p.1 + e.eps()))
+                });
             for tr in r.traces.iter().filter(|t| t.trial <= 5 || t.trial == 10) {
                 let pts: Vec<(f64, f64)> =
                     tr.t.iter().copied().zip(tr.q[j].iter().copied()).collect();
+                for p in &pts {
+                    lo = lo.min(p.1);
+                    hi = hi.max(p.1);
+                }
                 c = c.series(Series::line(format!("trial {}", tr.trial), pts));
             }
-            panels.push(c);
+            if b.q_max[j] - hi < 0.5 {
+                hi = hi.max(b.q_max[j]);
+            }
+            if lo - b.q_min[j] < 0.5 {
+                lo = lo.min(b.q_min[j]);
+            }
+            let pad = 0.05 * (hi - lo);
+            panels.push(c.y_range(lo - pad, hi + pad));
         }
         let name = if j == 1 {
             "fig5_link2_trajectories.svg".to_string()
