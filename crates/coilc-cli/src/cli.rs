@@ -45,6 +45,26 @@ pub struct RunArgs {
     /// Skip the transient-growth part (aggressive learning gain).
     #[arg(long)]
     pub skip_transient_growth: bool,
+    /// Unknown payload at the flange, kg [default: 2.5, the rated payload].
+    #[arg(long, value_name = "KG")]
+    pub payload: Option<f64>,
+    /// Tool length: the payload's distance along the approach axis, m
+    /// [default: 0.2].
+    #[arg(long, value_name = "M")]
+    pub tool: Option<f64>,
+    /// Feedback natural frequency on every joint, rad/s (ζ = 1); the
+    /// learning gains follow it [default: 10].
+    #[arg(long, value_name = "RAD_S")]
+    pub omega_n: Option<f64>,
+    /// Accuracy μ, rad [default: 0.065].
+    #[arg(long, value_name = "RAD")]
+    pub mu: Option<f64>,
+    /// BEA margin δ, rad; ε = μ + δ [default: 0.035].
+    #[arg(long, value_name = "RAD")]
+    pub delta: Option<f64>,
+    /// RK4 sub-steps per 1 ms sample [default: 1].
+    #[arg(long, value_name = "N")]
+    pub substeps: Option<usize>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,

@@ -82,13 +82,7 @@ fn selected(trial: usize, trials: usize) -> bool {
 /// Runs the experiment and writes the report; progress on stderr, the
 /// tables on `out`.
 pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
-    let mut exp = PaperExperiment::default();
-    if let Some(n) = args.trials {
-        if n == 0 {
-            bail!("--trials must be at least 1");
-        }
-        exp.trials = n;
-    }
+    let exp = experiment(&args)?;
     let reference = exp.reference().context("building the desired trajectory")?;
     let bounds = exp.bounds()?;
 
@@ -158,6 +152,53 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     )?;
     writeln!(out, "report: {}", out_dir.join("report.html").display())?;
     Ok(())
+}
+
+/// The default experiment with the command line's overrides applied; each
+/// refusal names its flag.
+fn experiment(args: &RunArgs) -> Result<PaperExperiment> {
+    let positive = |name: &str, v: f64| -> Result<f64> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            bail!("{name} must be positive and finite, got {v}")
+        }
+    };
+    let mut exp = PaperExperiment::default();
+    if let Some(n) = args.trials {
+        if n == 0 {
+            bail!("--trials must be at least 1");
+        }
+        exp.trials = n;
+    }
+    if let Some(w) = args.omega_n {
+        exp = exp.with_bandwidth(positive("--omega-n", w)?, 1.0);
+    }
+    if let Some(p) = args.payload {
+        if !(p.is_finite() && p >= 0.0) {
+            bail!("--payload must be a finite mass ≥ 0 kg, got {p}");
+        }
+        exp.payload_kg = p;
+    }
+    if let Some(t) = args.tool {
+        if !t.is_finite() {
+            bail!("--tool must be finite, got {t}");
+        }
+        exp.payload_offset[2] = t;
+    }
+    if let Some(m) = args.mu {
+        exp.mu = positive("--mu", m)?;
+    }
+    if let Some(d) = args.delta {
+        exp.delta = positive("--delta", d)?;
+    }
+    if let Some(n) = args.substeps {
+        if n == 0 {
+            bail!("--substeps must be at least 1");
+        }
+        exp.sim.substeps = n;
+    }
+    Ok(exp)
 }
 
 /// Runs every (part, method) job on a small pool of threads (one simulator

@@ -121,4 +121,25 @@ fn bad_arguments_fail_cleanly() {
     assert!(!err.contains("panicked"));
     let o = coilc(&["run", "--trials", "x"]);
     assert_eq!(o.status.code(), Some(2));
+    // ε = μ + δ = 0.125 rad is wider than y_d's 0.105 rad margin on joint 2:
+    // BEA's eq. 11 refuses the trajectory before any trial runs.
+    let out = tmp("inadmissible");
+    let o = coilc(&[
+        "run",
+        "--delta",
+        "0.06",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("eq. 11") && err.contains("output 2") && err.contains("0.1050"),
+        "{err}"
+    );
+    assert!(!out.join("summary.json").exists());
+    let o = coilc(&["run", "--payload=-1", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--payload"));
 }

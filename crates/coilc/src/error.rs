@@ -103,7 +103,7 @@ impl fmt::Display for Error {
             } => write!(
                 f,
                 "desired trajectory is not admissible for {method}: output {} at t = {time:.4} s \
-                 is {margin:.4} from its nearer bound, the method needs more than {required:.4}",
+                 is {margin:.4} from its nearer bound; {method} requires {required:.4}",
                 output + 1
             ),
             Error::NonFiniteState { trial, time } => write!(

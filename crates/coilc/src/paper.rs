@@ -167,21 +167,32 @@ pub struct PaperExperiment {
     pub sim: SimConfig,
 }
 
+/// The main law's D-type gain as a multiple of `K_d` (see
+/// [`PaperExperiment::law`]).
+pub const MAIN_GAIN_RATIO: f64 = 1.5;
+
+/// The aggressive law's D-type gain as a multiple of `K_d` (see
+/// [`PaperExperiment::aggressive_law`]).
+pub const AGGRESSIVE_GAIN_RATIO: f64 = 7.5;
+
+/// The paper experiment's D-type law `L = M̂(q)·(ratio·K_d)`, lead 1,
+/// clamped at Table 1's torque limits.
+fn d_law(kd: &[f64], ratio: f64) -> LearningLaw {
+    let mut law = LearningLaw::new(LearningSignal::D {
+        gd: kd.iter().map(|k| ratio * k).collect(),
+    });
+    law.weighting = Weighting::ModelBased;
+    law.torque_limit = Some(Table1::default().torque.to_vec());
+    law
+}
+
 impl Default for PaperExperiment {
     fn default() -> Self {
         let omega_n = [10.0; 6];
         let zeta = [1.0; 6];
         let kd: Vec<f64> = omega_n.iter().zip(zeta).map(|(w, z)| 2.0 * z * w).collect();
-        let mut law = LearningLaw::new(LearningSignal::D {
-            gd: kd.iter().map(|k| 1.5 * k).collect(),
-        });
-        law.weighting = Weighting::ModelBased;
-        law.torque_limit = Some(Table1::default().torque.to_vec());
-        let mut aggressive_law = LearningLaw::new(LearningSignal::D {
-            gd: kd.iter().map(|k| 7.5 * k).collect(),
-        });
-        aggressive_law.weighting = Weighting::ModelBased;
-        aggressive_law.torque_limit = law.torque_limit.clone();
+        let law = d_law(&kd, MAIN_GAIN_RATIO);
+        let aggressive_law = d_law(&kd, AGGRESSIVE_GAIN_RATIO);
         Self {
             h: 1e-3,
             waypoints: default_waypoints(),
@@ -236,6 +247,20 @@ fn default_waypoints() -> Waypoints {
 }
 
 impl PaperExperiment {
+    /// Sets the feedback bandwidth (`ω_n`, rad/s, and `ζ` on every joint)
+    /// and rescales both learning laws with it, keeping their gains at
+    /// [`MAIN_GAIN_RATIO`] and [`AGGRESSIVE_GAIN_RATIO`] times the new
+    /// `K_d = 2ζω_n` — so a robustness study of the gains changes the loop,
+    /// not the laws' place in the convergence map.
+    pub fn with_bandwidth(mut self, omega_n: f64, zeta: f64) -> Self {
+        self.omega_n = [omega_n; 6];
+        self.zeta = [zeta; 6];
+        let kd = [2.0 * zeta * omega_n; 6];
+        self.law = d_law(&kd, MAIN_GAIN_RATIO);
+        self.aggressive_law = d_law(&kd, AGGRESSIVE_GAIN_RATIO);
+        self
+    }
+
     /// `ε = μ + δ`, rad.
     pub fn eps(&self) -> f64 {
         self.mu + self.delta
