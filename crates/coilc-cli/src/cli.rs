@@ -45,6 +45,9 @@ pub struct RunArgs {
     /// Skip the transient-growth part (aggressive learning gain).
     #[arg(long)]
     pub skip_transient_growth: bool,
+    /// Skip the ε study (BEA with two smaller margins δ, paper Fig. 3).
+    #[arg(long)]
+    pub skip_epsilon_study: bool,
     /// Unknown payload at the flange, kg [default: 2.5, the rated payload].
     #[arg(long, value_name = "KG")]
     pub payload: Option<f64>,

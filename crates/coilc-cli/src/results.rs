@@ -17,7 +17,7 @@ use serde_json::{json, Value};
 use crate::report::html::{Figure, HtmlReport, Section};
 use crate::report::svg::{render_panels, Band, Chart, HLine, Series};
 use crate::report::table::Table;
-use crate::run_cmd::{MethodRun, Part, RunContext};
+use crate::run_cmd::{MethodRun, Part, RunContext, EPS_STUDY_DELTAS};
 
 /// Writes `contents` to `path` atomically (temporary file, then rename).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
@@ -110,6 +110,46 @@ fn runs_of(runs: &[MethodRun], part: Part) -> impl Iterator<Item = &MethodRun> {
     runs.iter().filter(move |r| r.part == part)
 }
 
+/// BEA runs of the ε study with their `(δ, ε)`, the main run's included,
+/// in increasing ε.
+fn eps_runs<'a>(ctx: &RunContext, runs: &'a [MethodRun]) -> Vec<(f64, f64, &'a MethodRun)> {
+    let mu = ctx.exp.mu;
+    let mut v: Vec<(f64, f64, &MethodRun)> = runs
+        .iter()
+        .filter_map(|r| match r.part {
+            Part::EpsilonStudy(i) => Some((EPS_STUDY_DELTAS[i], r)),
+            Part::Main if r.method == Method::Bea => Some((ctx.exp.delta, r)),
+            _ => None,
+        })
+        .map(|(d, r)| (d, mu + d, r))
+        .collect();
+    v.sort_by(|a, b| a.1.total_cmp(&b.1));
+    v
+}
+
+fn eps_table(ctx: &RunContext, runs: &[MethodRun]) -> Table {
+    let mut t = Table::new([
+        "δ (rad)",
+        "ε (rad)",
+        "first accurate trial",
+        "robot time Σ S_l (s)",
+        "samples outside box",
+    ]);
+    for (d, e, r) in eps_runs(ctx, runs) {
+        t.push_row([
+            format!("{d:.3}"),
+            format!("{e:.3}"),
+            fmt_opt(r.outcome.summary.first_accurate_trial),
+            r.outcome
+                .summary
+                .robot_time_s
+                .map_or("-".into(), |v| format!("{v:.3}")),
+            violations(r).to_string(),
+        ]);
+    }
+    t.caption("BEA for several ε (paper Fig. 3): a wider tube lets the early trials run longer")
+}
+
 fn violations(r: &MethodRun) -> usize {
     r.outcome.trials.iter().map(|m| m.samples_outside).sum()
 }
@@ -141,6 +181,7 @@ pub fn print_tables(out: &mut dyn Write, ctx: &RunContext, runs: &[MethodRun]) -
                     law_name(&ctx.exp.aggressive_law)
                 )
             }
+            Part::EpsilonStudy(_) => unreachable!("the ε study has its own table"),
         };
         writeln!(out, "\n{title}")?;
         let mut header = vec!["trial".to_string()];
@@ -170,12 +211,16 @@ pub fn print_tables(out: &mut dyn Write, ctx: &RunContext, runs: &[MethodRun]) -
         writeln!(out)?;
         write!(out, "{}", summary_table(ctx, &rs, part).to_text())?;
     }
+    if eps_runs(ctx, runs).len() > 1 {
+        writeln!(out, "\nε study (BEA, main law)")?;
+        write!(out, "{}", eps_table(ctx, runs).to_text())?;
+    }
     Ok(())
 }
 
 fn summary_table(ctx: &RunContext, rs: &[&MethodRun], part: Part) -> Table {
     let diag = match part {
-        Part::Main => &ctx.diag_main,
+        Part::Main | Part::EpsilonStudy(_) => &ctx.diag_main,
         Part::TransientGrowth => &ctx.diag_aggr,
     };
     let mut t = Table::new([
@@ -275,7 +320,7 @@ fn law_json(law: &LearningLaw) -> Value {
 fn settings_json(ctx: &RunContext, part: Part) -> Value {
     let e = &ctx.exp;
     let (law, diag) = match part {
-        Part::Main => (&e.law, &ctx.diag_main),
+        Part::Main | Part::EpsilonStudy(_) => (&e.law, &ctx.diag_main),
         Part::TransientGrowth => (&e.aggressive_law, &ctx.diag_aggr),
     };
     let b = e.bounds().expect("validated before the run");
@@ -352,6 +397,20 @@ pub fn write_all(dir: &Path, ctx: &RunContext, runs: &[MethodRun], elapsed_s: f6
             "settings": settings_json(ctx, Part::TransientGrowth),
             "methods": methods_json(runs, Part::TransientGrowth),
         });
+    }
+    let study = eps_runs(ctx, runs);
+    if study.len() > 1 {
+        summary["epsilon_study"] = Value::Array(
+            study
+                .iter()
+                .map(|(d, e, r)| {
+                    let mut m = method_json(r);
+                    m["delta_rad"] = json!(d);
+                    m["eps_rad"] = json!(e);
+                    m
+                })
+                .collect(),
+        );
     }
     let text = serde_json::to_string_pretty(&summary)?;
     write_atomic(&dir.join("summary.json"), text.as_bytes())?;
@@ -447,6 +506,39 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
             "fig1_transient_growth.svg".into(),
             "Fig. 1 — the aggressive learning gain: standard ILC's error grows before it converges and the arm leaves the box (negative distance); BEA and COILC stop the trials and stay inside.".into(),
             svg,
+        ));
+    }
+    // Fig. 3: BEA for several ε.
+    let study = eps_runs(ctx, runs);
+    if study.len() > 1 {
+        let mut a = Chart::new("max tracking error", "trial", "sup ‖e‖ (rad)")
+            .log_y()
+            .hline(HLine::new(mu, "μ"));
+        let mut b = Chart::new("trial duration", "trial", "S_l (s)");
+        for (_, eps, r) in &study {
+            let name = format!("ε = {eps:.3}");
+            let me: Vec<(f64, f64)> = r
+                .outcome
+                .trials
+                .iter()
+                .enumerate()
+                .map(|(l, m)| (l as f64, m.max_error_norm.max(1e-12)))
+                .collect();
+            a = a.series(Series::line_markers(name.clone(), me));
+            let st: Vec<(f64, f64)> = r
+                .outcome
+                .trials
+                .iter()
+                .enumerate()
+                .map(|(l, m)| (l as f64, m.stop_time))
+                .collect();
+            b = b.series(Series::line_markers(name, st));
+        }
+        out.push((
+            "fig3_bea_epsilon.svg".into(),
+            "Fig. 3 — BEA with several tube radii ε: (a) max error per trial, (b) trial duration."
+                .into(),
+            render_panels("Fig. 3 — influence of ε on BEA", &[a, b], 2)?,
         ));
     }
     // Fig. 5: link-2 trajectories of selected trials (and the stopping joint's).
@@ -646,6 +738,7 @@ fn report_html(
         let heading = match part {
             Part::Main => "Summary — main comparison",
             Part::TransientGrowth => "Summary — transient growth (aggressive gain)",
+            Part::EpsilonStudy(_) => unreachable!("not in this loop"),
         };
         let mut sec = Section::new(heading).table(summary_table(ctx, &rs, part));
         let mut t = Table::new([
@@ -670,6 +763,9 @@ fn report_html(
         }
         sec = sec.table(t.caption("Per trial"));
         rep = rep.section(sec);
+    }
+    if eps_runs(ctx, runs).len() > 1 {
+        rep = rep.section(Section::new("ε study (BEA)").table(eps_table(ctx, runs)));
     }
     let mut f = Section::new("Figures");
     for (_, caption, svg) in figures {

@@ -19,13 +19,20 @@ use indicatif::{ProgressBar, ProgressStyle};
 use crate::cli::RunArgs;
 use crate::results;
 
-/// The two parts of the default run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// BEA margins `δ` (rad) of the ε study (paper Fig. 3) besides the main
+/// run's: `ε = μ + δ` must stay within eq. 11's margin of the desired
+/// trajectory (0.105 rad in the default experiment).
+pub const EPS_STUDY_DELTAS: [f64; 2] = [0.01, 0.02];
+
+/// The parts of the default run.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Part {
     /// The comparison with the main learning law.
     Main,
     /// The aggressive gain of the transient-growth study.
     TransientGrowth,
+    /// BEA with another margin `δ` (index into [`EPS_STUDY_DELTAS`]).
+    EpsilonStudy(usize),
 }
 
 impl Part {
@@ -34,6 +41,7 @@ impl Part {
         match self {
             Part::Main => "main",
             Part::TransientGrowth => "transient_growth",
+            Part::EpsilonStudy(_) => "epsilon_study",
         }
     }
 }
@@ -108,11 +116,14 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     std::fs::create_dir_all(&out_dir)
         .with_context(|| format!("creating the results folder {}", out_dir.display()))?;
 
-    let jobs: Vec<(Part, Method)> = [Part::Main, Part::TransientGrowth]
+    let mut jobs: Vec<(Part, Method)> = [Part::Main, Part::TransientGrowth]
         .into_iter()
         .filter(|p| *p == Part::Main || !args.skip_transient_growth)
         .flat_map(|p| Method::ALL.into_iter().map(move |m| (p, m)))
         .collect();
+    if !args.skip_epsilon_study {
+        jobs.extend((0..EPS_STUDY_DELTAS.len()).map(|i| (Part::EpsilonStudy(i), Method::Bea)));
+    }
     let bar = ProgressBar::new((jobs.len() * exp.trials) as u64);
     bar.set_style(
         ProgressStyle::with_template(
@@ -212,6 +223,15 @@ fn run_jobs(
     bar: &ProgressBar,
     stop_when_accurate: bool,
 ) -> Result<Vec<MethodRun>> {
+    // Longest jobs first (standard ILC always runs full-length trials,
+    // BEA's early trials are short), so two threads finish together.
+    let cost = |m: Method| match m {
+        Method::Standard => 0,
+        Method::Coilc => 1,
+        Method::Bea => 2,
+    };
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by_key(|&i| cost(jobs[i].1));
     let next = AtomicUsize::new(0);
     let slots: Vec<Mutex<Option<Result<MethodRun>>>> =
         jobs.iter().map(|_| Mutex::new(None)).collect();
@@ -223,10 +243,10 @@ fn run_jobs(
     std::thread::scope(|s| {
         for _ in 0..workers {
             s.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&(part, method)) = jobs.get(i) else {
+                let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
                     break;
                 };
+                let (part, method) = jobs[i];
                 let r = run_one(
                     exp,
                     reference,
@@ -259,6 +279,17 @@ fn run_one(
     bar: &ProgressBar,
     stop_when_accurate: bool,
 ) -> Result<MethodRun> {
+    let study;
+    let exp = match part {
+        Part::EpsilonStudy(i) => {
+            study = PaperExperiment {
+                delta: EPS_STUDY_DELTAS[i],
+                ..exp.clone()
+            };
+            &study
+        }
+        _ => exp,
+    };
     let mut settings = exp.settings(method, part == Part::TransientGrowth)?;
     settings.stop_when_accurate = stop_when_accurate;
     let mut sim = exp.simulator()?;
@@ -311,5 +342,9 @@ pub fn method_dir(out: &Path, part: Part, method: Method) -> PathBuf {
     match part {
         Part::Main => out.join(method.as_str()),
         Part::TransientGrowth => out.join("transient_growth").join(method.as_str()),
+        Part::EpsilonStudy(i) => out
+            .join("epsilon_study")
+            .join(format!("delta_{:.3}", EPS_STUDY_DELTAS[i]))
+            .join(method.as_str()),
     }
 }
