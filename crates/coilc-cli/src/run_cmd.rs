@@ -242,21 +242,20 @@ fn run_jobs(
         .max(1);
     std::thread::scope(|s| {
         for _ in 0..workers {
-            s.spawn(|| loop {
-                let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                    break;
-                };
-                let (part, method) = jobs[i];
-                let r = run_one(
-                    exp,
-                    reference,
-                    part,
-                    method,
-                    out_dir,
-                    bar,
-                    stop_when_accurate,
-                );
-                *slots[i].lock().expect("no poisoned slot") = Some(r);
+            s.spawn(|| {
+                while let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    let (part, method) = jobs[i];
+                    let r = run_one(
+                        exp,
+                        reference,
+                        part,
+                        method,
+                        out_dir,
+                        bar,
+                        stop_when_accurate,
+                    );
+                    *slots[i].lock().expect("no poisoned slot") = Some(r);
+                }
             });
         }
     });
