@@ -150,6 +150,21 @@ fn eps_table(ctx: &RunContext, runs: &[MethodRun]) -> Table {
     t.caption("BEA for several ε (paper Fig. 3): a wider tube lets the early trials run longer")
 }
 
+/// Smallest error drawn on a log axis, rad: a trial with exactly zero error
+/// (possible only for a trajectory that starts and stays on `y_d`) is drawn
+/// at the floor instead of failing the chart; the tables show the value.
+const LOG_FLOOR: f64 = 1e-12;
+
+/// `(trial, f(metrics))` for every trial of a run, for charts.
+fn per_trial(r: &MethodRun, f: impl Fn(&TrialMetrics) -> f64) -> Vec<(f64, f64)> {
+    r.outcome
+        .trials
+        .iter()
+        .enumerate()
+        .map(|(l, m)| (l as f64, f(m)))
+        .collect()
+}
+
 fn violations(r: &MethodRun) -> usize {
     r.outcome.trials.iter().map(|m| m.samples_outside).sum()
 }
@@ -474,22 +489,10 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
         )
         .hline(HLine::new(0.0, "limit").solid());
         for r in &tg {
-            let pts: Vec<(f64, f64)> = r
-                .outcome
-                .trials
-                .iter()
-                .enumerate()
-                .map(|(l, m)| (l as f64, m.max_error_norm.max(1e-12)))
-                .collect();
+            let pts: Vec<(f64, f64)> = per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR));
             a = a
                 .series(Series::line_markers(r.method.as_str(), pts).color(method_color(r.method)));
-            let pts: Vec<(f64, f64)> = r
-                .outcome
-                .trials
-                .iter()
-                .enumerate()
-                .map(|(l, m)| (l as f64, m.min_bound_distance))
-                .collect();
+            let pts: Vec<(f64, f64)> = per_trial(r, |m| m.min_bound_distance);
             b = b
                 .series(Series::line_markers(r.method.as_str(), pts).color(method_color(r.method)));
         }
@@ -517,21 +520,9 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
         let mut b = Chart::new("trial duration", "trial", "S_l (s)");
         for (_, eps, r) in &study {
             let name = format!("ε = {eps:.3}");
-            let me: Vec<(f64, f64)> = r
-                .outcome
-                .trials
-                .iter()
-                .enumerate()
-                .map(|(l, m)| (l as f64, m.max_error_norm.max(1e-12)))
-                .collect();
+            let me: Vec<(f64, f64)> = per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR));
             a = a.series(Series::line_markers(name.clone(), me));
-            let st: Vec<(f64, f64)> = r
-                .outcome
-                .trials
-                .iter()
-                .enumerate()
-                .map(|(l, m)| (l as f64, m.stop_time))
-                .collect();
+            let st: Vec<(f64, f64)> = per_trial(r, |m| m.stop_time);
             b = b.series(Series::line_markers(name, st));
         }
         out.push((
@@ -621,21 +612,9 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
         .hline(HLine::new(mu, "μ"));
     for r in &main {
         let col = method_color(r.method);
-        let s: Vec<(f64, f64)> = r
-            .outcome
-            .trials
-            .iter()
-            .enumerate()
-            .map(|(l, m)| (l as f64, m.stop_time))
-            .collect();
+        let s: Vec<(f64, f64)> = per_trial(r, |m| m.stop_time);
         a = a.series(Series::line_markers(r.method.as_str(), s).color(col));
-        let me: Vec<(f64, f64)> = r
-            .outcome
-            .trials
-            .iter()
-            .enumerate()
-            .map(|(l, m)| (l as f64, m.max_error_norm.max(1e-12)))
-            .collect();
+        let me: Vec<(f64, f64)> = per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR));
         bb = bb.series(Series::line_markers(r.method.as_str(), me).color(col));
         let mut acc = 0.0;
         let tp: Vec<(f64, f64)> = r
@@ -644,7 +623,7 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
             .iter()
             .map(|m| {
                 acc += m.stop_time;
-                (acc, m.max_error_norm.max(1e-12))
+                (acc, m.max_error_norm.max(LOG_FLOOR))
             })
             .collect();
         c7 = c7.series(Series::line_markers(r.method.as_str(), tp).color(col));
