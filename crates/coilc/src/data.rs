@@ -2,6 +2,7 @@
 
 use nalgebra::{DMatrix, Matrix3, Matrix4, Vector3};
 
+use crate::dynamics::{Sym3, M3};
 use crate::model::Model;
 
 /// Per-link scratch of the recursive algorithms, kept together so that one
@@ -42,6 +43,16 @@ pub(crate) struct LinkWork {
     /// `D = Sᵀ Iᴬ S + armature` and `u = τ − Sᵀ pᴬ` (ABA).
     pub d: f64,
     pub u: f64,
+    /// Fast path (`dynamics::revolute`): `cos θ`, `sin θ` of the joint
+    /// angle, which with the body's `Rx(α)` factor replace `rot`.
+    pub c: f64,
+    pub s: f64,
+    /// Fast path: symmetric blocks `A`, `C` of the articulated inertia
+    /// (CRBA: `sa` is the composite `Ī`), the general block `B`, and `1/D`.
+    pub sa: Sym3,
+    pub sc: Sym3,
+    pub bm: M3,
+    pub dinv: f64,
 }
 
 impl Default for LinkWork {
@@ -68,6 +79,12 @@ impl Default for LinkWork {
             uf: z,
             d: 0.0,
             u: 0.0,
+            c: 1.0,
+            s: 0.0,
+            sa: Sym3::default(),
+            sc: Sym3::default(),
+            bm: [[0.0; 3]; 3],
+            dinv: 0.0,
         }
     }
 }

@@ -220,6 +220,45 @@ pub(crate) struct Body {
     /// translation).
     pub to_link_rot: Matrix3<f64>,
     pub to_link_trans: Vector3<f64>,
+    /// The fast form of a revolute joint (see [`RxForm`]), `None` when the
+    /// joint is prismatic or its fixed rotation is not `Rx(α)·Rz(φ)`.
+    pub rx: Option<RxForm>,
+}
+
+/// A revolute joint whose fixed rotation factors as `Rx(α)·Rz(φ)` — every
+/// DH joint does (φ is the DH offset; for the first joint also a base
+/// rotation about z) — so that `E(q) = Rx(α)·Rz(q + φ)`. The algorithms in
+/// `dynamics::revolute` apply `E`, `Eᵀ` and inertia sandwiches `E·I·Eᵀ` as
+/// two planar rotations instead of 3×3 products; the ±1/0 structure of a
+/// rotation about a coordinate axis is what makes them cheap.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RxForm {
+    /// `cos α`, `sin α`.
+    pub ca: f64,
+    pub sa: f64,
+    /// `cos 2α`, `sin 2α` (for the symmetric sandwich, see `Sym3::rot_x`).
+    pub c2a: f64,
+    pub s2a: f64,
+    /// Joint-angle offset `φ`, rad: `θ = q + φ`.
+    pub offset: f64,
+}
+
+impl RxForm {
+    /// Factors `r = Rx(α)·Rz(φ)` when it has that form to `tol` (entrywise);
+    /// `Rx(α)·Rz(φ)` has first row `(cos φ, −sin φ, 0)` and last column
+    /// `(0, −sin α, cos α)`.
+    fn factor(r: &Matrix3<f64>, tol: f64) -> Option<Self> {
+        let alpha = (-r[(1, 2)]).atan2(r[(2, 2)]);
+        let phi = (-r[(0, 1)]).atan2(r[(0, 0)]);
+        let rebuilt = Rotation3::from_axis_angle(&Vector3::x_axis(), alpha)
+            * Rotation3::from_axis_angle(&Vector3::z_axis(), phi);
+        if (rebuilt.matrix() - r).abs().max() > tol {
+            return None;
+        }
+        let (sa, ca) = alpha.sin_cos();
+        let (s2a, c2a) = (2.0 * alpha).sin_cos();
+        Some(Self { ca, sa, c2a, s2a, offset: phi })
+    }
 }
 
 /// An immutable serial-arm model. Build with [`ModelBuilder`] or take one
@@ -764,6 +803,12 @@ impl ModelBuilder {
                 coulomb,
                 to_link_rot: post_r,
                 to_link_trans: post_t,
+                // A few ulps of the unit-norm entries: the factored form then
+                // agrees with `rot` to rounding.
+                rx: match l.joint {
+                    JointType::Revolute => RxForm::factor(&rot, 1e-14),
+                    JointType::Prismatic => None,
+                },
             });
         }
         let tail_rot = pending_rot * tool_rot;

@@ -30,8 +30,19 @@ pub fn aba<'a>(
 }
 
 /// The three ABA passes into `data.qdd`, no checks.
+/// Dispatches to the fast all-revolute path (`revolute.rs`) when every
+/// joint has the `Rx(α)·Rz(q+φ)` form, else the general path below.
 #[inline(always)]
 pub(crate) fn aba_core(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], tau: &[f64]) {
+    if super::revolute::all_rx(model) {
+        super::revolute::aba_core(model, data, q, qd, tau);
+    } else {
+        aba_core_general(model, data, q, qd, tau);
+    }
+}
+
+#[inline(always)]
+pub(super) fn aba_core_general(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], tau: &[f64]) {
     let links = &mut data.links[..];
     placements(model, links, q);
     let n = model.bodies.len();

@@ -18,8 +18,19 @@ pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a DMat
     Ok(&data.mass)
 }
 
+/// Dispatches to the fast all-revolute path (`revolute.rs`) when every
+/// joint has the `Rx(α)·Rz(q+φ)` form, else the general path below.
 #[inline(always)]
 pub(crate) fn crba_core(model: &Model, data: &mut Data, q: &[f64]) {
+    if super::revolute::all_rx(model) {
+        super::revolute::crba_core(model, data, q);
+    } else {
+        crba_core_general(model, data, q);
+    }
+}
+
+#[inline(always)]
+pub(super) fn crba_core_general(model: &Model, data: &mut Data, q: &[f64]) {
     let links = &mut data.links[..];
     placements(model, links, q);
     let n = model.bodies.len();

@@ -15,12 +15,14 @@
 mod aba;
 mod crba;
 mod kinematics;
+mod revolute;
 mod rnea;
 mod unchecked;
 
 pub use aba::aba;
 pub use crba::crba;
 pub use kinematics::forward_kinematics;
+pub(crate) use revolute::{Sym3, M3};
 pub use rnea::{coriolis, gravity, nonlinear_effects, rnea};
 pub(crate) use unchecked::{aba_unchecked, rnea_unchecked};
 

@@ -69,8 +69,26 @@ pub fn nonlinear_effects<'a>(
 /// The rigid-body recursion into `data.tau`; `None` velocities or
 /// accelerations are zero (their terms are skipped, not multiplied by 0).
 /// No armature, no friction: callers add those joint-local terms.
+/// Dispatches to the fast all-revolute path (`revolute.rs`) when every
+/// joint has the `Rx(α)·Rz(q+φ)` form, else the general path below.
 #[inline(always)]
 pub(crate) fn rnea_core(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    qd: Option<&[f64]>,
+    qdd: Option<&[f64]>,
+    with_gravity: bool,
+) {
+    if super::revolute::all_rx(model) {
+        super::revolute::rnea_core(model, data, q, qd, qdd, with_gravity);
+    } else {
+        rnea_core_general(model, data, q, qd, qdd, with_gravity);
+    }
+}
+
+#[inline(always)]
+pub(super) fn rnea_core_general(
     model: &Model,
     data: &mut Data,
     q: &[f64],
