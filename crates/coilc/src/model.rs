@@ -220,9 +220,13 @@ pub(crate) struct Body {
     /// translation).
     pub to_link_rot: Matrix3<f64>,
     pub to_link_trans: Vector3<f64>,
-    /// The fast form of a revolute joint (see [`RxForm`]), `None` when the
-    /// joint is prismatic or its fixed rotation is not `Rx(α)·Rz(φ)`.
-    pub rx: Option<RxForm>,
+    /// The fast form of a revolute joint (see [`RxForm`]); meaningful only
+    /// when `rx_ok` (a plain field, not an `Option`, so that the hot loops
+    /// read it without a check per use).
+    pub rx: RxForm,
+    /// Whether the joint is revolute and its fixed rotation is
+    /// `Rx(α)·Rz(φ)` (then `rx` describes it).
+    pub rx_ok: bool,
 }
 
 /// A revolute joint whose fixed rotation factors as `Rx(α)·Rz(φ)` — every
@@ -791,6 +795,10 @@ impl ModelBuilder {
                     [0.0, 0.0]
                 },
             );
+            let rx = match l.joint {
+                JointType::Revolute => RxForm::factor(&rot, 1e-14),
+                JointType::Prismatic => None,
+            };
             bodies.push(Body {
                 rot,
                 trans,
@@ -805,10 +813,8 @@ impl ModelBuilder {
                 to_link_trans: post_t,
                 // A few ulps of the unit-norm entries: the factored form then
                 // agrees with `rot` to rounding.
-                rx: match l.joint {
-                    JointType::Revolute => RxForm::factor(&rot, 1e-14),
-                    JointType::Prismatic => None,
-                },
+                rx: rx.unwrap_or(RxForm { ca: 1.0, sa: 0.0, c2a: 1.0, s2a: 0.0, offset: 0.0 }),
+                rx_ok: rx.is_some(),
             });
         }
         let tail_rot = pending_rot * tool_rot;

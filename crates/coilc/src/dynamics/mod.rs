@@ -17,6 +17,7 @@ mod crba;
 mod kinematics;
 mod revolute;
 mod rnea;
+mod trig;
 mod unchecked;
 
 pub use aba::aba;
@@ -39,7 +40,7 @@ use crate::model::{Body, CoulombLaw, JointType, Model};
 pub(crate) fn joint_transform(b: &Body, q: f64) -> (Matrix3<f64>, Vector3<f64>) {
     match b.joint {
         JointType::Revolute => {
-            let (s, c) = q.sin_cos();
+            let (s, c) = trig::sin_cos(q);
             let r = &b.rot;
             let c0 = r.column(0) * c + r.column(1) * s;
             let c1 = r.column(1) * c - r.column(0) * s;

@@ -19,8 +19,8 @@
 use nalgebra::Vector3;
 
 use super::friction;
-use crate::data::Data;
-use crate::model::{Model, RxForm};
+use crate::data::{Data, LinkWork};
+use crate::model::{Body, Model, RxForm};
 
 type V3 = Vector3<f64>;
 /// Row-major general 3×3 (the ABA coupling block `B`).
@@ -30,16 +30,7 @@ pub(crate) type M3 = [[f64; 3]; 3];
 /// apply.
 #[inline(always)]
 pub(crate) fn all_rx(model: &Model) -> bool {
-    model.bodies.iter().all(|b| b.rx.is_some())
-}
-
-/// The fast form of body `i`; callers checked [`all_rx`].
-#[inline(always)]
-fn rx(model: &Model, i: usize) -> &RxForm {
-    match &model.bodies[i].rx {
-        Some(r) => r,
-        None => unreachable!("revolute fast path on a model without the Rx form"),
-    }
+    model.bodies.iter().all(|b| b.rx_ok)
 }
 
 /// A symmetric 3×3 matrix by its six distinct entries.
@@ -202,37 +193,41 @@ impl Xf<'_> {
 /// Computes and stores `cos θ`, `sin θ` of every joint, `θ = q + φ`: the
 /// only transcendental work, one `sin_cos` per joint.
 #[inline(always)]
-fn angles(model: &Model, data: &mut Data, q: &[f64]) {
-    for ((b, l), &qi) in model.bodies.iter().zip(data.links.iter_mut()).zip(q) {
-        let phi = b.rx.map_or(0.0, |r| r.offset);
-        let (s, c) = (qi + phi).sin_cos();
+fn angles(bodies: &[Body], links: &mut [LinkWork], q: &[f64]) {
+    for ((b, l), &qi) in bodies.iter().zip(links.iter_mut()).zip(q) {
+        let (s, c) = super::trig::sin_cos(qi + b.rx.offset);
         l.c = c;
         l.s = s;
     }
 }
 
+/// The placement of a link from its body and the stored angle.
 #[inline(always)]
-fn xf<'a>(model: &'a Model, data: &Data, i: usize) -> Xf<'a> {
-    let l = &data.links[i];
-    Xf { r: rx(model, i), c: l.c, s: l.s }
+fn xf<'a>(b: &'a Body, l: &LinkWork) -> Xf<'a> {
+    Xf { r: &b.rx, c: l.c, s: l.s }
 }
 
 /// Tip-to-base force pass shared by the RNEA variants: `τᵢ = nᵢ·e_z`, and
 /// each link's force moved into its parent (`f' = E f`, `n' = E n + r × f'`).
 #[inline(always)]
-fn backward_forces(model: &Model, data: &mut Data) {
-    let n = model.bodies.len();
+fn backward_forces(bodies: &[Body], links: &mut [LinkWork], tau: &mut [f64]) {
+    let n = bodies.len();
+    let (links, tau) = (&mut links[..n], &mut tau[..n]);
     for i in (1..n).rev() {
-        let x = xf(model, data, i);
-        let (nn, ff) = (data.links[i].n, data.links[i].f);
-        data.tau[i] = nn.z;
+        let b = &bodies[i];
+        let l = &links[i];
+        let x = xf(b, l);
+        let (nn, ff) = (l.n, l.f);
+        tau[i] = nn.z;
         let fp = x.to_parent(&ff);
-        let np = x.to_parent(&nn) + model.bodies[i].trans.cross(&fp);
-        let p = &mut data.links[i - 1];
+        let np = x.to_parent(&nn) + b.trans.cross(&fp);
+        let p = &mut links[i - 1];
         p.n += np;
         p.f += fp;
     }
-    data.tau[0] = data.links[0].n.z;
+    if n > 0 {
+        tau[0] = links[0].n.z;
+    }
 }
 
 /// The RNEA recursion into `data.tau` (see `rnea::rnea_core`).
@@ -252,15 +247,18 @@ pub(crate) fn rnea_core(
         gravity_core(model, data, q, g);
         return;
     }
-    angles(model, data, q);
-    let n = model.bodies.len();
+    let bodies = &model.bodies[..];
+    let n = bodies.len();
+    let links = &mut data.links[..n];
+    let (q, qd, qdd) = (&q[..n], qd.map(|x| &x[..n]), qdd.map(|x| &x[..n]));
+    angles(bodies, links, q);
     let mut pw = V3::zeros();
     let mut pv = V3::zeros();
     let mut pwd = V3::zeros();
     let mut pa = if with_gravity { -model.gravity } else { V3::zeros() };
     for i in 0..n {
-        let b = &model.bodies[i];
-        let x = xf(model, data, i);
+        let b = &bodies[i];
+        let x = xf(b, &links[i]);
         let r = b.trans;
         let mut w = x.to_child(&pw);
         let v = x.to_child(&(pv + pw.cross(&r)));
@@ -287,7 +285,7 @@ pub(crate) fn rnea_core(
             nn += w.cross(&n0) + v.cross(&f0);
             ff += w.cross(&f0);
         }
-        let l = &mut data.links[i];
+        let l = &mut links[i];
         l.n = nn;
         l.f = ff;
         pw = w;
@@ -295,73 +293,97 @@ pub(crate) fn rnea_core(
         pwd = wd;
         pa = a;
     }
-    backward_forces(model, data);
+    backward_forces(bodies, links, &mut data.tau);
 }
 
 /// Gravity torque with base acceleration `g0` (= −gravity).
 #[inline(always)]
 fn gravity_core(model: &Model, data: &mut Data, q: &[f64], g0: V3) {
-    angles(model, data, q);
+    let bodies = &model.bodies[..];
+    let n = bodies.len();
+    let links = &mut data.links[..n];
+    angles(bodies, links, q);
     let mut pa = g0;
-    for i in 0..model.bodies.len() {
-        let b = &model.bodies[i];
-        let a = xf(model, data, i).to_child(&pa);
-        let l = &mut data.links[i];
+    for (b, l) in bodies.iter().zip(links.iter_mut()) {
+        let a = xf(b, l).to_child(&pa);
         l.n = b.h.cross(&a);
         l.f = a * b.mass;
         pa = a;
     }
-    backward_forces(model, data);
+    backward_forces(bodies, links, &mut data.tau);
 }
 
 /// The CRBA into `data.mass` (see `crba::crba_core`): composite inertias
 /// tip to base in local frames, `F = I_c e_z` walked down to the base.
 #[inline(always)]
 pub(crate) fn crba_core(model: &Model, data: &mut Data, q: &[f64]) {
-    angles(model, data, q);
-    let n = model.bodies.len();
-    for (l, b) in data.links.iter_mut().zip(&model.bodies) {
+    let bodies = &model.bodies[..];
+    let n = bodies.len();
+    let links = &mut data.links[..n];
+    let m = &mut data.mass.as_mut_slice()[..n * n];
+    angles(bodies, links, q);
+    for (l, b) in links.iter_mut().zip(bodies) {
         l.cm = b.mass;
         l.ch = b.h;
         l.sa = Sym3::from_matrix(&b.ibar);
     }
+    // Tip to base. At step i the composite inertia of subtree i is complete;
+    // F_i = I_c e_z joins the forces F_k (k > i) already walked down to
+    // frame i, and all of them move to frame i − 1 together. Walking level by
+    // level (rather than each F_k to the base in turn) keeps the same flops
+    // but makes the transforms of one level independent of each other, so
+    // they overlap in the pipeline instead of forming one serial chain.
     for i in (0..n).rev() {
-        let (cm, ch, ci) = (data.links[i].cm, data.links[i].ch, data.links[i].sa);
-        // F = I_c e_z = (Ī e_z, −h × e_z).
-        let mut fn_ = V3::new(ci.xz, ci.yz, ci.zz);
-        let mut ff = V3::new(-ch.y, ch.x, 0.0);
-        let m = data.mass.as_mut_slice();
-        m[i * n + i] = ci.zz + model.bodies[i].armature;
-        for j in (0..i).rev() {
-            let l = &data.links[j + 1];
-            let x = Xf { r: rx(model, j + 1), c: l.c, s: l.s };
-            ff = x.to_parent(&ff);
-            fn_ = x.to_parent(&fn_) + model.bodies[j + 1].trans.cross(&ff);
-            m[i * n + j] = fn_.z;
-            m[j * n + i] = fn_.z;
+        let (cm, ch, ci) = (links[i].cm, links[i].ch, links[i].sa);
+        // F = I_c e_z = (Ī e_z, −h × e_z), kept in `n`, `f`.
+        links[i].n = V3::new(ci.xz, ci.yz, ci.zz);
+        links[i].f = V3::new(-ch.y, ch.x, 0.0);
+        m[i * n + i] = ci.zz + bodies[i].armature;
+        if i == 0 {
+            break;
         }
-        if i > 0 {
-            // Composite inertia into the parent frame: rotate, then move the
-            // reference point by r. With h = E h_c (not including m r) and
-            // k = h + m r / 2, the shift −[r][h] − [h][r] − m[r][r] is
-            // −(k rᵀ + r kᵀ) + 2 (r·k) 1.
-            let x = xf(model, data, i);
-            let r = model.bodies[i].trans;
-            let hr = x.to_parent(&ch);
-            let k = hr + r * (0.5 * cm);
-            let rk2 = 2.0 * r.dot(&k);
-            let mut ir = ci.to_parent(&x);
-            ir.xx += rk2 - 2.0 * k.x * r.x;
-            ir.yy += rk2 - 2.0 * k.y * r.y;
-            ir.zz += rk2 - 2.0 * k.z * r.z;
-            ir.xy -= k.x * r.y + r.x * k.y;
-            ir.xz -= k.x * r.z + r.x * k.z;
-            ir.yz -= k.y * r.z + r.y * k.z;
-            let p = &mut data.links[i - 1];
-            p.sa.add(&ir);
-            p.ch += hr + r * cm;
-            p.cm += cm;
+        let b = &bodies[i];
+        let x = xf(b, &links[i]);
+        let r = b.trans;
+        let j = i - 1;
+        if j == 0 {
+            // Last level: only M_k0 = n_z in frame 0 is needed.
+            for k in i..n {
+                let l = &links[k];
+                let ff = x.to_parent(&l.f);
+                let nz = x.to_parent(&l.n).z + r.x * ff.y - r.y * ff.x;
+                m[k * n] = nz;
+                m[k] = nz;
+            }
+        } else {
+            for k in i..n {
+                let l = &mut links[k];
+                let ff = x.to_parent(&l.f);
+                let nn = x.to_parent(&l.n) + r.cross(&ff);
+                l.f = ff;
+                l.n = nn;
+                m[k * n + j] = nn.z;
+                m[j * n + k] = nn.z;
+            }
         }
+        // Composite inertia into the parent frame: rotate, then move the
+        // reference point by r. With h = E h_c (not including m r) and
+        // k = h + m r / 2, the shift −[r][h] − [h][r] − m[r][r] is
+        // −(k rᵀ + r kᵀ) + 2 (r·k) 1.
+        let hr = x.to_parent(&ch);
+        let k = hr + r * (0.5 * cm);
+        let rk2 = 2.0 * r.dot(&k);
+        let mut ir = ci.to_parent(&x);
+        ir.xx += rk2 - 2.0 * k.x * r.x;
+        ir.yy += rk2 - 2.0 * k.y * r.y;
+        ir.zz += rk2 - 2.0 * k.z * r.z;
+        ir.xy -= k.x * r.y + r.x * k.y;
+        ir.xz -= k.x * r.z + r.x * k.z;
+        ir.yz -= k.y * r.z + r.y * k.z;
+        let p = &mut links[j];
+        p.sa.add(&ir);
+        p.ch += hr + r * cm;
+        p.cm += cm;
     }
 }
 
@@ -370,21 +392,24 @@ pub(crate) fn crba_core(model: &Model, data: &mut Data, q: &[f64]) {
 /// `LinkWork::{sa, sc}` and `B` in `LinkWork::bm`.
 #[inline(always)]
 pub(crate) fn aba_core(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], tau: &[f64]) {
-    angles(model, data, q);
-    let n = model.bodies.len();
+    let bodies = &model.bodies[..];
+    let n = bodies.len();
+    let links = &mut data.links[..n];
+    let (q, qd, tau, qdd) = (&q[..n], &qd[..n], &tau[..n], &mut data.qdd[..n]);
+    angles(bodies, links, q);
 
     // Pass 1, base to tip: velocities, c = v × S q̇ (z component 0, so only
     // x and y are used later), bias forces, rigid inertias.
     let mut pw = V3::zeros();
     let mut pv = V3::zeros();
     for i in 0..n {
-        let b = &model.bodies[i];
-        let x = xf(model, data, i);
+        let b = &bodies[i];
+        let l = &mut links[i];
+        let x = xf(b, l);
         let r = b.trans;
         let mut w = x.to_child(&pw);
         let v = x.to_child(&(pv + pw.cross(&r)));
         let qdi = qd[i];
-        let l = &mut data.links[i];
         l.cw = V3::new(w.y * qdi, -w.x * qdi, 0.0);
         l.cv = V3::new(v.y * qdi, -v.x * qdi, 0.0);
         w.z += qdi;
@@ -403,9 +428,9 @@ pub(crate) fn aba_core(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], ta
 
     // Pass 2, tip to base.
     for i in (0..n).rev() {
-        let b = &model.bodies[i];
-        let l = &mut data.links[i];
-        let (a0, b0, c0) = (l.sa, l.bm, l.sc);
+        let b = &bodies[i];
+        let l = &mut links[i];
+        let (a0, b0, c0) = (&l.sa, &l.bm, &l.sc);
         // U = Iᴬ e_z = (A e_z, Bᵀ e_z), D = U_z + armature, u = τ − τ_f − pᴬ_z.
         let un = V3::new(a0.xz, a0.yz, a0.zz);
         let uf = V3::new(b0[2][0], b0[2][1], b0[2][2]);
@@ -423,7 +448,7 @@ pub(crate) fn aba_core(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], ta
         let ufd = uf * dinv;
         let aa = a0.sub_outer(&un, &und);
         let ca = c0.sub_outer(&uf, &ufd);
-        let mut ba = b0;
+        let mut ba = *b0;
         for (row, ui) in ba.iter_mut().zip([un.x, un.y, un.z]) {
             row[0] -= ui * ufd.x;
             row[1] -= ui * ufd.y;
@@ -446,7 +471,7 @@ pub(crate) fn aba_core(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], ta
 
         // Into the parent frame: rotate every block, then shift by r:
         // A' = A − B[r] − (B[r])ᵀ − [r]C[r], B' = B + [r]C, C' = C.
-        let x = Xf { r: rx(model, i), c: l.c, s: l.s };
+        let x = xf(b, l);
         let r = b.trans;
         let a1 = aa.to_parent(&x);
         let c1 = ca.to_parent(&x);
@@ -475,7 +500,7 @@ pub(crate) fn aba_core(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], ta
         };
         let fp = x.to_parent(&pf);
         let np = x.to_parent(&pn) + r.cross(&fp);
-        let p = &mut data.links[i - 1];
+        let p = &mut links[i - 1];
         p.sa.add(&a2);
         p.sc.add(&c1);
         for (j, kj) in [k0, k1, k2].iter().enumerate() {
@@ -491,9 +516,9 @@ pub(crate) fn aba_core(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], ta
     let mut pwd = V3::zeros();
     let mut pa = -model.gravity;
     for i in 0..n {
-        let x = xf(model, data, i);
-        let r = model.bodies[i].trans;
-        let l = &data.links[i];
+        let l = &links[i];
+        let x = xf(&bodies[i], l);
+        let r = bodies[i].trans;
         let mut wd = x.to_child(&pwd);
         let mut a = x.to_child(&(pa + pwd.cross(&r)));
         wd.x += l.cw.x;
@@ -502,7 +527,7 @@ pub(crate) fn aba_core(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], ta
         a.y += l.cv.y;
         let qddi = (l.u - l.un.dot(&wd) - l.uf.dot(&a)) * l.dinv;
         wd.z += qddi;
-        data.qdd[i] = qddi;
+        qdd[i] = qddi;
         pwd = wd;
         pa = a;
     }
