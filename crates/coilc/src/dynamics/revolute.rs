@@ -128,7 +128,7 @@ impl Sym3 {
 
     /// `E·S·Eᵀ` for `E = Rx(α)·Rz(θ)`.
     #[inline(always)]
-    fn to_parent(&self, x: &Xf) -> Self {
+    fn rotated(&self, x: &Xf) -> Self {
         let (c, s) = (x.c, x.s);
         self.rot_z(c, s, c * c - s * s, 2.0 * c * s).rot_x(x.r)
     }
@@ -145,7 +145,7 @@ struct Xf<'a> {
 impl Xf<'_> {
     /// `Eᵀx = Rz(θ)ᵀ·(Rx(α)ᵀ·x)`: parent-frame coordinates to this frame.
     #[inline(always)]
-    fn to_child(&self, x: &V3) -> V3 {
+    fn down(&self, x: &V3) -> V3 {
         let (ca, sa) = (self.r.ca, self.r.sa);
         let y1 = ca * x.y + sa * x.z;
         let y2 = ca * x.z - sa * x.y;
@@ -154,7 +154,7 @@ impl Xf<'_> {
 
     /// `E x = Rx(α)·(Rz(θ)·x)`: this frame's coordinates to the parent's.
     #[inline(always)]
-    fn to_parent(&self, x: &V3) -> V3 {
+    fn up(&self, x: &V3) -> V3 {
         let (ca, sa) = (self.r.ca, self.r.sa);
         let y0 = self.c * x.x - self.s * x.y;
         let y1 = self.s * x.x + self.c * x.y;
@@ -219,8 +219,8 @@ fn backward_forces(bodies: &[Body], links: &mut [LinkWork], tau: &mut [f64]) {
         let x = xf(b, l);
         let (nn, ff) = (l.n, l.f);
         tau[i] = nn.z;
-        let fp = x.to_parent(&ff);
-        let np = x.to_parent(&nn) + b.trans.cross(&fp);
+        let fp = x.up(&ff);
+        let np = x.up(&nn) + b.trans.cross(&fp);
         let p = &mut links[i - 1];
         p.n += np;
         p.f += fp;
@@ -260,10 +260,10 @@ pub(crate) fn rnea_core(
         let b = &bodies[i];
         let x = xf(b, &links[i]);
         let r = b.trans;
-        let mut w = x.to_child(&pw);
-        let v = x.to_child(&(pv + pw.cross(&r)));
-        let mut wd = x.to_child(&pwd);
-        let mut a = x.to_child(&(pa + pwd.cross(&r)));
+        let mut w = x.down(&pw);
+        let v = x.down(&(pv + pw.cross(&r)));
+        let mut wd = x.down(&pwd);
+        let mut a = x.down(&(pa + pwd.cross(&r)));
         if let Some(qd) = qd {
             // v × (q̇ e_z) with x × e_z = (x_y, −x_x, 0).
             let qdi = qd[i];
@@ -305,7 +305,7 @@ fn gravity_core(model: &Model, data: &mut Data, q: &[f64], g0: V3) {
     angles(bodies, links, q);
     let mut pa = g0;
     for (b, l) in bodies.iter().zip(links.iter_mut()) {
-        let a = xf(b, l).to_child(&pa);
+        let a = xf(b, l).down(&pa);
         l.n = b.h.cross(&a);
         l.f = a * b.mass;
         pa = a;
@@ -350,16 +350,16 @@ pub(crate) fn crba_core(model: &Model, data: &mut Data, q: &[f64]) {
             // Last level: only M_k0 = n_z in frame 0 is needed.
             for k in i..n {
                 let l = &links[k];
-                let ff = x.to_parent(&l.f);
-                let nz = x.to_parent(&l.n).z + r.x * ff.y - r.y * ff.x;
+                let ff = x.up(&l.f);
+                let nz = x.up(&l.n).z + r.x * ff.y - r.y * ff.x;
                 m[k * n] = nz;
                 m[k] = nz;
             }
         } else {
             for k in i..n {
                 let l = &mut links[k];
-                let ff = x.to_parent(&l.f);
-                let nn = x.to_parent(&l.n) + r.cross(&ff);
+                let ff = x.up(&l.f);
+                let nn = x.up(&l.n) + r.cross(&ff);
                 l.f = ff;
                 l.n = nn;
                 m[k * n + j] = nn.z;
@@ -370,10 +370,10 @@ pub(crate) fn crba_core(model: &Model, data: &mut Data, q: &[f64]) {
         // reference point by r. With h = E h_c (not including m r) and
         // k = h + m r / 2, the shift −[r][h] − [h][r] − m[r][r] is
         // −(k rᵀ + r kᵀ) + 2 (r·k) 1.
-        let hr = x.to_parent(&ch);
+        let hr = x.up(&ch);
         let k = hr + r * (0.5 * cm);
         let rk2 = 2.0 * r.dot(&k);
-        let mut ir = ci.to_parent(&x);
+        let mut ir = ci.rotated(&x);
         ir.xx += rk2 - 2.0 * k.x * r.x;
         ir.yy += rk2 - 2.0 * k.y * r.y;
         ir.zz += rk2 - 2.0 * k.z * r.z;
@@ -407,8 +407,8 @@ pub(crate) fn aba_core(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], ta
         let l = &mut links[i];
         let x = xf(b, l);
         let r = b.trans;
-        let mut w = x.to_child(&pw);
-        let v = x.to_child(&(pv + pw.cross(&r)));
+        let mut w = x.down(&pw);
+        let v = x.down(&(pv + pw.cross(&r)));
         let qdi = qd[i];
         l.cw = V3::new(w.y * qdi, -w.x * qdi, 0.0);
         l.cv = V3::new(v.y * qdi, -v.x * qdi, 0.0);
@@ -473,8 +473,8 @@ pub(crate) fn aba_core(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], ta
         // A' = A − B[r] − (B[r])ᵀ − [r]C[r], B' = B + [r]C, C' = C.
         let x = xf(b, l);
         let r = b.trans;
-        let a1 = aa.to_parent(&x);
-        let c1 = ca.to_parent(&x);
+        let a1 = aa.rotated(&x);
+        let c1 = ca.rotated(&x);
         let mut b1 = ba;
         x.sandwich(&mut b1);
         // M = B[r]: row i of M is (row i of B) × r.
@@ -498,8 +498,8 @@ pub(crate) fn aba_core(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], ta
             xz: a1.xz - m0.z - m2.x - kr0.z,
             yz: a1.yz - m1.z - m2.y - kr1.z,
         };
-        let fp = x.to_parent(&pf);
-        let np = x.to_parent(&pn) + r.cross(&fp);
+        let fp = x.up(&pf);
+        let np = x.up(&pn) + r.cross(&fp);
         let p = &mut links[i - 1];
         p.sa.add(&a2);
         p.sc.add(&c1);
@@ -519,8 +519,8 @@ pub(crate) fn aba_core(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], ta
         let l = &links[i];
         let x = xf(&bodies[i], l);
         let r = bodies[i].trans;
-        let mut wd = x.to_child(&pwd);
-        let mut a = x.to_child(&(pa + pwd.cross(&r)));
+        let mut wd = x.down(&pwd);
+        let mut a = x.down(&(pa + pwd.cross(&r)));
         wd.x += l.cw.x;
         wd.y += l.cw.y;
         a.x += l.cv.x;

@@ -10,6 +10,10 @@
 //! (including NaN and ±∞) go to libm, so the function is exact-to-libm
 //! quality everywhere.
 
+// The constants are fdlibm's, digit for digit, so that they can be checked
+// against the source; clippy would round them to 17 significant digits.
+#![allow(clippy::excessive_precision)]
+
 /// π/2 in three 33-bit pieces (fdlibm `e_rem_pio2.c`): `k·PIO2_1` and
 /// `k·PIO2_2` are exact for |k| < 2²⁰.
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00;
@@ -25,7 +29,8 @@ const ROUND: f64 = 6_755_399_441_055_744.0;
 /// `(sin x, cos x)`, within about 1 ulp of libm's (see the test).
 #[inline(always)]
 pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() < LIMIT) {
+    // Written so that NaN fails the test and takes the libm path.
+    if x.abs() >= LIMIT || x.is_nan() {
         return x.sin_cos();
     }
     let kf = (x * std::f64::consts::FRAC_2_PI + ROUND) - ROUND;
