@@ -61,10 +61,15 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     let cos_r = w + (((1.0 - w) - hz) + (z * pc - r * rt));
     // Quadrant n = k mod 4: (s, c), (c, −s), (−s, −c), (−c, s).
     let n = kf as i64;
-    let (a, b) = if n & 1 == 0 { (sin_r, cos_r) } else { (cos_r, sin_r) };
+    // Bit selects rather than `if`: the quadrant of a random angle is a coin
+    // toss for the branch predictor.
+    let swap = 0u64.wrapping_sub((n as u64) & 1);
+    let (sb, cb) = (sin_r.to_bits(), cos_r.to_bits());
+    let a = (sb & !swap) | (cb & swap);
+    let b = (cb & !swap) | (sb & swap);
     let sign_s = ((n as u64) & 2) << 62;
-    let sign_c = (((n as u64).wrapping_add(1)) & 2) << 62;
-    (f64::from_bits(a.to_bits() ^ sign_s), f64::from_bits(b.to_bits() ^ sign_c))
+    let sign_c = ((n as u64).wrapping_add(1) & 2) << 62;
+    (f64::from_bits(a ^ sign_s), f64::from_bits(b ^ sign_c))
 }
 
 #[cfg(test)]
