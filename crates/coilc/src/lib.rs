@@ -34,6 +34,10 @@
 //! assert!(qdd.iter().all(|a| a.abs() < 1e-9));
 //! ```
 
+// No unsafe code in the library (the workspace lint is only `deny`, so that
+// a test binary can install a counting allocator).
+#![forbid(unsafe_code)]
+
 pub mod error;
 pub mod ilc;
 pub mod signal;
@@ -42,6 +46,7 @@ pub use error::{Error, Result};
 pub use signal::{Reference, Signal, TimeGrid};
 pub mod models;
 
+mod convenience;
 mod data;
 mod dynamics;
 mod model;
@@ -54,6 +59,11 @@ pub use model::{
     Consistency, CoulombLaw, DhConvention, DhRow, JointLimits, JointType, LinkSpec, Model,
     ModelBuilder, ModelWarning, Motor,
 };
+pub mod paper;
 pub mod sim;
 pub mod trajectory;
-pub mod paper;
+
+/// The README's code blocks, compiled and run as doc tests.
+#[doc = include_str!("../../../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
