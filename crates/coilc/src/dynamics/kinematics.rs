@@ -17,6 +17,10 @@ pub fn forward_kinematics<'a>(
     q: &[f64],
 ) -> Result<&'a Matrix4<f64>> {
     check_q(model, data, q)?;
+    if super::revolute::all_rx(model) {
+        super::revolute::forward_kinematics_core(model, data, q);
+        return Ok(&data.pose);
+    }
     placements(model, &mut data.links, q);
     let mut rot = Matrix3::identity();
     let mut pos = Vector3::zeros();

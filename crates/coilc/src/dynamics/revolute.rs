@@ -20,7 +20,7 @@ use nalgebra::Vector3;
 
 use super::friction;
 use crate::data::{Data, LinkWork};
-use crate::model::{Body, Model, RxForm};
+use crate::model::{homogeneous, Body, Model, RxForm};
 
 type V3 = Vector3<f64>;
 /// Row-major general 3×3 (the ABA coupling block `B`).
@@ -387,6 +387,35 @@ pub(crate) fn crba_core(model: &Model, data: &mut Data, q: &[f64]) {
     }
 }
 
+/// Forward kinematics into `data.pose` and `data.link_poses` (see
+/// `kinematics::forward_kinematics`). The world rotation is updated as
+/// `R ← R·Rx(α)·Rz(θ)`, two planar rotations of column pairs, instead of
+/// forming `E` and a 3×3 product.
+#[inline(always)]
+pub(crate) fn forward_kinematics_core(model: &Model, data: &mut Data, q: &[f64]) {
+    let bodies = &model.bodies[..];
+    let n = bodies.len();
+    let links = &mut data.links[..n];
+    let poses = &mut data.link_poses[..n];
+    angles(bodies, links, q);
+    let mut rot = nalgebra::Matrix3::identity();
+    let mut pos = V3::zeros();
+    for ((b, l), pose) in bodies.iter().zip(links.iter()).zip(poses.iter_mut()) {
+        pos += rot * b.trans;
+        let (r0, r1, r2) = (rot.column(0).into_owned(), rot.column(1), rot.column(2));
+        let (ca, sa) = (b.rx.ca, b.rx.sa);
+        let x1 = r1 * ca + r2 * sa;
+        let x2 = r2 * ca - r1 * sa;
+        let y0 = r0 * l.c + x1 * l.s;
+        let y1 = x1 * l.c - r0 * l.s;
+        rot = nalgebra::Matrix3::from_columns(&[y0, y1, x2]);
+        *pose = homogeneous(&(rot * b.to_link_rot), &(pos + rot * b.to_link_trans));
+    }
+    pos += rot * model.tail_trans;
+    rot *= model.tail_rot;
+    data.pose = homogeneous(&rot, &pos);
+}
+
 /// The three ABA passes into `data.qdd` (see `aba::aba_core`).
 /// Articulated inertias are `[[A, B], [Bᵀ, C]]` with `A`, `C` in
 /// `LinkWork::{sa, sc}` and `B` in `LinkWork::bm`.
@@ -576,6 +605,16 @@ mod tests {
                 aba_core(&m, &mut d1, &q, &qd, &x);
                 super::super::aba::aba_core_general(&m, &mut d2, &q, &qd, &x);
                 close(&d1.qdd, &d2.qdd, "aba");
+                forward_kinematics_core(&m, &mut d1, &q);
+                let mut p2 = nalgebra::Matrix3::identity();
+                let mut t2 = V3::zeros();
+                for (i, b) in m.bodies.iter().enumerate() {
+                    let (r, t) = super::super::joint_transform(b, q[i]);
+                    t2 += p2 * t;
+                    p2 *= r;
+                    let want = homogeneous(&(p2 * b.to_link_rot), &(t2 + p2 * b.to_link_trans));
+                    close(d1.link_poses[i].as_slice(), want.as_slice(), "fk");
+                }
             }
         }
     }
