@@ -194,10 +194,20 @@ impl Xf<'_> {
 /// only transcendental work, one `sin_cos` per joint.
 #[inline(always)]
 fn angles(bodies: &[Body], links: &mut [LinkWork], q: &[f64]) {
-    for ((b, l), &qi) in bodies.iter().zip(links.iter_mut()).zip(q) {
-        let (s, c) = super::trig::sin_cos(qi + b.rx.offset);
-        l.c = c;
-        l.s = s;
+    use super::trig;
+    // One range check for all joints, then a branch-free loop.
+    if bodies.iter().zip(q).all(|(b, &qi)| trig::in_range(qi + b.rx.offset)) {
+        for ((b, l), &qi) in bodies.iter().zip(links.iter_mut()).zip(q) {
+            let (s, c) = trig::sin_cos_reduced(qi + b.rx.offset);
+            l.c = c;
+            l.s = s;
+        }
+    } else {
+        for ((b, l), &qi) in bodies.iter().zip(links.iter_mut()).zip(q) {
+            let (s, c) = trig::sin_cos(qi + b.rx.offset);
+            l.c = c;
+            l.s = s;
+        }
     }
 }
 

@@ -33,7 +33,25 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     if x.abs() >= LIMIT || x.is_nan() {
         return x.sin_cos();
     }
-    let kf = (x * std::f64::consts::FRAC_2_PI + ROUND) - ROUND;
+    sin_cos_reduced(x)
+}
+
+/// Whether [`sin_cos_reduced`] applies to `x` (|x| < 2¹⁹·π/2, not NaN).
+#[inline(always)]
+pub(crate) fn in_range(x: f64) -> bool {
+    x.abs() < LIMIT
+}
+
+/// [`sin_cos`] without the range check: callers checked [`in_range`]. No
+/// branch and no float-to-int conversion, so a loop over joints can keep it
+/// in SIMD registers.
+#[inline(always)]
+pub(crate) fn sin_cos_reduced(x: f64) -> (f64, f64) {
+    // t = k + 1.5·2⁵² holds k in its low mantissa bits: k mod 4 without a
+    // float-to-int conversion.
+    let t = x * std::f64::consts::FRAC_2_PI + ROUND;
+    let n = t.to_bits();
+    let kf = t - ROUND;
     let r = ((x - kf * PIO2_1) - kf * PIO2_2) - kf * PIO2_3;
     // The tail of the third piece, as fdlibm's `y[1]`.
     let rt = -kf * PIO2_3T;
@@ -60,15 +78,14 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     let w = 1.0 - hz;
     let cos_r = w + (((1.0 - w) - hz) + (z * pc - r * rt));
     // Quadrant n = k mod 4: (s, c), (c, −s), (−s, −c), (−c, s).
-    let n = kf as i64;
     // Bit selects rather than `if`: the quadrant of a random angle is a coin
     // toss for the branch predictor.
-    let swap = 0u64.wrapping_sub((n as u64) & 1);
+    let swap = 0u64.wrapping_sub(n & 1);
     let (sb, cb) = (sin_r.to_bits(), cos_r.to_bits());
     let a = (sb & !swap) | (cb & swap);
     let b = (cb & !swap) | (sb & swap);
-    let sign_s = ((n as u64) & 2) << 62;
-    let sign_c = ((n as u64).wrapping_add(1) & 2) << 62;
+    let sign_s = (n & 2) << 62;
+    let sign_c = (n.wrapping_add(1) & 2) << 62;
     (f64::from_bits(a ^ sign_s), f64::from_bits(b ^ sign_c))
 }
 
