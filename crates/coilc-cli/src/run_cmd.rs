@@ -19,13 +19,20 @@ use indicatif::{ProgressBar, ProgressStyle};
 use crate::cli::RunArgs;
 use crate::results;
 
-/// The two parts of the default run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// BEA margins `δ` (rad) of the ε study (paper Fig. 3) besides the main
+/// run's: `ε = μ + δ` must stay within eq. 11's margin of the desired
+/// trajectory (0.105 rad in the default experiment).
+pub const EPS_STUDY_DELTAS: [f64; 2] = [0.01, 0.02];
+
+/// The parts of the default run.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Part {
     /// The comparison with the main learning law.
     Main,
     /// The aggressive gain of the transient-growth study.
     TransientGrowth,
+    /// BEA with another margin `δ` (index into [`EPS_STUDY_DELTAS`]).
+    EpsilonStudy(usize),
 }
 
 impl Part {
@@ -34,6 +41,7 @@ impl Part {
         match self {
             Part::Main => "main",
             Part::TransientGrowth => "transient_growth",
+            Part::EpsilonStudy(_) => "epsilon_study",
         }
     }
 }
@@ -82,13 +90,7 @@ fn selected(trial: usize, trials: usize) -> bool {
 /// Runs the experiment and writes the report; progress on stderr, the
 /// tables on `out`.
 pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
-    let mut exp = PaperExperiment::default();
-    if let Some(n) = args.trials {
-        if n == 0 {
-            bail!("--trials must be at least 1");
-        }
-        exp.trials = n;
-    }
+    let exp = experiment(&args)?;
     let reference = exp.reference().context("building the desired trajectory")?;
     let bounds = exp.bounds()?;
 
@@ -114,11 +116,14 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     std::fs::create_dir_all(&out_dir)
         .with_context(|| format!("creating the results folder {}", out_dir.display()))?;
 
-    let jobs: Vec<(Part, Method)> = [Part::Main, Part::TransientGrowth]
+    let mut jobs: Vec<(Part, Method)> = [Part::Main, Part::TransientGrowth]
         .into_iter()
         .filter(|p| *p == Part::Main || !args.skip_transient_growth)
         .flat_map(|p| Method::ALL.into_iter().map(move |m| (p, m)))
         .collect();
+    if !args.skip_epsilon_study {
+        jobs.extend((0..EPS_STUDY_DELTAS.len()).map(|i| (Part::EpsilonStudy(i), Method::Bea)));
+    }
     let bar = ProgressBar::new((jobs.len() * exp.trials) as u64);
     bar.set_style(
         ProgressStyle::with_template(
@@ -160,6 +165,53 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     Ok(())
 }
 
+/// The default experiment with the command line's overrides applied; each
+/// refusal names its flag.
+fn experiment(args: &RunArgs) -> Result<PaperExperiment> {
+    let positive = |name: &str, v: f64| -> Result<f64> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            bail!("{name} must be positive and finite, got {v}")
+        }
+    };
+    let mut exp = PaperExperiment::default();
+    if let Some(n) = args.trials {
+        if n == 0 {
+            bail!("--trials must be at least 1");
+        }
+        exp.trials = n;
+    }
+    if let Some(w) = args.omega_n {
+        exp = exp.with_bandwidth(positive("--omega-n", w)?, 1.0);
+    }
+    if let Some(p) = args.payload {
+        if !(p.is_finite() && p >= 0.0) {
+            bail!("--payload must be a finite mass ≥ 0 kg, got {p}");
+        }
+        exp.payload_kg = p;
+    }
+    if let Some(t) = args.tool {
+        if !t.is_finite() {
+            bail!("--tool must be finite, got {t}");
+        }
+        exp.payload_offset[2] = t;
+    }
+    if let Some(m) = args.mu {
+        exp.mu = positive("--mu", m)?;
+    }
+    if let Some(d) = args.delta {
+        exp.delta = positive("--delta", d)?;
+    }
+    if let Some(n) = args.substeps {
+        if n == 0 {
+            bail!("--substeps must be at least 1");
+        }
+        exp.sim.substeps = n;
+    }
+    Ok(exp)
+}
+
 /// Runs every (part, method) job on a small pool of threads (one simulator
 /// per thread, nothing shared but the read-only settings); results come
 /// back in job order.
@@ -171,6 +223,15 @@ fn run_jobs(
     bar: &ProgressBar,
     stop_when_accurate: bool,
 ) -> Result<Vec<MethodRun>> {
+    // Longest jobs first (standard ILC always runs full-length trials,
+    // BEA's early trials are short), so two threads finish together.
+    let cost = |m: Method| match m {
+        Method::Standard => 0,
+        Method::Coilc => 1,
+        Method::Bea => 2,
+    };
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by_key(|&i| cost(jobs[i].1));
     let next = AtomicUsize::new(0);
     let slots: Vec<Mutex<Option<Result<MethodRun>>>> =
         jobs.iter().map(|_| Mutex::new(None)).collect();
@@ -181,21 +242,20 @@ fn run_jobs(
         .max(1);
     std::thread::scope(|s| {
         for _ in 0..workers {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&(part, method)) = jobs.get(i) else {
-                    break;
-                };
-                let r = run_one(
-                    exp,
-                    reference,
-                    part,
-                    method,
-                    out_dir,
-                    bar,
-                    stop_when_accurate,
-                );
-                *slots[i].lock().expect("no poisoned slot") = Some(r);
+            s.spawn(|| {
+                while let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    let (part, method) = jobs[i];
+                    let r = run_one(
+                        exp,
+                        reference,
+                        part,
+                        method,
+                        out_dir,
+                        bar,
+                        stop_when_accurate,
+                    );
+                    *slots[i].lock().expect("no poisoned slot") = Some(r);
+                }
             });
         }
     });
@@ -218,6 +278,17 @@ fn run_one(
     bar: &ProgressBar,
     stop_when_accurate: bool,
 ) -> Result<MethodRun> {
+    let study;
+    let exp = match part {
+        Part::EpsilonStudy(i) => {
+            study = PaperExperiment {
+                delta: EPS_STUDY_DELTAS[i],
+                ..exp.clone()
+            };
+            &study
+        }
+        _ => exp,
+    };
     let mut settings = exp.settings(method, part == Part::TransientGrowth)?;
     settings.stop_when_accurate = stop_when_accurate;
     let mut sim = exp.simulator()?;
@@ -270,5 +341,9 @@ pub fn method_dir(out: &Path, part: Part, method: Method) -> PathBuf {
     match part {
         Part::Main => out.join(method.as_str()),
         Part::TransientGrowth => out.join("transient_growth").join(method.as_str()),
+        Part::EpsilonStudy(i) => out
+            .join("epsilon_study")
+            .join(format!("delta_{:.3}", EPS_STUDY_DELTAS[i]))
+            .join(method.as_str()),
     }
 }
