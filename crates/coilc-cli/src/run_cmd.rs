@@ -21,7 +21,8 @@ use crate::results;
 
 /// BEA margins `δ` (rad) of the ε study (paper Fig. 3) besides the main
 /// run's: `ε = μ + δ` must stay within eq. 11's margin of the desired
-/// trajectory (0.105 rad in the default experiment).
+/// trajectory (0.105 rad in the default experiment). These runs end at
+/// their first accurate trial.
 pub const EPS_STUDY_DELTAS: [f64; 2] = [0.01, 0.02];
 
 /// The parts of the default run.
@@ -290,7 +291,10 @@ fn run_one(
         _ => exp,
     };
     let mut settings = exp.settings(method, part == Part::TransientGrowth)?;
-    settings.stop_when_accurate = stop_when_accurate;
+    // The ε study asks how fast BEA converges for each ε: its runs end at
+    // the first accurate trial (the main runs spend the whole budget, as
+    // the paper did).
+    settings.stop_when_accurate = stop_when_accurate || matches!(part, Part::EpsilonStudy(_));
     let mut sim = exp.simulator()?;
     let dir = method_dir(out_dir, part, method);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -261,7 +261,13 @@ impl RxForm {
         }
         let (sa, ca) = alpha.sin_cos();
         let (s2a, c2a) = (2.0 * alpha).sin_cos();
-        Some(Self { ca, sa, c2a, s2a, offset: phi })
+        Some(Self {
+            ca,
+            sa,
+            c2a,
+            s2a,
+            offset: phi,
+        })
     }
 }
 
@@ -813,7 +819,13 @@ impl ModelBuilder {
                 to_link_trans: post_t,
                 // A few ulps of the unit-norm entries: the factored form then
                 // agrees with `rot` to rounding.
-                rx: rx.unwrap_or(RxForm { ca: 1.0, sa: 0.0, c2a: 1.0, s2a: 0.0, offset: 0.0 }),
+                rx: rx.unwrap_or(RxForm {
+                    ca: 1.0,
+                    sa: 0.0,
+                    c2a: 1.0,
+                    s2a: 0.0,
+                    offset: 0.0,
+                }),
                 rx_ok: rx.is_some(),
             });
         }

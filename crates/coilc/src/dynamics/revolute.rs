@@ -59,13 +59,22 @@ impl Sym3 {
 
     #[inline(always)]
     fn diag(d: f64) -> Self {
-        Self { xx: d, yy: d, zz: d, ..Self::default() }
+        Self {
+            xx: d,
+            yy: d,
+            zz: d,
+            ..Self::default()
+        }
     }
 
     /// `S·(x, y, 0)`: the velocity-product terms have no z component.
     #[inline(always)]
     fn mul_xy(&self, x: f64, y: f64) -> V3 {
-        V3::new(self.xx * x + self.xy * y, self.xy * x + self.yy * y, self.xz * x + self.yz * y)
+        V3::new(
+            self.xx * x + self.xy * y,
+            self.xy * x + self.yy * y,
+            self.xz * x + self.yz * y,
+        )
     }
 
     #[inline(always)]
@@ -196,7 +205,11 @@ impl Xf<'_> {
 fn angles(bodies: &[Body], links: &mut [LinkWork], q: &[f64]) {
     use super::trig;
     // One range check for all joints, then a branch-free loop.
-    if bodies.iter().zip(q).all(|(b, &qi)| trig::in_range(qi + b.rx.offset)) {
+    if bodies
+        .iter()
+        .zip(q)
+        .all(|(b, &qi)| trig::in_range(qi + b.rx.offset))
+    {
         for ((b, l), &qi) in bodies.iter().zip(links.iter_mut()).zip(q) {
             let (s, c) = trig::sin_cos_reduced(qi + b.rx.offset);
             l.c = c;
@@ -214,7 +227,11 @@ fn angles(bodies: &[Body], links: &mut [LinkWork], q: &[f64]) {
 /// The placement of a link from its body and the stored angle.
 #[inline(always)]
 fn xf<'a>(b: &'a Body, l: &LinkWork) -> Xf<'a> {
-    Xf { r: &b.rx, c: l.c, s: l.s }
+    Xf {
+        r: &b.rx,
+        c: l.c,
+        s: l.s,
+    }
 }
 
 /// Tip-to-base force pass shared by the RNEA variants: `τᵢ = nᵢ·e_z`, and
@@ -253,7 +270,11 @@ pub(crate) fn rnea_core(
     if qd.is_none() && qdd.is_none() {
         // Gravity only: no velocities, so only the base's −g propagates
         // (a pure rotation per link) and the force is (h × a, m a).
-        let g = if with_gravity { -model.gravity } else { V3::zeros() };
+        let g = if with_gravity {
+            -model.gravity
+        } else {
+            V3::zeros()
+        };
         gravity_core(model, data, q, g);
         return;
     }
@@ -265,7 +286,11 @@ pub(crate) fn rnea_core(
     let mut pw = V3::zeros();
     let mut pv = V3::zeros();
     let mut pwd = V3::zeros();
-    let mut pa = if with_gravity { -model.gravity } else { V3::zeros() };
+    let mut pa = if with_gravity {
+        -model.gravity
+    } else {
+        V3::zeros()
+    };
     for i in 0..n {
         let b = &bodies[i];
         let x = xf(b, &links[i]);
@@ -581,7 +606,10 @@ mod tests {
 
     fn close(a: &[f64], b: &[f64], what: &str) {
         for (x, y) in a.iter().zip(b) {
-            assert!((x - y).abs() <= 1e-10 * (1.0 + y.abs()), "{what}: {a:?} vs {b:?}");
+            assert!(
+                (x - y).abs() <= 1e-10 * (1.0 + y.abs()),
+                "{what}: {a:?} vs {b:?}"
+            );
         }
     }
 
@@ -594,7 +622,11 @@ mod tests {
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0
         };
-        for m in [models::puma560(), models::puma560_akb(), models::puma560_akb_mapped()] {
+        for m in [
+            models::puma560(),
+            models::puma560_akb(),
+            models::puma560_akb_mapped(),
+        ] {
             assert!(all_rx(&m), "{} should take the fast path", m.name());
             let mut d1 = Data::new(&m);
             let mut d2 = Data::new(&m);
@@ -602,7 +634,12 @@ mod tests {
                 let q: Vec<f64> = (0..6).map(|_| rnd()).collect();
                 let qd: Vec<f64> = (0..6).map(|_| rnd()).collect();
                 let x: Vec<f64> = (0..6).map(|_| rnd()).collect();
-                for (vel, acc, g) in [(true, true, true), (true, false, true), (true, false, false), (false, false, true)] {
+                for (vel, acc, g) in [
+                    (true, true, true),
+                    (true, false, true),
+                    (true, false, false),
+                    (false, false, true),
+                ] {
                     let qd_ = vel.then_some(&qd[..]);
                     let x_ = acc.then_some(&x[..]);
                     rnea_core(&m, &mut d1, &q, qd_, x_, g);

@@ -102,7 +102,10 @@ mod tests {
             // Absolute error against libm, in units of 2⁻⁵³ (half an ulp of 1).
             let e = ((s - s0).abs().max((c - c0).abs())) / f64::EPSILON * 2.0;
             worst = worst.max(e);
-            assert!(e <= 4.0, "x = {x:e}: ({s:e}, {c:e}) vs libm ({s0:e}, {c0:e})");
+            assert!(
+                e <= 4.0,
+                "x = {x:e}: ({s:e}, {c:e}) vs libm ({s0:e}, {c0:e})"
+            );
         };
         for i in -200_000..=200_000 {
             check(i as f64 * 1.0e-4);
