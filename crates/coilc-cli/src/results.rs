@@ -261,7 +261,18 @@ fn summary_table(ctx: &RunContext, rs: &[&MethodRun], part: Part) -> Table {
                 .trials
                 .last()
                 .map_or("-".into(), |m| format!("{:.4}", m.max_error_norm)),
-            format!("{} = {:.4}", diag.kind.as_str(), diag.value),
+            format!(
+                "{} {:.4}, {}",
+                diag.kind.as_str(),
+                diag.value,
+                if diag.predicts_divergence {
+                    "diverges"
+                } else if diag.monotone {
+                    "monotone"
+                } else {
+                    "not monotone"
+                }
+            ),
         ]);
     }
     t.caption(format!(
