@@ -8,10 +8,6 @@
 
 mod cli;
 mod model_cmd;
-// The charting layer is a small general API (styles, ranges, sizes); the
-// current figures use part of it, so unused builders are expected here.
-#[allow(dead_code)]
-mod report;
 mod results;
 mod run_cmd;
 

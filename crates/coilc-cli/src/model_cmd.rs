@@ -388,7 +388,7 @@ fn eval(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
         .context("inverse dynamics (RNEA)")?
         .to_vec();
     let m = coilc::crba(&model, &mut data, &q).context("mass matrix (CRBA)")?;
-    let mass_matrix = (0..n)
+    let mass_matrix: Vec<Vec<f64>> = (0..n)
         .map(|r| (0..n).map(|c| m[(r, c)]).collect())
         .collect();
     let gravity = coilc::gravity(&model, &mut data, &q)
@@ -412,6 +412,25 @@ fn eval(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
         .map(|r| (0..4).map(|c| p[(r, c)]).collect())
         .collect();
 
+    // Finite inputs can still overflow (e.g. --tau 1e308): refuse rather
+    // than print NaN or null.
+    let flat_m: Vec<f64> = mass_matrix.iter().flatten().copied().collect();
+    let results: [(&str, &[f64]); 5] = [
+        ("mass matrix", &flat_m),
+        ("inverse dynamics", &tau),
+        ("gravity", &gravity),
+        ("Coriolis vector", &coriolis),
+        ("forward dynamics", qdd_fd.as_deref().unwrap_or(&[])),
+    ];
+    for (what, v) in results {
+        if let Some(j) = v.iter().position(|x| !x.is_finite()) {
+            anyhow::bail!(
+                "{what} is not finite (entry {}): the input is out of range for {}",
+                j + 1,
+                model.name()
+            );
+        }
+    }
     let report = EvalReport {
         model: model.name().to_string(),
         rigid: args.rigid,

@@ -14,10 +14,10 @@ use coilc::ilc::{LearningLaw, LearningSignal, Method, TrialRecord, Weighting};
 use coilc::Signal;
 use serde_json::{json, Value};
 
-use crate::report::html::{Figure, HtmlReport, Section};
-use crate::report::svg::{render_panels, Band, Chart, HLine, Series};
-use crate::report::table::Table;
 use crate::run_cmd::{MethodRun, Part, RunContext, EPS_STUDY_DELTAS};
+use coilc_cli::report::html::{Figure, HtmlReport, Section};
+use coilc_cli::report::svg::{render_panels, Band, Chart, HLine, Series};
+use coilc_cli::report::table::Table;
 
 /// Writes `contents` to `path` atomically (temporary file, then rename).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
@@ -339,7 +339,7 @@ fn law_json(law: &LearningLaw) -> Value {
         "lead": law.lead,
         "q_filter_cutoff_hz": law.q_filter.as_ref().map(|q| q.cutoff_hz),
         "torque_limit_Nm": law.torque_limit,
-        "after_stop": "keep",
+        "after_stop": format!("{:?}", law.after_stop).to_lowercase(),
     })
 }
 

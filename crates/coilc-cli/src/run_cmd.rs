@@ -8,9 +8,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use anyhow::{bail, Context, Result};
-use coilc::ilc::diagnostics::{linearised_loop_diagnostic, Diagnostic};
+use coilc::ilc::diagnostics::{acceleration_diagnostic, linearised_loop_diagnostic, Diagnostic};
 use coilc::ilc::metrics::TrialMetrics;
-use coilc::ilc::{admissibility, Method, TrialRecord};
+use coilc::ilc::{admissibility, LearningLaw, LearningSignal, Method, TrialRecord};
 use coilc::paper::PaperExperiment;
 use coilc::sim::{run_ilc, IlcOutcome};
 use coilc::Reference;
@@ -24,6 +24,10 @@ use crate::results;
 /// trajectory (0.105 rad in the default experiment). These runs end at
 /// their first accurate trial.
 pub const EPS_STUDY_DELTAS: [f64; 2] = [0.01, 0.02];
+
+/// Largest iteration budget `--trials` accepts (a run keeps one small
+/// metrics record per trial).
+pub const MAX_TRIALS: usize = 100_000;
 
 /// The parts of the default run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -104,9 +108,8 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     admissibility::check_velocity(&reference, &full, 0.0)
         .context("desired velocities against Table 1 velocity limits")?;
 
-    let ctl = exp.controller()?;
-    let diag_main = linearised_loop_diagnostic(&exp.law, &ctl.kp, &ctl.kd, exp.h)?;
-    let diag_aggr = linearised_loop_diagnostic(&exp.aggressive_law, &ctl.kp, &ctl.kd, exp.h)?;
+    let diag_main = diagnostic(&exp, &exp.law, &reference)?;
+    let diag_aggr = diagnostic(&exp, &exp.aggressive_law, &reference)?;
     for (name, d) in [("main law", &diag_main), ("aggressive law", &diag_aggr)] {
         if let Some(w) = d.warning() {
             eprintln!("warning: {name}: {w}");
@@ -166,6 +169,25 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     Ok(())
 }
 
+/// The convergence diagnostic that fits the law (SPEC §2): eq. 3's `ρ` for
+/// the acceleration-error signal, the linearised closed loop for D and PD
+/// signals.
+fn diagnostic(
+    exp: &PaperExperiment,
+    law: &LearningLaw,
+    reference: &Reference,
+) -> Result<Diagnostic> {
+    Ok(match law.signal {
+        LearningSignal::Acceleration { .. } => {
+            acceleration_diagnostic(law, &exp.estimate(), &exp.truth()?, reference)?
+        }
+        LearningSignal::D { .. } | LearningSignal::Pd { .. } => {
+            let ctl = exp.controller()?;
+            linearised_loop_diagnostic(law, &ctl.kp, &ctl.kd, exp.h)?
+        }
+    })
+}
+
 /// The default experiment with the command line's overrides applied; each
 /// refusal names its flag.
 fn experiment(args: &RunArgs) -> Result<PaperExperiment> {
@@ -178,8 +200,8 @@ fn experiment(args: &RunArgs) -> Result<PaperExperiment> {
     };
     let mut exp = PaperExperiment::default();
     if let Some(n) = args.trials {
-        if n == 0 {
-            bail!("--trials must be at least 1");
+        if !(1..=MAX_TRIALS).contains(&n) {
+            bail!("--trials must be between 1 and {MAX_TRIALS}, got {n}");
         }
         exp.trials = n;
     }

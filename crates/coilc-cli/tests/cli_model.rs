@@ -467,3 +467,18 @@ fn help_and_version() {
         assert!(eval_help.contains(flag), "{flag} missing:\n{eval_help}");
     }
 }
+
+/// Finite but huge torques overflow forward dynamics: an error naming the
+/// quantity, never `null` or NaN in the output.
+#[test]
+fn overflowing_forward_dynamics_is_an_error() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_coilc"))
+        .args(["model", "eval", "puma560", "--q", "0,0,0,0,0,0", "--json"])
+        .args(["--tau", "1.7e308,1.7e308,1.7e308,1.7e308,1.7e308,1.7e308"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("forward dynamics is not finite"), "{err}");
+    assert!(out.stdout.is_empty());
+}

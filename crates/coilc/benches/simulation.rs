@@ -6,7 +6,7 @@
 //!
 //! Run: `cargo bench -p coilc --bench simulation`.
 
-use coilc::ilc::{Method, StopRule, TrialRecord};
+use coilc::ilc::{Method, StopMonitor, StopRule, TrialRecord};
 use coilc::paper::PaperExperiment;
 use coilc::sim::run_ilc;
 use coilc::{Data, TimeGrid};
@@ -42,6 +42,7 @@ fn step(c: &mut Criterion) {
     let truth = exp.truth().unwrap();
     let est = exp.estimate();
     let (mut dt, mut de) = (Data::new(&truth), Data::new(&est));
+    let mut tau = [0.0; 6];
     g.bench_function("physics_4aba_1rnea_200", |b| {
         b.iter(|| {
             let mut acc = 0.0;
@@ -51,7 +52,7 @@ fn step(c: &mut Criterion) {
                     reference.qd.sample(k),
                     reference.qdd.sample(k),
                 );
-                let tau = coilc::rnea(&est, &mut de, q, qd, qdd).unwrap().to_vec();
+                tau.copy_from_slice(coilc::rnea(&est, &mut de, q, qd, qdd).unwrap());
                 for _ in 0..4 {
                     acc += coilc::aba(&truth, &mut dt, q, qd, &tau).unwrap()[1];
                 }
@@ -59,6 +60,26 @@ fn step(c: &mut Criterion) {
             black_box(acc)
         })
     });
+    g.finish();
+
+    // The hardware-side stop monitor: one check per sample.
+    let mut g = c.benchmark_group("stop_monitor");
+    let full = exp.table.full_box().unwrap();
+    for method in Method::ALL {
+        let rule = method.stop_rule(&full, exp.eps()).unwrap();
+        let monitor = StopMonitor::new(&rule, &reference).unwrap();
+        let mut k = 0usize;
+        g.bench_function(format!("check_{}", method.as_str()), |b| {
+            b.iter(|| {
+                k = (k + 1) % (STEPS + 1);
+                black_box(
+                    monitor
+                        .check(k, reference.q.sample(k), reference.qd.sample(k))
+                        .unwrap(),
+                )
+            })
+        });
+    }
     g.finish();
 }
 

@@ -45,9 +45,12 @@ fn main() -> coilc::Result<()> {
     let (mut d_robot, mut d_model) = (Data::new(&robot), Data::new(&model));
     for trial in 0..8 {
         record.clear();
-        let mut q = reference.q.sample(0).to_vec();
-        let mut qd = reference.qd.sample(0).to_vec();
-        let (mut tau, mut e, mut acc) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        let mut q = [0.0; 2];
+        let mut qd = [0.0; 2];
+        q.copy_from_slice(reference.q.sample(0));
+        qd.copy_from_slice(reference.qd.sample(0));
+        // Per-sample buffers live on the stack: the loop below allocates nothing.
+        let (mut tau, mut e, mut acc, mut qdd) = ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2]);
         let mut stop = (grid.duration(), StopReason::Completed);
         for k in 0..=grid.intervals {
             // 1. Read the sample and ask the monitor (allocation-free).
@@ -67,7 +70,7 @@ fn main() -> coilc::Result<()> {
                 tau[j] = fb[j] + uk[j];
             }
             // 3. The robot moves for one sample (stand-in for the hardware).
-            let qdd = coilc::aba(&robot, &mut d_robot, &q, &qd, &tau)?.to_vec();
+            qdd.copy_from_slice(coilc::aba(&robot, &mut d_robot, &q, &qd, &tau)?);
             record.push(grid.time(k), true, &q, &qd, &qdd, &tau, uk, &e)?;
             for j in 0..2 {
                 qd[j] += grid.h * qdd[j];

@@ -322,13 +322,14 @@ impl PaperExperiment {
     }
 
     /// The settings of one method's run, with the main or the aggressive
-    /// law. COILC stops on the link (position) limits, as in the paper;
-    /// every trial of every method is *measured* against the full Table 1
-    /// box, so velocity-limit violations are reported (SPEC §7: a reported
-    /// check for the methods whose stop rule does not include them).
+    /// law. COILC stops on the full Table 1 box — link limits and velocity
+    /// limits (SPEC §7: velocity limits, where present, are a COILC stop
+    /// condition); BEA stops on `ε` only, so its guarantee covers the
+    /// position box, and velocity limits are a reported check for it and
+    /// for standard ILC. Every trial is measured against the full box.
     pub fn settings(&self, method: Method, aggressive: bool) -> Result<IlcSettings> {
-        let rule: StopRule = method.stop_rule(&self.bounds()?, self.eps())?;
         let bounds = self.table.full_box()?;
+        let rule: StopRule = method.stop_rule(&bounds, self.eps())?;
         Ok(IlcSettings {
             method,
             rule,

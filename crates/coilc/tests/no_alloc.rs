@@ -213,47 +213,82 @@ fn error_path_does_not_allocate() {
 }
 
 /// The per-sample loop of a whole trial (controller, RK4 steps, stop
-/// monitor, stop-time bisection, recording) and the learning update between
-/// trials allocate nothing once the simulator, record, workspace and input
-/// exist — for each of the three stop rules, on the paper experiment.
+/// rule, stop-time bisection, recording, a disturbance) and the learning
+/// update between trials allocate nothing once the simulator, record,
+/// workspace and input exist — for every stop rule (never, error bound,
+/// output constraint with velocity bounds, braking) and every law variant
+/// (D, PD, acceleration signals; constant and model weighting; Q-filter;
+/// clamp), on the paper experiment.
 #[test]
 fn trial_loop_and_update_allocate_nothing() {
-    use coilc::ilc::{LawWorkspace, Method, StopMonitor, TrialRecord, Verdict};
+    use coilc::ilc::{
+        LawWorkspace, LearningLaw, LearningSignal, Method, QFilter, StopMonitor, StopRule,
+        TrialRecord, Verdict, Weighting,
+    };
     use coilc::paper::PaperExperiment;
+    use coilc::sim::Disturbance;
 
     let mut exp = PaperExperiment::default();
     // A shorter trial keeps the test fast; the loop is the same.
     exp.waypoints.times = exp.waypoints.times.iter().map(|t| t * 0.25).collect();
+    exp.sim.disturbance = Disturbance::Sinusoid {
+        amplitude: vec![0.5; 6],
+        frequency_hz: 3.0,
+        seed: 5,
+    };
     let reference = exp.reference().unwrap();
     let mut sim = exp.simulator().unwrap();
     let mut record = TrialRecord::new(reference.grid, 6);
     let u0 = exp.u0().unwrap();
-    for method in Method::ALL {
-        for aggressive in [false, true] {
-            let s = exp.settings(method, aggressive).unwrap();
-            let mut ws = LawWorkspace::with_estimate(&s.law, &reference, sim.estimate()).unwrap();
+    let full = exp.table.full_box().unwrap();
+    let mut rules: Vec<StopRule> = Method::ALL
+        .iter()
+        .map(|m| m.stop_rule(&full, exp.eps()).unwrap())
+        .collect();
+    rules.push(StopRule::Braking {
+        bounds: exp.bounds().unwrap(),
+        a_max: vec![20.0; 6],
+        margin: 0.01,
+    });
+    let mut laws = vec![exp.law.clone(), exp.aggressive_law.clone()];
+    let mut pd = LearningLaw::new(LearningSignal::Pd {
+        gp: vec![50.0; 6],
+        gd: vec![10.0; 6],
+    });
+    pd.q_filter = Some(QFilter { cutoff_hz: 20.0 });
+    pd.gamma = 0.1;
+    laws.push(pd);
+    let mut acc = LearningLaw::new(LearningSignal::Acceleration { ga: vec![0.5; 6] });
+    acc.weighting = Weighting::ModelBased;
+    acc.torque_limit = Some(vec![50.0; 6]);
+    laws.push(acc);
+    for rule in &rules {
+        for law in &laws {
+            let mut ws = LawWorkspace::with_estimate(law, &reference, sim.estimate()).unwrap();
             let mut u = u0.clone();
             // Warm-up trial outside the measurement.
-            sim.run_trial(0, &reference, &u, &s.rule, &mut record)
-                .unwrap();
+            sim.run_trial(0, &reference, &u, rule, &mut record).unwrap();
             let n = allocations(|| {
-                for l in 1..4 {
-                    sim.run_trial(l, &reference, &u, &s.rule, &mut record)
-                        .unwrap();
-                    s.law
-                        .update(&record, &reference, &u0, &mut u, &mut ws)
+                for l in 1..3 {
+                    sim.run_trial(l, &reference, &u, rule, &mut record).unwrap();
+                    law.update(&record, &reference, &u0, &mut u, &mut ws)
                         .unwrap();
                 }
             });
             assert_eq!(
-                n, 0,
-                "{method} (aggressive {aggressive}) allocated {n} times"
+                n,
+                0,
+                "{} with {:?} allocated {n} times",
+                rule.name(),
+                law.signal
             );
         }
     }
-    // The hardware-side monitor, sample by sample.
-    let s = exp.settings(Method::Coilc, false).unwrap();
-    let monitor = StopMonitor::new(&s.rule, &reference).unwrap();
+    // The hardware-side monitor, sample by sample, on the position box.
+    let rule = StopRule::OutputConstraint {
+        bounds: exp.bounds().unwrap(),
+    };
+    let monitor = StopMonitor::new(&rule, &reference).unwrap();
     let mut stops = 0;
     let n = allocations(|| {
         for k in 0..reference.grid.samples() {

@@ -98,6 +98,7 @@ impl Diagnostic {
             let worst = self
                 .joints
                 .iter()
+                .rev()
                 .max_by(|a, b| a.monotone_factor.total_cmp(&b.monotone_factor));
             Some(match worst {
                 Some(j) => format!(

@@ -108,6 +108,9 @@ pub struct LearningLaw {
     pub after_stop: AfterStop,
 }
 
+/// Largest accepted lead, samples.
+pub const MAX_LEAD: usize = 1000;
+
 impl LearningLaw {
     /// `signal` with the defaults: constant weighting, `γ = 0`, lead 1, no
     /// Q-filter, no clamp, [`AfterStop::Keep`].
@@ -135,6 +138,14 @@ impl LearningLaw {
                 check_vec("gd", gd, dof)?;
             }
             LearningSignal::Acceleration { ga } => check_vec("ga", ga, dof)?,
+        }
+        // A lead is a few samples (SPEC §2); a huge one would overflow the
+        // sample index `k + lead`.
+        if self.lead > MAX_LEAD {
+            return Err(Error::InvalidParameter {
+                name: "lead".into(),
+                reason: format!("{} samples is more than the {MAX_LEAD} allowed", self.lead),
+            });
         }
         if !(self.gamma.is_finite() && (0.0..1.0).contains(&self.gamma)) {
             return Err(Error::InvalidParameter {

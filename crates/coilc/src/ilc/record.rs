@@ -160,8 +160,9 @@ impl TrialRecord {
     }
 
     /// Appends one row; `on_grid` says whether `t` is a grid sample (all grid
-    /// rows must come first). All slices have len `dof`. Allocation-free.
-    /// Refuses a row past the capacity or a grid row after the stop row.
+    /// rows must come first). All slices have len `dof`. Allocation-free,
+    /// also on the error path. Refuses a slice of another length, a row past
+    /// the capacity or a grid row after the stop row.
     #[allow(clippy::too_many_arguments)]
     pub fn push(
         &mut self,
@@ -182,6 +183,23 @@ impl TrialRecord {
                     self.len, self.len, self.grid_rows
                 ),
             });
+        }
+        let dof = self.dof();
+        for (argument, x) in [
+            ("q", q),
+            ("qd", qd),
+            ("qdd", qdd),
+            ("tau", tau),
+            ("u", u),
+            ("e", e),
+        ] {
+            if x.len() != dof {
+                return Err(Error::DimensionMismatch {
+                    argument,
+                    expected: dof,
+                    found: x.len(),
+                });
+            }
         }
         let k = self.len;
         self.t[k] = t;

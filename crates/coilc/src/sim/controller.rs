@@ -42,7 +42,7 @@ impl ComputedTorque {
         for (name, g) in [("kp", &self.kp), ("kd", &self.kd)] {
             if g.len() != dof {
                 return Err(Error::DimensionMismatch {
-                    argument: if name == "kp" { "kp" } else { "kd" },
+                    argument: name,
                     expected: dof,
                     found: g.len(),
                 });

@@ -3,7 +3,8 @@
 use crate::error::Result;
 use crate::ilc::metrics::{run_summary, trial_metrics, RunSummary, TrialMetrics};
 use crate::ilc::{
-    ConstraintBox, LawWorkspace, LearningLaw, Method, StopRule, TrialRecord, Weighting,
+    admissibility, ConstraintBox, LawWorkspace, LearningLaw, Method, StopRule, TrialRecord,
+    Weighting,
 };
 use crate::signal::{Reference, Signal};
 
@@ -47,7 +48,9 @@ pub struct IlcOutcome {
 
 /// Runs `settings.trials` trials of `settings.method` on `sim` from the
 /// initial feedforward `u0` (`N × dof`), updating the input between trials
-/// with the shared law, in place. `observer(trial, record, metrics, u)` sees
+/// with the shared law, in place. Refuses, before the first trial, a desired
+/// trajectory that breaks the stop rule's admissibility condition (paper
+/// eq. 11 for an error bound, eq. 13 for an output constraint). `observer(trial, record, metrics, u)` sees
 /// every trial as it ends, with the input that trial ran (to stream CSV,
 /// keep selected trials, draw progress). Allocates per run, not per sample.
 pub fn run_ilc<F>(
@@ -62,6 +65,17 @@ where
 {
     settings.law.validate(reference.dof())?;
     settings.rule.validate(reference.dof())?;
+    // Refuse a desired trajectory the method cannot guarantee before any
+    // trial runs (SPEC §2): eq. 11 for BEA, eq. 13 for COILC.
+    match &settings.rule {
+        StopRule::Never => {}
+        StopRule::ErrorBound { eps } => {
+            admissibility::check_bea(reference, &settings.bounds, *eps)?;
+        }
+        StopRule::OutputConstraint { bounds } | StopRule::Braking { bounds, .. } => {
+            admissibility::check_coilc(reference, bounds, settings.mu)?;
+        }
+    }
     let mut ws = match settings.law.weighting {
         Weighting::Constant => LawWorkspace::new(&settings.law, reference)?,
         Weighting::ModelBased => {
@@ -70,7 +84,8 @@ where
     };
     let mut record = TrialRecord::new(reference.grid, reference.dof());
     let mut u = u0.clone();
-    let mut trials = Vec::with_capacity(settings.trials);
+    // Metrics are small; a budget far beyond what runs is not preallocated.
+    let mut trials = Vec::with_capacity(settings.trials.min(1024));
     for l in 0..settings.trials {
         sim.run_trial(l, reference, &u, &settings.rule, &mut record)?;
         let m = trial_metrics(&record, &settings.bounds)?;

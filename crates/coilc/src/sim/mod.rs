@@ -300,7 +300,8 @@ impl Simulator {
             record.push(
                 t, true, &self.q, &self.v, &self.acc0, &self.tau, uk, &self.e,
             )?;
-            if saturated {
+            // The last row's torque is never applied (the trial ends at T).
+            if saturated && k < grid.intervals {
                 record.saturated_samples += 1;
             }
             if k == grid.intervals {
