@@ -143,3 +143,57 @@ fn bad_arguments_fail_cleanly() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--payload"));
 }
+
+/// `first_accurate_trial` and `robot_time_s` in `summary.json` follow from
+/// the per-trial CSV by SPEC §7's definitions: the first full-length trial
+/// with `sup ‖e‖ ≤ μ`, and `Σ S_l` over trials `0 …` that one.
+#[test]
+fn summary_follows_from_the_trial_rows() {
+    let out = tmp("defs");
+    let o = coilc(&[
+        "run",
+        "--trials",
+        "12",
+        "--skip-transient-growth",
+        "--skip-epsilon-study",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let mu = summary["settings"]["mu_rad"].as_f64().unwrap();
+    let mut accurate_somewhere = false;
+    for m in ["standard", "bea", "coilc"] {
+        let (_, rows) = csv(&out.join(m).join("trials.csv"));
+        let first = rows
+            .iter()
+            .position(|r| r[2] == "completed" && r[3].parse::<f64>().unwrap() <= mu);
+        let s = &summary["methods"][m];
+        assert_eq!(
+            s["first_accurate_trial"].as_u64().map(|v| v as usize),
+            first,
+            "{m}"
+        );
+        match first {
+            Some(l) => {
+                accurate_somewhere = true;
+                let robot: f64 = rows[..=l]
+                    .iter()
+                    .map(|r| r[1].parse::<f64>().unwrap())
+                    .sum();
+                assert!(
+                    (s["robot_time_s"].as_f64().unwrap() - robot).abs() < 1e-9,
+                    "{m}"
+                );
+            }
+            None => assert!(s["robot_time_s"].is_null()),
+        }
+        let outside: u64 = rows.iter().map(|r| r[4].parse::<u64>().unwrap()).sum();
+        assert_eq!(s["violations"].as_u64().unwrap(), outside, "{m}");
+    }
+    // With 12 trials at least one method is accurate, so the Some branch ran.
+    assert!(accurate_somewhere);
+    let _ = std::fs::remove_dir_all(&out);
+}

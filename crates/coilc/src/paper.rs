@@ -161,7 +161,8 @@ pub struct PaperExperiment {
     /// `2K_d`, so not monotone, but `Γ_d·h = 0.15 < 2`, so asymptotically
     /// convergent in discrete time with lead 1 (SPEC §2). Standard ILC's
     /// error grows ≈5× within five trials and leaves the box by up to
-    /// ≈1 rad; BEA and COILC stay inside.
+    /// ≈1.3 rad; BEA and COILC stay inside (and do not converge within 50
+    /// trials: their trials end ever earlier).
     pub aggressive_law: LearningLaw,
     /// Simulator settings (sub-steps, event tolerance, robustness terms).
     pub sim: SimConfig,
