@@ -24,11 +24,7 @@ pub fn rnea<'a>(
     check_q(model, data, q)?;
     check_vec("qd", qd, model.dof())?;
     check_vec("qdd", qdd, model.dof())?;
-    rnea_core(model, data, q, Some(qd), Some(qdd), true);
-    for (i, b) in model.bodies.iter().enumerate() {
-        data.tau[i] += b.armature * qdd[i] + friction(b, model.coulomb_law, qd[i]);
-    }
-    Ok(&data.tau)
+    Ok(super::rnea_unchecked(model, data, q, qd, qdd))
 }
 
 /// Gravity torque `g(q) = RNEA(q, 0, 0)`: the torque that holds the arm
