@@ -298,11 +298,11 @@ pub fn law_name(law: &LearningLaw) -> String {
     format!("{sig}, {w}, lead {}, γ = {}", law.lead, law.gamma)
 }
 
+/// One number when every joint has the same gain, else the list.
 fn fmt_vec(v: &[f64]) -> String {
-    if v.iter().all(|x| *x == v[0]) {
-        format!("{}", v[0])
-    } else {
-        format!("{v:?}")
+    match v.first() {
+        Some(&x) if v.iter().all(|y| *y == x) => format!("{x}"),
+        _ => format!("{v:?}"),
     }
 }
 
