@@ -48,6 +48,21 @@ struct Setup {
     u: Signal,
 }
 
+impl Setup {
+    /// The update between trials: `u ← law(record)`, in place.
+    fn learn(&mut self) {
+        self.law
+            .update(
+                &self.record,
+                &self.reference,
+                &self.u0,
+                &mut self.u,
+                &mut self.ws,
+            )
+            .unwrap();
+    }
+}
+
 fn setup(n: usize, gain: f64) -> Setup {
     let grid = TimeGrid::new(1.0, n).unwrap();
     let w = 2.0 * std::f64::consts::PI / n as f64;
@@ -121,15 +136,7 @@ fn run(plant: &Plant, n: usize, gain: f64, rule: &StopRule, trials: usize) -> Ru
         let m = s.record.len();
         out.max_step
             .push((1..m).map(|k| (e[k] - e[k - 1]).abs()).fold(0.0, f64::max));
-        let Setup {
-            record,
-            reference,
-            law,
-            ws,
-            u0,
-            u,
-        } = &mut s;
-        law.update(record, reference, u0, u, ws).unwrap();
+        s.learn();
     }
     out
 }
@@ -284,15 +291,7 @@ fn coilc_keeps_every_row_but_the_last_inside_the_box() {
                     StopReason::PositionMin(0) | StopReason::PositionMax(0)
                 ));
             }
-            let Setup {
-                record,
-                reference,
-                law,
-                ws,
-                u0,
-                u,
-            } = &mut s;
-            law.update(record, reference, u0, u, ws).unwrap();
+            s.learn();
         }
         assert!(stopped > 0, "the box must cut some trials short");
         assert!(
