@@ -449,13 +449,14 @@ pub fn write_all(dir: &Path, ctx: &RunContext, runs: &[MethodRun], elapsed_s: f6
     write_atomic(&dir.join("report.html"), html.as_bytes())
 }
 
-const COLORS: [&str; 3] = ["#7f7f7f", "#0072B2", "#D55E00"];
+const COLORS: [&str; 4] = ["#7f7f7f", "#0072B2", "#D55E00", "#009E73"];
 
 fn method_color(m: Method) -> &'static str {
     match m {
         Method::Standard => COLORS[0],
         Method::Bea => COLORS[1],
         Method::Coilc => COLORS[2],
+        Method::CoilcBraking => COLORS[3],
     }
 }
 

@@ -25,9 +25,7 @@ use crate::results;
 /// their first accurate trial.
 pub const EPS_STUDY_DELTAS: [f64; 2] = [0.01, 0.02];
 
-/// Largest iteration budget `--trials` accepts (a run keeps one small
-/// metrics record per trial).
-pub const MAX_TRIALS: usize = 100_000;
+pub use coilc::sim::MAX_TRIALS;
 
 /// The parts of the default run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -251,7 +249,7 @@ fn run_jobs(
     let cost = |m: Method| match m {
         Method::Standard => 0,
         Method::Coilc => 1,
-        Method::Bea => 2,
+        Method::Bea | Method::CoilcBraking => 2,
     };
     let mut order: Vec<usize> = (0..jobs.len()).collect();
     order.sort_by_key(|&i| cost(jobs[i].1));
@@ -312,11 +310,12 @@ fn run_one(
         }
         _ => exp,
     };
-    let mut settings = exp.settings(method, part == Part::TransientGrowth)?;
+    let settings = exp.settings(method, part == Part::TransientGrowth)?;
     // The ε study asks how fast BEA converges for each ε: its runs end at
     // the first accurate trial (the main runs spend the whole budget, as
     // the paper did).
-    settings.stop_when_accurate = stop_when_accurate || matches!(part, Part::EpsilonStudy(_));
+    let settings = settings
+        .with_stop_when_accurate(stop_when_accurate || matches!(part, Part::EpsilonStudy(_)));
     let mut sim = exp.simulator()?;
     let dir = method_dir(out_dir, part, method);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -331,19 +331,12 @@ impl PaperExperiment {
     pub fn settings(&self, method: Method, aggressive: bool) -> Result<IlcSettings> {
         let bounds = self.table.full_box()?;
         let rule: StopRule = method.stop_rule(&bounds, self.eps())?;
-        Ok(IlcSettings {
-            method,
-            rule,
-            law: if aggressive {
-                self.aggressive_law.clone()
-            } else {
-                self.law.clone()
-            },
-            bounds,
-            mu: self.mu,
-            trials: self.trials,
-            stop_when_accurate: false,
-        })
+        let law = if aggressive {
+            self.aggressive_law.clone()
+        } else {
+            self.law.clone()
+        };
+        IlcSettings::new(rule, law, bounds, self.mu, self.trials)
     }
 
     /// The initial feedforward `u_0 = 0` (`N × 6`).

@@ -17,8 +17,11 @@ const TRIALS: usize = 30;
 fn run(exp: &PaperExperiment, method: Method, aggressive: bool) -> IlcOutcome {
     let reference = exp.reference().unwrap();
     let mut sim = exp.simulator().unwrap();
-    let mut s = exp.settings(method, aggressive).unwrap();
-    s.trials = TRIALS;
+    let exp = PaperExperiment {
+        trials: TRIALS,
+        ..exp.clone()
+    };
+    let s = exp.settings(method, aggressive).unwrap();
     run_ilc(
         &mut sim,
         &reference,

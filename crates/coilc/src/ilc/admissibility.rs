@@ -125,7 +125,7 @@ pub fn check_admissible(
     match method {
         Method::Standard => position_margin(reference, bounds),
         Method::Bea => check_bea(reference, bounds, eps),
-        Method::Coilc => check_coilc(reference, bounds, mu),
+        Method::Coilc | Method::CoilcBraking => check_coilc(reference, bounds, mu),
     }
 }
 

@@ -428,33 +428,53 @@ impl StopMonitor {
     }
 }
 
-/// The three learning methods of the paper (SPEC §2).
+/// The learning methods: the paper's three and the braking-safe form of
+/// COILC. A method *is* a stop rule ([`StopRule::method`]); the update law
+/// is the same for all of them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Method {
-    /// Standard ILC, paper eq. 2: never stops early.
+    /// Standard ILC, paper eq. 2: never stops early ([`StopRule::Never`]).
     Standard,
-    /// Bounded-Error Algorithm, paper §2.2: stops at `‖e‖₂ = ε`.
+    /// Bounded-Error Algorithm, paper §2.2: stops at `‖e‖₂ = ε`
+    /// ([`StopRule::ErrorBound`]).
     Bea,
-    /// Constrained Output ILC, paper §3: stops at the output box.
+    /// Constrained Output ILC, paper §3: stops at the output box
+    /// ([`StopRule::OutputConstraint`]).
     Coilc,
+    /// COILC for hardware: stops while the arm can still brake to rest
+    /// inside the box ([`StopRule::Braking`]).
+    CoilcBraking,
 }
 
 impl Method {
-    /// All three, in the paper's order.
+    /// The paper's three, in its order.
     pub const ALL: [Method; 3] = [Method::Standard, Method::Bea, Method::Coilc];
 
-    /// `"standard"`, `"bea"` or `"coilc"`.
+    /// Every method, the paper's three first.
+    pub const EVERY: [Method; 4] = [
+        Method::Standard,
+        Method::Bea,
+        Method::Coilc,
+        Method::CoilcBraking,
+    ];
+
+    /// `"standard"`, `"bea"`, `"coilc"` or `"coilc_braking"`: the name used
+    /// in files, folders and JSON keys.
     pub fn as_str(&self) -> &'static str {
         match self {
             Method::Standard => "standard",
             Method::Bea => "bea",
             Method::Coilc => "coilc",
+            Method::CoilcBraking => "coilc_braking",
         }
     }
 
     /// The method's stop rule: `Never`, `ErrorBound { eps }` (rad) or
-    /// `OutputConstraint { bounds }`. Validates what the method uses (`eps`
-    /// for BEA, the box for COILC).
+    /// `OutputConstraint { bounds }` (velocity bounds included when the box
+    /// has them). Validates what the method uses (`eps` for BEA, the box for
+    /// COILC). The braking rule needs a deceleration bound per joint, so
+    /// [`Method::CoilcBraking`] is refused here: build
+    /// [`StopRule::Braking`] directly.
     pub fn stop_rule(&self, bounds: &ConstraintBox, eps: f64) -> Result<StopRule> {
         let rule = match self {
             Method::Standard => StopRule::Never,
@@ -462,9 +482,41 @@ impl Method {
             Method::Coilc => StopRule::OutputConstraint {
                 bounds: bounds.clone(),
             },
+            Method::CoilcBraking => {
+                return Err(Error::InvalidParameter {
+                    name: "method".into(),
+                    reason: "coilc_braking needs a deceleration bound per joint; \
+                             build StopRule::Braking { bounds, a_max, margin }"
+                        .into(),
+                })
+            }
         };
         rule.validate(bounds.dof())?;
         Ok(rule)
+    }
+}
+
+impl StopRule {
+    /// The method this rule implements: `Never` → standard ILC,
+    /// `ErrorBound` → BEA, `OutputConstraint` → COILC, `Braking` → COILC
+    /// with braking.
+    pub fn method(&self) -> Method {
+        match self {
+            StopRule::Never => Method::Standard,
+            StopRule::ErrorBound { .. } => Method::Bea,
+            StopRule::OutputConstraint { .. } => Method::Coilc,
+            StopRule::Braking { .. } => Method::CoilcBraking,
+        }
+    }
+
+    /// The output box the rule stops on, if it has one.
+    pub fn bounds(&self) -> Option<&ConstraintBox> {
+        match self {
+            StopRule::Never | StopRule::ErrorBound { .. } => None,
+            StopRule::OutputConstraint { bounds } | StopRule::Braking { bounds, .. } => {
+                Some(bounds)
+            }
+        }
     }
 }
 
@@ -476,15 +528,17 @@ impl fmt::Display for Method {
 
 impl FromStr for Method {
     type Err = Error;
-    /// Parses `standard`, `bea` or `coilc` (case-insensitive).
+    /// Parses `standard`, `bea`, `coilc` or `coilc_braking`
+    /// (case-insensitive; `-` for `_` accepted).
     fn from_str(s: &str) -> Result<Self> {
-        match s.to_ascii_lowercase().as_str() {
+        match s.to_ascii_lowercase().replace('-', "_").as_str() {
             "standard" => Ok(Method::Standard),
             "bea" => Ok(Method::Bea),
             "coilc" => Ok(Method::Coilc),
+            "coilc_braking" => Ok(Method::CoilcBraking),
             _ => Err(Error::InvalidParameter {
                 name: "method".into(),
-                reason: format!("`{s}` is not one of standard, bea, coilc"),
+                reason: format!("`{s}` is not one of standard, bea, coilc, coilc_braking"),
             }),
         }
     }
@@ -649,8 +703,12 @@ mod tests {
             "output_constraint"
         );
         assert!(Method::Bea.stop_rule(&b, 0.0).is_err());
-        for m in Method::ALL {
+        for m in Method::EVERY {
             assert_eq!(m.as_str().parse::<Method>().unwrap(), m);
+        }
+        assert!(Method::CoilcBraking.stop_rule(&b, 0.1).is_err());
+        for m in Method::ALL {
+            assert_eq!(m.stop_rule(&b, 0.1).unwrap().method(), m);
         }
         assert!("ilc".parse::<Method>().is_err());
     }

@@ -28,7 +28,7 @@ mod controller;
 mod experiment;
 
 pub use controller::ComputedTorque;
-pub use experiment::{run_ilc, IlcOutcome, IlcSettings};
+pub use experiment::{run_ilc, IlcOutcome, IlcSettings, MAX_TRIALS};
 
 use crate::data::Data;
 use crate::dynamics::aba_unchecked;
