@@ -38,6 +38,7 @@
 // a test binary can install a counting allocator).
 #![forbid(unsafe_code)]
 
+pub mod arm;
 pub mod error;
 pub mod ilc;
 pub mod signal;
