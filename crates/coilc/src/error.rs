@@ -69,6 +69,22 @@ pub enum Error {
         /// Simulation time, s.
         time: f64,
     },
+    /// A run was stopped from outside (Ctrl-C) before every job ran.
+    Cancelled {
+        /// Jobs that finished.
+        finished: usize,
+        /// Jobs in the run.
+        total: usize,
+    },
+    /// An error inside one job of an experiment (which part, which method).
+    Job {
+        /// The part's key.
+        part: String,
+        /// The method's name.
+        method: &'static str,
+        /// What went wrong.
+        source: Box<Error>,
+    },
 }
 
 impl fmt::Display for Error {
@@ -110,6 +126,14 @@ impl fmt::Display for Error {
                 f,
                 "trial {trial}: the simulated state became non-finite at t = {time:.6} s"
             ),
+            Error::Cancelled { finished, total } => {
+                write!(f, "interrupted after {finished} of {total} runs")
+            }
+            Error::Job {
+                part,
+                method,
+                source,
+            } => write!(f, "part `{part}`, {method}: {source}"),
         }
     }
 }

@@ -40,6 +40,7 @@
 
 pub mod arm;
 pub mod error;
+pub mod experiment;
 pub mod ilc;
 pub mod signal;
 

@@ -192,6 +192,13 @@ pub enum CoulombLaw {
         /// Smoothing velocity `v_s > 0`.
         v_s: f64,
     },
+    /// Smoothed symmetrically, as other tools do: with `s = tanh(q̇/v_s)`,
+    /// `|G|·((Tc⁺ − Tc⁻)/2·s + (Tc⁺ + Tc⁻)/2·s²)` — `Tc⁺` as `q̇ → +∞`,
+    /// `Tc⁻` as `q̇ → −∞`, and odd in `q̇` when `Tc⁻ = −Tc⁺`.
+    TanhSymmetric {
+        /// Smoothing velocity `v_s > 0`.
+        v_s: f64,
+    },
 }
 
 /// One body in joint-frame form (derived at build time).
@@ -383,7 +390,7 @@ impl Model {
     /// A copy with the given Coulomb friction law (the simulator needs a
     /// smooth one; SPEC §5). Refuses `v_s ≤ 0`.
     pub fn with_coulomb_law(&self, law: CoulombLaw) -> Result<Model> {
-        if let CoulombLaw::Tanh { v_s } = law {
+        if let CoulombLaw::Tanh { v_s } | CoulombLaw::TanhSymmetric { v_s } = law {
             if !(v_s.is_finite() && v_s > 0.0) {
                 return Err(Error::InvalidParameter {
                     name: "v_s".into(),

@@ -79,6 +79,10 @@ pub(crate) fn friction(b: &Body, law: CoulombLaw, qd: f64) -> f64 {
             let s = (qd / v_s).tanh();
             s.max(0.0) * b.coulomb[0] + (-s).max(0.0) * b.coulomb[1]
         }
+        CoulombLaw::TanhSymmetric { v_s } => {
+            let s = (qd / v_s).tanh();
+            0.5 * (b.coulomb[0] - b.coulomb[1]) * s + 0.5 * (b.coulomb[0] + b.coulomb[1]) * s * s
+        }
     };
     b.viscous * qd + coulomb
 }

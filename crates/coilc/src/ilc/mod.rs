@@ -16,6 +16,7 @@ mod stop;
 
 pub use law::{
     AfterStop, LawWorkspace, LearningLaw, LearningSignal, LearningState, QFilter, Weighting,
+    MAX_LEAD,
 };
 pub use record::{StopReason, TrialRecord};
 pub use stop::{ConstraintBox, Method, StopMonitor, StopRule, Verdict};

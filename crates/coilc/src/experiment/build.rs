@@ -1,0 +1,1327 @@
+//! From a parsed [`Experiment`] to a runnable [`Plan`]: models, the
+//! desired trajectory on the grid, the constraint box, one checked
+//! [`IlcSettings`] per (part, method, δ) — or every problem, each naming
+//! its key.
+//!
+//! Coordinates: the file writes limits (and, by default, the trajectory)
+//! in *user* coordinates, `q_user = q_model + joints.offset_rad`, as a
+//! datasheet gives them; the plan holds everything in the model's
+//! coordinates, which is what the dynamics and the outputs use.
+
+use std::path::{Path, PathBuf};
+
+use crate::arm::ArmTable;
+use crate::error::Error;
+use crate::ilc::diagnostics::{acceleration_diagnostic, linearised_loop_diagnostic, Diagnostic};
+use crate::ilc::{
+    admissibility, ConstraintBox, LearningLaw, LearningSignal, Method, QFilter, StopRule,
+    Weighting, MAX_LEAD,
+};
+use crate::model::{CoulombLaw, JointLimits, Model};
+use crate::models;
+use crate::signal::{Reference, Signal, TimeGrid};
+use crate::sim::{ComputedTorque, Disturbance, IlcSettings, SimConfig, MAX_TRIALS};
+use crate::trajectory::Waypoints;
+
+use super::csv::{read_trajectory_csv, sha256_hex};
+use super::load::{kp, KeyPath, Problem, Problems, Source};
+use super::spec::*;
+
+/// Largest RK4 sub-step count per sample a file may ask for.
+pub const MAX_SUBSTEPS: usize = 1000;
+
+/// Largest number of grid intervals (samples − 1) of one trial: 10⁷ is
+/// almost three hours at 1 kHz, and every trial record holds that many rows.
+pub const MAX_INTERVALS: usize = 10_000_000;
+
+/// The key every default part uses, and the part `summary.json` puts at its
+/// top level.
+pub const MAIN_PART: &str = "main";
+
+/// One run to do: a method with its settings, in a part.
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// Index of the part in [`Plan::parts`].
+    pub part: usize,
+    /// The method (what the stop rule implements).
+    pub method: Method,
+    /// BEA margin `δ` of this run, rad.
+    pub delta: f64,
+    /// BEA tube radius `ε = μ + δ`, rad.
+    pub eps: f64,
+    /// Whether this run is one of a part's `delta_rad` study.
+    pub in_delta_study: bool,
+    /// Checked settings.
+    pub settings: IlcSettings,
+}
+
+/// One part of a plan.
+#[derive(Debug, Clone)]
+pub struct PlanPart {
+    /// Key (`main`, `transient_growth`, …).
+    pub key: String,
+    /// Heading.
+    pub title: String,
+    /// The part's law as written.
+    pub law_spec: LawSpec,
+    /// The part's law.
+    pub law: LearningLaw,
+    /// The convergence diagnostic that fits the law.
+    pub diagnostic: Diagnostic,
+    /// Whether the part is a study over `δ` (`delta_rad` given).
+    pub delta_study: bool,
+}
+
+/// Everything a run needs, checked, in model coordinates.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The experiment with every default filled in (what `resolved.toml`
+    /// holds).
+    pub resolved: Experiment,
+    /// The simulated arm (payload, limits, smoothed Coulomb law).
+    pub truth: Model,
+    /// The controller's model.
+    pub estimate: Model,
+    /// Feedback gains.
+    pub controller: ComputedTorque,
+    /// Simulator settings.
+    pub sim: SimConfig,
+    /// `y_d` on the grid, model coordinates.
+    pub reference: Reference,
+    /// `q_user − q_model` per joint, rad.
+    pub offset: Vec<f64>,
+    /// The box every trial is measured against (positions, and velocities
+    /// when given), model coordinates.
+    pub bounds: ConstraintBox,
+    /// Torque limits, N·m (`None`: unlimited joint).
+    pub torque_limits: Vec<Option<f64>>,
+    /// Desired-trajectory limits (model coordinates), if given.
+    pub desired_limits: Option<(Vec<f64>, Vec<f64>)>,
+    /// `μ`, rad.
+    pub mu: f64,
+    /// The experiment's `δ`, rad.
+    pub delta: f64,
+    /// The initial feedforward, `N × dof`, N·m.
+    pub u0: Signal,
+    /// The parts.
+    pub parts: Vec<PlanPart>,
+    /// Every run, in part order.
+    pub jobs: Vec<Job>,
+    /// Things worth saying that do not stop the run (predicted transient
+    /// growth, model warnings).
+    pub warnings: Vec<String>,
+}
+
+impl Plan {
+    /// `ε = μ + δ` of the experiment, rad.
+    pub fn eps(&self) -> f64 {
+        self.mu + self.delta
+    }
+
+    /// Number of joints.
+    pub fn dof(&self) -> usize {
+        self.truth.dof()
+    }
+}
+
+/// Collects problems while building.
+struct Ck<'a> {
+    src: &'a Source,
+    problems: Vec<Problem>,
+}
+
+impl Ck<'_> {
+    fn err(&mut self, key: KeyPath, msg: impl Into<String>) {
+        self.problems.push(self.src.problem(Some(key), msg));
+    }
+
+    /// A per-joint vector of `dof` finite values.
+    fn vec(&mut self, key: KeyPath, v: &[f64], dof: usize) -> Option<Vec<f64>> {
+        if v.len() != dof {
+            self.err(
+                key,
+                format!("has {} entries, the arm has {dof} joints", v.len()),
+            );
+            return None;
+        }
+        if let Some(j) = v.iter().position(|x| !x.is_finite()) {
+            self.err(
+                key.index(j),
+                format!("must be a finite number, got {}", v[j]),
+            );
+            return None;
+        }
+        Some(v.to_vec())
+    }
+
+    fn per_joint(&mut self, key: KeyPath, v: &PerJoint, dof: usize) -> Option<Vec<f64>> {
+        match v {
+            PerJoint::All(x) if !x.is_finite() => {
+                self.err(key, format!("must be a finite number, got {x}"));
+                None
+            }
+            PerJoint::All(x) => Some(vec![*x; dof]),
+            PerJoint::Each(e) => self.vec(key, e, dof),
+        }
+    }
+
+    fn positive(&mut self, key: KeyPath, v: f64) -> Option<f64> {
+        if v.is_finite() && v > 0.0 {
+            Some(v)
+        } else {
+            self.err(key, format!("must be positive and finite, got {v}"));
+            None
+        }
+    }
+
+    fn all_positive(&mut self, key: KeyPath, v: Vec<f64>) -> Option<Vec<f64>> {
+        if let Some(j) = v.iter().position(|x| *x <= 0.0) {
+            self.err(key.index(j), format!("must be positive, got {}", v[j]));
+            return None;
+        }
+        Some(v)
+    }
+
+    fn all_non_negative(&mut self, key: KeyPath, v: Vec<f64>) -> Option<Vec<f64>> {
+        if let Some(j) = v.iter().position(|x| *x < 0.0) {
+            self.err(key.index(j), format!("must be ≥ 0, got {}", v[j]));
+            return None;
+        }
+        Some(v)
+    }
+
+    /// A library error turned into a problem about `key`.
+    fn lib(&mut self, key: KeyPath, e: Error) {
+        self.err(key, format!("is not valid: {e}"));
+    }
+}
+
+/// Builds the plan of `exp`, parsed from `src`, with files relative to
+/// `base_dir`. Returns every problem found when it cannot run.
+pub fn build(exp: &Experiment, src: &Source, base_dir: &Path) -> Result<Plan, Problems> {
+    let mut ck = Ck {
+        src,
+        problems: Vec::new(),
+    };
+    let plan = build_inner(exp, &mut ck, base_dir);
+    match plan {
+        Some(p) if ck.problems.is_empty() => Ok(p),
+        _ => {
+            if ck.problems.is_empty() {
+                ck.problems
+                    .push(src.problem(None, "cannot be run (no detail available)"));
+            }
+            Err(Problems(ck.problems))
+        }
+    }
+}
+
+/// A model from one of `model`, `urdf`, `table`.
+fn source_model(
+    ck: &mut Ck,
+    key: &KeyPath,
+    model: &Option<String>,
+    urdf: &Option<PathBuf>,
+    table: &Option<ArmTable>,
+    base_dir: &Path,
+) -> Option<Option<Model>> {
+    let given = [model.is_some(), urdf.is_some(), table.is_some()]
+        .iter()
+        .filter(|b| **b)
+        .count();
+    if given > 1 {
+        ck.err(
+            key.clone(),
+            "gives more than one of `model`, `urdf` and `table`; keep one",
+        );
+        return None;
+    }
+    if let Some(name) = model {
+        return match models::by_name(name) {
+            Some(m) => Some(Some(m)),
+            None => {
+                ck.err(
+                    key.key("model"),
+                    format!(
+                        "names no built-in model: `{name}` (known: {})",
+                        models::NAMES.join(", ")
+                    ),
+                );
+                None
+            }
+        };
+    }
+    if let Some(path) = urdf {
+        let full = base_dir.join(path);
+        ck.err(
+            key.key("urdf"),
+            format!(
+                "`{}`: URDF arms are not supported by this build yet",
+                full.display()
+            ),
+        );
+        return None;
+    }
+    if let Some(t) = table {
+        return match t.to_model() {
+            Ok(m) => Some(Some(m)),
+            Err(e) => {
+                ck.lib(key.key("table"), e);
+                None
+            }
+        };
+    }
+    Some(None)
+}
+
+fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
+    let mut resolved = exp.clone();
+    let mut warnings = Vec::new();
+
+    // The arm.
+    let arm_key = kp!("arm");
+    let a = &exp.arm;
+    let base = match source_model(ck, &arm_key, &a.model, &a.urdf, &a.table, base_dir)? {
+        Some(m) => m,
+        None => {
+            ck.err(arm_key, "needs one of `model`, `urdf` or `table`");
+            return None;
+        }
+    };
+    let dof = base.dof();
+    for w in base.warnings() {
+        warnings.push(format!("arm model {}: {w}", base.name()));
+    }
+    let base = base.with_friction(a.friction).with_armature(a.armature);
+    let mut truth = base.clone();
+    if let Some(p) = &a.payload {
+        truth = payload(ck, &truth, p)?;
+    }
+
+    // Joint coordinates.
+    let offset = match &exp.joints.offset_rad {
+        Some(o) => ck.vec(kp!("joints", "offset_rad"), o, dof)?,
+        None => vec![0.0; dof],
+    };
+    resolved.joints.offset_rad = Some(offset.clone());
+
+    // Limits (user coordinates in the file, model coordinates here).
+    let lim = &exp.limits;
+    let model_pos = base.position_limits();
+    let pos =
+        |ck: &mut Ck, name: &str, given: &Option<Vec<f64>>, upper: bool| -> Option<Vec<f64>> {
+            let key = kp!("limits", name);
+            match given {
+                Some(v) => ck.vec(key, v, dof),
+                None => {
+                    let mut out = Vec::with_capacity(dof);
+                    for (j, l) in model_pos.iter().enumerate() {
+                        match l {
+                            Some((lo, hi)) => out.push(if upper { *hi } else { *lo } + offset[j]),
+                            None => {
+                                ck.err(
+                                    key.clone(),
+                                    format!(
+                                    "is needed: the arm model has no position limit for joint {}",
+                                    j + 1
+                                ),
+                                );
+                                return None;
+                            }
+                        }
+                    }
+                    Some(out)
+                }
+            }
+        };
+    let pmin = pos(ck, "position_min_rad", &lim.position_min_rad, false);
+    let pmax = pos(ck, "position_max_rad", &lim.position_max_rad, true);
+    let (pmin, pmax) = (pmin?, pmax?);
+    if let Some(j) = (0..dof).find(|&j| pmin[j] >= pmax[j]) {
+        ck.err(
+            kp!("limits", "position_min_rad").index(j),
+            format!(
+                "= {} is not below `limits.position_max_rad[{j}]` = {} (joint {})",
+                pmin[j],
+                pmax[j],
+                j + 1
+            ),
+        );
+        return None;
+    }
+    resolved.limits.position_min_rad = Some(pmin.clone());
+    resolved.limits.position_max_rad = Some(pmax.clone());
+    let velocity = match &lim.velocity_rad_s {
+        Some(v) => {
+            let v = ck.vec(kp!("limits", "velocity_rad_s"), v, dof)?;
+            Some(ck.all_positive(kp!("limits", "velocity_rad_s"), v)?)
+        }
+        None => {
+            let v = base.velocity_limits();
+            v.iter()
+                .all(Option::is_some)
+                .then(|| v.iter().map(|x| x.unwrap_or(0.0)).collect())
+        }
+    };
+    resolved.limits.velocity_rad_s = velocity.clone();
+    let torque: Vec<Option<f64>> = match &lim.torque_nm {
+        Some(v) => {
+            let v = ck.vec(kp!("limits", "torque_nm"), v, dof)?;
+            ck.all_positive(kp!("limits", "torque_nm"), v)?
+                .into_iter()
+                .map(Some)
+                .collect()
+        }
+        None => base.torque_limits(),
+    };
+    if torque.iter().all(Option::is_some) {
+        resolved.limits.torque_nm = Some(torque.iter().map(|t| t.unwrap_or(0.0)).collect());
+    }
+    let to_model = |v: &[f64]| -> Vec<f64> { v.iter().zip(&offset).map(|(x, o)| x - o).collect() };
+    let q_min = to_model(&pmin);
+    let q_max = to_model(&pmax);
+    let bounds = match ConstraintBox::new(
+        q_min.clone(),
+        q_max.clone(),
+        velocity.as_ref().map(|v| v.iter().map(|x| -x).collect()),
+        velocity.clone(),
+    ) {
+        Ok(b) => b,
+        Err(e) => {
+            ck.lib(kp!("limits"), e);
+            return None;
+        }
+    };
+    let position_box = ConstraintBox::positions(q_min, q_max).ok()?;
+    let coilc_box = if lim.coilc_stops_on_velocity {
+        bounds.clone()
+    } else {
+        position_box.clone()
+    };
+    let desired_limits = match (&lim.desired_min_rad, &lim.desired_max_rad) {
+        (None, None) => None,
+        (Some(lo), Some(hi)) => {
+            let lo = ck.vec(kp!("limits", "desired_min_rad"), lo, dof)?;
+            let hi = ck.vec(kp!("limits", "desired_max_rad"), hi, dof)?;
+            Some((to_model(&lo), to_model(&hi)))
+        }
+        (Some(_), None) | (None, Some(_)) => {
+            ck.err(
+                kp!("limits"),
+                "gives only one of `desired_min_rad` and `desired_max_rad`; they come as a pair",
+            );
+            return None;
+        }
+    };
+
+    // The simulated arm: limits, smoothed Coulomb law.
+    let limits: Vec<JointLimits> = truth
+        .links()
+        .iter()
+        .enumerate()
+        .map(|(j, l)| JointLimits {
+            torque: torque[j],
+            velocity: velocity.as_ref().map(|v| v[j]),
+            ..l.limits
+        })
+        .collect();
+    truth = match truth.with_limits(&limits) {
+        Ok(m) => m,
+        Err(e) => {
+            ck.lib(kp!("limits"), e);
+            return None;
+        }
+    };
+    let vs = ck.positive(kp!("arm", "coulomb", "v_s_rad_s"), a.coulomb.v_s_rad_s)?;
+    let coulomb = match a.coulomb.law {
+        CoulombSmoothing::Tanh => CoulombLaw::Tanh { v_s: vs },
+        CoulombSmoothing::TanhSymmetric => CoulombLaw::TanhSymmetric { v_s: vs },
+    };
+    truth = truth.with_coulomb_law(coulomb).ok()?;
+
+    // The estimate.
+    let e = &exp.estimate;
+    let est_key = kp!("estimate");
+    let mut estimate = match source_model(ck, &est_key, &e.model, &e.urdf, &e.table, base_dir)? {
+        Some(m) => m,
+        None => base.clone(),
+    };
+    if estimate.dof() != dof {
+        ck.err(
+            est_key,
+            format!("has {} joints, the arm has {dof}", estimate.dof()),
+        );
+        return None;
+    }
+    if let Some(f) = e.friction {
+        estimate = estimate.with_friction(f);
+    }
+    if let Some(a) = e.armature {
+        estimate = estimate.with_armature(a);
+    }
+    if let Some(p) = &e.perturb {
+        estimate = perturb(ck, &estimate, p)?;
+    }
+
+    // The time grid and the trajectory.
+    let sim = &exp.simulation;
+    let h = ck.positive(kp!("simulation", "h_s"), sim.h_s)?;
+    let reference = trajectory(ck, exp, h, &offset, dof, base_dir, &mut resolved)?;
+
+    // Accuracy.
+    let mu = ck.positive(kp!("accuracy", "mu_rad"), exp.accuracy.mu_rad)?;
+    let delta = match (exp.accuracy.delta_rad, exp.accuracy.eps_rad) {
+        (Some(d), None) => ck.positive(kp!("accuracy", "delta_rad"), d)?,
+        (None, Some(eps)) => {
+            if !(eps.is_finite() && eps > mu) {
+                ck.err(
+                    kp!("accuracy", "eps_rad"),
+                    format!("must be larger than `accuracy.mu_rad` = {mu}, got {eps}"),
+                );
+                return None;
+            }
+            eps - mu
+        }
+        _ => {
+            ck.err(
+                kp!("accuracy"),
+                "needs exactly one of `delta_rad` (ε = μ + δ) and `eps_rad`",
+            );
+            return None;
+        }
+    };
+
+    // Feedback.
+    let fb = &exp.feedback;
+    let controller = match (&fb.omega_n_rad_s, &fb.kp, &fb.kd) {
+        (Some(w), None, None) => {
+            let w = ck.per_joint(kp!("feedback", "omega_n_rad_s"), w, dof)?;
+            let w = ck.all_positive(kp!("feedback", "omega_n_rad_s"), w)?;
+            let z = fb.zeta.clone().unwrap_or(PerJoint::All(1.0));
+            let zv = ck.per_joint(kp!("feedback", "zeta"), &z, dof)?;
+            let zv = ck.all_positive(kp!("feedback", "zeta"), zv)?;
+            resolved.feedback.zeta = Some(z);
+            ComputedTorque::from_bandwidth(&w, &zv).ok()?
+        }
+        (None, Some(p), Some(d)) if fb.zeta.is_none() => {
+            let p = ck.per_joint(kp!("feedback", "kp"), p, dof)?;
+            let d = ck.per_joint(kp!("feedback", "kd"), d, dof)?;
+            ComputedTorque {
+                kp: ck.all_non_negative(kp!("feedback", "kp"), p)?,
+                kd: ck.all_non_negative(kp!("feedback", "kd"), d)?,
+            }
+        }
+        _ => {
+            ck.err(
+                kp!("feedback"),
+                "needs either `omega_n_rad_s` (and optionally `zeta`) or both `kp` and `kd`",
+            );
+            return None;
+        }
+    };
+
+    // Simulation settings.
+    if !(1..=MAX_SUBSTEPS).contains(&sim.substeps) {
+        ck.err(
+            kp!("simulation", "substeps"),
+            format!("must be 1 … {MAX_SUBSTEPS}, got {}", sim.substeps),
+        );
+    }
+    let tol = sim.event_tolerance_s;
+    if !(tol.is_finite() && tol >= 1e-15 && tol < h) {
+        ck.err(
+            kp!("simulation", "event_tolerance_s"),
+            format!("must lie in [1e-15, h = {h}) s, got {tol}"),
+        );
+    }
+    let initial_error = match &sim.initial_error {
+        None => None,
+        Some(ie) => Some((
+            ck.per_joint(kp!("simulation", "initial_error", "q_rad"), &ie.q_rad, dof)?,
+            ck.per_joint(
+                kp!("simulation", "initial_error", "qd_rad_s"),
+                &ie.qd_rad_s,
+                dof,
+            )?,
+        )),
+    };
+    let disturbance = match &sim.disturbance {
+        None => Disturbance::None,
+        Some(d) => {
+            let amplitude = ck.per_joint(
+                kp!("simulation", "disturbance", "amplitude_nm"),
+                &d.amplitude_nm,
+                dof,
+            )?;
+            let amplitude =
+                ck.all_non_negative(kp!("simulation", "disturbance", "amplitude_nm"), amplitude)?;
+            if !(d.frequency_hz.is_finite() && d.frequency_hz >= 0.0) {
+                ck.err(
+                    kp!("simulation", "disturbance", "frequency_hz"),
+                    format!("must be finite and ≥ 0, got {}", d.frequency_hz),
+                );
+                return None;
+            }
+            Disturbance::Sinusoid {
+                amplitude,
+                frequency_hz: d.frequency_hz,
+                seed: d.seed,
+            }
+        }
+    };
+    let sim_config = SimConfig {
+        substeps: sim.substeps,
+        event_tolerance: tol,
+        initial_error,
+        disturbance,
+    };
+    if !(1..=MAX_TRIALS).contains(&exp.run.trials) {
+        ck.err(
+            kp!("run", "trials"),
+            format!("must be 1 … {MAX_TRIALS}, got {}", exp.run.trials),
+        );
+    }
+
+    // The initial feedforward (every part's law shares it).
+    let u0 = match &exp.law.u0.constant_nm {
+        None => Signal::zeros(reference.grid.intervals, dof),
+        Some(c) => {
+            let c = ck.per_joint(kp!("law", "u0", "constant_nm"), c, dof)?;
+            Signal::from_fn(reference.grid.intervals, dof, |_, row| {
+                row.copy_from_slice(&c)
+            })
+        }
+    };
+
+    // Admissibility of the trajectory that every method shares: inside the
+    // box, desired speeds inside the velocity limits, inside the desired
+    // limits.
+    match admissibility::position_margin(&reference, &position_box) {
+        Ok(w) if w.margin <= 0.0 => ck.err(
+            kp!("trajectory"),
+            format!(
+                "leaves the position box: joint {} at t = {:.4} s is {:.4} rad outside its limit",
+                w.output + 1,
+                w.time,
+                -w.margin
+            ),
+        ),
+        Ok(_) => {}
+        Err(e) => ck.lib(kp!("trajectory"), e),
+    }
+    if let Err(e) = admissibility::check_velocity(&reference, &bounds, 0.0) {
+        ck.err(
+            kp!("trajectory"),
+            format!("is too fast for `limits.velocity_rad_s`: {e}"),
+        );
+    }
+    if let Some((lo, hi)) = &desired_limits {
+        if let Ok(b) = ConstraintBox::positions(lo.clone(), hi.clone()) {
+            if let Ok(w) = admissibility::position_margin(&reference, &b) {
+                if w.margin < 0.0 {
+                    ck.err(
+                        kp!("trajectory"),
+                        format!(
+                            "leaves `limits.desired_min_rad`/`desired_max_rad`: joint {} at t = {:.4} s by {:.4} rad",
+                            w.output + 1,
+                            w.time,
+                            -w.margin
+                        ),
+                    );
+                }
+            }
+        }
+    }
+
+    // Parts and jobs.
+    if exp.parts.is_empty() {
+        resolved.parts = vec![PartSpec {
+            key: MAIN_PART.into(),
+            title: "Standard ILC, BEA and COILC".into(),
+            methods: Method::ALL.into_iter().map(MethodName).collect(),
+            law: None,
+            delta_rad: None,
+            trials: None,
+            stop_when_accurate: None,
+            braking: None,
+        }];
+    }
+    let mut parts = Vec::new();
+    let mut jobs = Vec::new();
+    let mut keys = std::collections::HashSet::new();
+    let ctx = LawCtx {
+        dof,
+        h,
+        controller: &controller,
+        torque: &torque,
+        estimate: &estimate,
+        truth: &truth,
+        reference: &reference,
+    };
+    let main_law = law(ck, &kp!("law"), &exp.law, &ctx);
+    for (pi, part) in resolved.parts.clone().iter().enumerate() {
+        let pk = KeyPath::default().key("part").index(pi);
+        let valid_key = !part.key.is_empty()
+            && part
+                .key
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_' || c == '-');
+        if !valid_key {
+            ck.err(
+                pk.key("key"),
+                format!(
+                    "must be a non-empty name of a–z, 0–9, `_` and `-` (it names a folder), got `{}`",
+                    part.key
+                ),
+            );
+            continue;
+        }
+        if !keys.insert(part.key.clone()) {
+            ck.err(pk.key("key"), format!("`{}` names two parts", part.key));
+            continue;
+        }
+        if part.methods.is_empty() {
+            ck.err(
+                pk.key("methods"),
+                "is empty: a part runs at least one method",
+            );
+            continue;
+        }
+        let mut seen = Vec::new();
+        for (mi, m) in part.methods.iter().enumerate() {
+            if seen.contains(&m.0) {
+                ck.err(
+                    pk.key("methods").index(mi),
+                    format!("lists `{}` twice", m.0),
+                );
+            }
+            seen.push(m.0);
+        }
+        let (law_spec, part_law) = match &part.law {
+            Some(l) => (l.clone(), law(ck, &pk.key("law"), l, &ctx)),
+            None => (exp.law.clone(), main_law.clone()),
+        };
+        let Some((part_law, diagnostic)) = part_law else {
+            continue;
+        };
+        if let Some(w) = diagnostic.warning() {
+            warnings.push(format!("part `{}`: {w}", part.key));
+        }
+        let trials = part.trials.unwrap_or(exp.run.trials);
+        if !(1..=MAX_TRIALS).contains(&trials) {
+            ck.err(
+                pk.key("trials"),
+                format!("must be 1 … {MAX_TRIALS}, got {trials}"),
+            );
+            continue;
+        }
+        let stop_when_accurate = part
+            .stop_when_accurate
+            .unwrap_or(exp.run.stop_when_accurate);
+        let deltas = match &part.delta_rad {
+            None => vec![delta],
+            Some(ds) if ds.is_empty() => {
+                ck.err(pk.key("delta_rad"), "is empty; give at least one δ");
+                continue;
+            }
+            Some(ds) => {
+                let mut ok = Vec::new();
+                for (i, d) in ds.iter().enumerate() {
+                    if let Some(d) = ck.positive(pk.key("delta_rad").index(i), *d) {
+                        ok.push(d);
+                    }
+                }
+                ok
+            }
+        };
+        let index = parts.len();
+        parts.push(PlanPart {
+            key: part.key.clone(),
+            title: if part.title.is_empty() {
+                part.key.clone()
+            } else {
+                part.title.clone()
+            },
+            law_spec,
+            law: part_law.clone(),
+            diagnostic,
+            delta_study: part.delta_rad.is_some(),
+        });
+        for (mi, m) in part.methods.iter().enumerate() {
+            let mkey = pk.key("methods").index(mi);
+            for &d in &deltas {
+                let eps = mu + d;
+                let rule = match m.0 {
+                    Method::Standard => Ok(StopRule::Never),
+                    Method::Bea => Method::Bea.stop_rule(&bounds, eps),
+                    Method::Coilc => Method::Coilc.stop_rule(&coilc_box, eps),
+                    Method::CoilcBraking => {
+                        braking_rule(ck, &pk, part, &coilc_box, &truth, &torque)
+                    }
+                };
+                let rule = match rule {
+                    Ok(r) => r,
+                    Err(e) => {
+                        ck.lib(mkey.clone(), e);
+                        continue;
+                    }
+                };
+                // Paper eq. 11 (BEA) and eq. 13 (COILC), before any trial.
+                let adm = match m.0 {
+                    Method::Standard => Ok(()),
+                    Method::Bea => {
+                        admissibility::check_bea(&reference, &position_box, eps).map(|_| ())
+                    }
+                    Method::Coilc | Method::CoilcBraking => {
+                        admissibility::check_coilc(&reference, &position_box, mu).map(|_| ())
+                    }
+                };
+                if let Err(e) = adm {
+                    let what = if part.delta_rad.is_some() {
+                        format!("with δ = {d} rad: {e}")
+                    } else {
+                        e.to_string()
+                    };
+                    ck.err(mkey.clone(), format!("cannot run this trajectory: {what}"));
+                    continue;
+                }
+                match IlcSettings::new(rule, part_law.clone(), bounds.clone(), mu, trials) {
+                    Ok(s) => jobs.push(Job {
+                        part: index,
+                        method: m.0,
+                        delta: d,
+                        eps,
+                        in_delta_study: part.delta_rad.is_some(),
+                        settings: s.with_stop_when_accurate(stop_when_accurate),
+                    }),
+                    Err(e) => ck.lib(mkey.clone(), e),
+                }
+            }
+        }
+    }
+    resolved.accuracy = AccuracySpec {
+        mu_rad: mu,
+        delta_rad: Some(delta),
+        eps_rad: None,
+    };
+    Some(Plan {
+        resolved,
+        truth,
+        estimate,
+        controller,
+        sim: sim_config,
+        reference,
+        offset,
+        bounds,
+        torque_limits: torque,
+        desired_limits,
+        mu,
+        delta,
+        u0,
+        parts,
+        jobs,
+        warnings,
+    })
+}
+
+/// What a law's gains and checks depend on.
+struct LawCtx<'a> {
+    dof: usize,
+    h: f64,
+    controller: &'a ComputedTorque,
+    torque: &'a [Option<f64>],
+    estimate: &'a Model,
+    truth: &'a Model,
+    reference: &'a Reference,
+}
+
+/// The law of `spec` (at `key`) and the diagnostic that fits it.
+fn law(
+    ck: &mut Ck,
+    key: &KeyPath,
+    spec: &LawSpec,
+    c: &LawCtx,
+) -> Option<(LearningLaw, Diagnostic)> {
+    let dof = c.dof;
+    let gain = |ck: &mut Ck,
+                abs: &Option<PerJoint>,
+                rel: Option<f64>,
+                name: &str,
+                rel_name: &str,
+                base: &[f64]|
+     -> Option<Vec<f64>> {
+        match (abs, rel) {
+            (Some(g), None) => ck.per_joint(key.key(name), g, dof),
+            (None, Some(r)) if r.is_finite() => Some(base.iter().map(|k| r * k).collect()),
+            (None, Some(r)) => {
+                ck.err(key.key(rel_name), format!("must be finite, got {r}"));
+                None
+            }
+            (None, None) => {
+                ck.err(
+                    key.clone(),
+                    format!(
+                        "needs `{name}` or `{rel_name}` for the `{}` signal",
+                        signal_name(spec.signal)
+                    ),
+                );
+                None
+            }
+            (Some(_), Some(_)) => {
+                ck.err(
+                    key.clone(),
+                    format!("gives both `{name}` and `{rel_name}`; keep one"),
+                );
+                None
+            }
+        }
+    };
+    let unused = |ck: &mut Ck, names: &[(&str, bool)]| {
+        for (n, present) in names {
+            if *present {
+                ck.err(
+                    key.key(n),
+                    format!(
+                        "does not apply to the `{}` signal",
+                        signal_name(spec.signal)
+                    ),
+                );
+            }
+        }
+    };
+    let signal = match spec.signal {
+        SignalKind::D => {
+            unused(
+                ck,
+                &[
+                    ("gp", spec.gp.is_some()),
+                    ("gp_over_kp", spec.gp_over_kp.is_some()),
+                    ("ga", spec.ga.is_some()),
+                ],
+            );
+            LearningSignal::D {
+                gd: gain(
+                    ck,
+                    &spec.gd,
+                    spec.gd_over_kd,
+                    "gd",
+                    "gd_over_kd",
+                    &c.controller.kd,
+                )?,
+            }
+        }
+        SignalKind::Pd => {
+            unused(ck, &[("ga", spec.ga.is_some())]);
+            let gp = gain(
+                ck,
+                &spec.gp,
+                spec.gp_over_kp,
+                "gp",
+                "gp_over_kp",
+                &c.controller.kp,
+            );
+            let gd = gain(
+                ck,
+                &spec.gd,
+                spec.gd_over_kd,
+                "gd",
+                "gd_over_kd",
+                &c.controller.kd,
+            );
+            LearningSignal::Pd { gp: gp?, gd: gd? }
+        }
+        SignalKind::Acceleration => {
+            unused(
+                ck,
+                &[
+                    ("gd", spec.gd.is_some()),
+                    ("gd_over_kd", spec.gd_over_kd.is_some()),
+                    ("gp", spec.gp.is_some()),
+                    ("gp_over_kp", spec.gp_over_kp.is_some()),
+                ],
+            );
+            match &spec.ga {
+                Some(g) => LearningSignal::Acceleration {
+                    ga: ck.per_joint(key.key("ga"), g, dof)?,
+                },
+                None => {
+                    ck.err(key.clone(), "needs `ga` for the `acceleration` signal");
+                    return None;
+                }
+            }
+        }
+    };
+    let mut law = LearningLaw::new(signal);
+    law.weighting = match spec.weighting {
+        WeightingKind::Constant => Weighting::Constant,
+        WeightingKind::Model => Weighting::ModelBased,
+    };
+    if spec.lead > MAX_LEAD {
+        ck.err(
+            key.key("lead"),
+            format!("must be 0 … {MAX_LEAD} samples, got {}", spec.lead),
+        );
+        return None;
+    }
+    law.lead = spec.lead;
+    if !(spec.gamma.is_finite() && (0.0..1.0).contains(&spec.gamma)) {
+        ck.err(
+            key.key("gamma"),
+            format!("must lie in [0, 1), got {}", spec.gamma),
+        );
+        return None;
+    }
+    law.gamma = spec.gamma;
+    if let Some(f) = spec.q_filter_hz {
+        let nyquist = 0.5 / c.h;
+        if !(f.is_finite() && f > 0.0 && f < nyquist) {
+            ck.err(
+                key.key("q_filter_hz"),
+                format!(
+                    "must lie in (0, {nyquist}) Hz (below the Nyquist frequency of h), got {f}"
+                ),
+            );
+            return None;
+        }
+        law.q_filter = Some(QFilter { cutoff_hz: f });
+    }
+    if spec.clamp_to_torque_limits {
+        if let Some(j) = c.torque.iter().position(Option::is_none) {
+            ck.err(
+                key.key("clamp_to_torque_limits"),
+                format!("needs a torque limit on every joint; joint {} has none (set `limits.torque_nm` or `clamp_to_torque_limits = false`)", j + 1),
+            );
+            return None;
+        }
+        law.torque_limit = Some(
+            c.torque
+                .iter()
+                .map(|t| t.unwrap_or(f64::INFINITY))
+                .collect(),
+        );
+    }
+    if let Err(e) = law.validate(dof) {
+        ck.lib(key.clone(), e);
+        return None;
+    }
+    let diag = match law.signal {
+        LearningSignal::Acceleration { .. } => {
+            acceleration_diagnostic(&law, c.estimate, c.truth, c.reference)
+        }
+        LearningSignal::D { .. } | LearningSignal::Pd { .. } => {
+            linearised_loop_diagnostic(&law, &c.controller.kp, &c.controller.kd, c.h)
+        }
+    };
+    match diag {
+        Ok(d) => Some((law, d)),
+        Err(e) => {
+            ck.lib(key.clone(), e);
+            None
+        }
+    }
+}
+
+fn signal_name(s: SignalKind) -> &'static str {
+    match s {
+        SignalKind::D => "d",
+        SignalKind::Pd => "pd",
+        SignalKind::Acceleration => "acceleration",
+    }
+}
+
+/// The braking-safe rule of a part: the deceleration per joint is given,
+/// or derived conservatively from the torque limits: `a_max,j = (τ_max,j −
+/// |g_j|_max − friction) / M_jj,max` is the model's job; until the model
+/// can bound it, the file must give `a_max_rad_s2`.
+fn braking_rule(
+    ck: &mut Ck,
+    pk: &KeyPath,
+    part: &PartSpec,
+    bounds: &ConstraintBox,
+    _truth: &Model,
+    _torque: &[Option<f64>],
+) -> crate::error::Result<StopRule> {
+    let dof = bounds.dof();
+    let b = part.braking.clone().unwrap_or_default();
+    let Some(a) = &b.a_max_rad_s2 else {
+        return Err(Error::InvalidParameter {
+            name: format!("{pk}.braking.a_max_rad_s2"),
+            reason: "coilc_braking needs the deceleration per joint".into(),
+        });
+    };
+    let a_max = ck
+        .per_joint(pk.key("braking").key("a_max_rad_s2"), a, dof)
+        .ok_or_else(|| Error::InvalidParameter {
+            name: "a_max_rad_s2".into(),
+            reason: "see above".into(),
+        })?;
+    let rule = StopRule::Braking {
+        bounds: bounds.clone(),
+        a_max,
+        margin: b.margin_rad,
+    };
+    rule.validate(dof)?;
+    Ok(rule)
+}
+
+/// The arm with a payload (point mass plus its own inertia).
+fn payload(ck: &mut Ck, m: &Model, p: &PayloadSpec) -> Option<Model> {
+    let key = kp!("arm", "payload");
+    if !(p.mass_kg.is_finite() && p.mass_kg >= 0.0) {
+        ck.err(
+            key.key("mass_kg"),
+            format!("must be a finite mass ≥ 0 kg, got {}", p.mass_kg),
+        );
+        return None;
+    }
+    if p.position_m.iter().any(|v| !v.is_finite()) {
+        ck.err(key.key("position_m"), "must be finite");
+        return None;
+    }
+    let mut out = match m.with_payload(p.mass_kg, p.position_m) {
+        Ok(m) => m,
+        Err(e) => {
+            ck.lib(key, e);
+            return None;
+        }
+    };
+    if let Some(i) = &p.inertia_kg_m2 {
+        if i.iter().flatten().any(|v| !v.is_finite()) {
+            ck.err(key.key("inertia_kg_m2"), "must be finite");
+            return None;
+        }
+        // The payload's own inertia about its centre adds to the link's
+        // inertia about the combined centre (the point-mass part is
+        // already shifted there by `with_payload`).
+        let mut b = out.to_builder();
+        let n = out.dof();
+        if let Some(l) = b.link_mut(n - 1) {
+            for r in 0..3 {
+                for c in 0..3 {
+                    l.inertia[r][c] += i[r][c];
+                }
+            }
+        }
+        out = match b.build() {
+            Ok(m) => m,
+            Err(e) => {
+                ck.lib(key.key("inertia_kg_m2"), e);
+                return None;
+            }
+        };
+    }
+    Some(out)
+}
+
+/// The estimate with its inertial parameters scaled (and randomised).
+fn perturb(ck: &mut Ck, m: &Model, p: &Perturbation) -> Option<Model> {
+    let key = kp!("estimate", "perturb");
+    let dof = m.dof();
+    let ms = ck.per_joint(key.key("mass_scale"), &p.mass_scale, dof)?;
+    let cs = ck.per_joint(key.key("com_scale"), &p.com_scale, dof)?;
+    let is = ck.per_joint(key.key("inertia_scale"), &p.inertia_scale, dof)?;
+    let ms = ck.all_non_negative(key.key("mass_scale"), ms)?;
+    let is = ck.all_non_negative(key.key("inertia_scale"), is)?;
+    if !(p.random_relative.is_finite() && (0.0..1.0).contains(&p.random_relative)) {
+        ck.err(
+            key.key("random_relative"),
+            format!("must lie in [0, 1), got {}", p.random_relative),
+        );
+        return None;
+    }
+    let mut rng = SplitMix64(p.seed);
+    let mut b = m.to_builder();
+    for j in 0..dof {
+        let mut draw = || 1.0 + p.random_relative * (2.0 * rng.next_unit() - 1.0);
+        let (fm, fc, fi) = (ms[j] * draw(), cs[j] * draw(), is[j] * draw());
+        if let Some(l) = b.link_mut(j) {
+            l.mass *= fm;
+            for c in &mut l.com {
+                *c *= fc;
+            }
+            for row in &mut l.inertia {
+                for v in row {
+                    *v *= fi;
+                }
+            }
+        }
+    }
+    match b.build() {
+        Ok(m) => Some(m.renamed(format!("{} (perturbed)", m.name()))),
+        Err(e) => {
+            ck.lib(key, e);
+            None
+        }
+    }
+}
+
+/// SplitMix64 (Steele, Lea & Flood 2014): tiny, seedable, the same on
+/// every platform and version.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)`.
+    fn next_unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The desired trajectory on the grid, in model coordinates.
+fn trajectory(
+    ck: &mut Ck,
+    exp: &Experiment,
+    h: f64,
+    offset: &[f64],
+    dof: usize,
+    base_dir: &Path,
+    resolved: &mut Experiment,
+) -> Option<Reference> {
+    let t = &exp.trajectory;
+    let key = kp!("trajectory");
+    let shift: Vec<f64> = match t.coordinates {
+        TrajectoryCoordinates::User => offset.to_vec(),
+        TrajectoryCoordinates::Model => vec![0.0; dof],
+    };
+    let waypoints = t.start_rad.is_some() || !t.segment.is_empty();
+    match (waypoints, &t.csv) {
+        (true, Some(_)) => {
+            ck.err(
+                key,
+                "gives both waypoints (`start_rad`, `segment`) and `csv`; keep one",
+            );
+            None
+        }
+        (false, None) => {
+            ck.err(
+                key,
+                "needs `start_rad` and `[[trajectory.segment]]`, or `csv`",
+            );
+            None
+        }
+        (true, None) => {
+            let Some(start) = &t.start_rad else {
+                ck.err(key.key("start_rad"), "is needed with `segment`");
+                return None;
+            };
+            if t.segment.is_empty() {
+                ck.err(
+                    key.key("segment"),
+                    "is empty; give at least one `[[trajectory.segment]]`",
+                );
+                return None;
+            }
+            let start = ck.vec(key.key("start_rad"), start, dof)?;
+            let to_model =
+                |v: &[f64]| -> Vec<f64> { v.iter().zip(&shift).map(|(x, o)| x - o).collect() };
+            let mut times = vec![0.0];
+            let mut positions = vec![to_model(&start)];
+            for (i, s) in t.segment.iter().enumerate() {
+                let sk = key.key("segment").index(i);
+                let p = ck.vec(sk.key("to_rad"), &s.to_rad, dof);
+                let d = ck.positive(sk.key("duration_s"), s.duration_s);
+                let (p, d) = (p?, d?);
+                times.push(times[i] + d);
+                positions.push(to_model(&p));
+            }
+            let duration = *times.last()?;
+            let grid = grid(ck, key.key("segment"), h, duration)?;
+            match (Waypoints { times, positions }).sample(grid) {
+                Ok(r) => Some(r),
+                Err(e) => {
+                    ck.lib(key, e);
+                    None
+                }
+            }
+        }
+        (false, Some(path)) => {
+            let full = base_dir.join(path);
+            let bytes = match std::fs::read(&full) {
+                Ok(b) => b,
+                Err(e) => {
+                    ck.err(
+                        key.key("csv"),
+                        format!("cannot read `{}`: {e}", full.display()),
+                    );
+                    return None;
+                }
+            };
+            let digest = sha256_hex(&bytes);
+            if let Some(want) = &t.csv_sha256 {
+                if !want.eq_ignore_ascii_case(&digest) {
+                    ck.err(
+                        key.key("csv_sha256"),
+                        format!("does not match `{}` (its SHA-256 is {digest}): the trajectory file changed", full.display()),
+                    );
+                    return None;
+                }
+            }
+            resolved.trajectory.csv = Some(std::fs::canonicalize(&full).unwrap_or(full.clone()));
+            resolved.trajectory.csv_sha256 = Some(digest);
+            let name = full.display().to_string();
+            match read_trajectory_csv(&name, &bytes, h, dof) {
+                Ok(r) => {
+                    // Shift positions into model coordinates.
+                    let mut q = r.q.clone();
+                    for k in 0..q.samples() {
+                        for (x, o) in q.sample_mut(k).iter_mut().zip(&shift) {
+                            *x -= o;
+                        }
+                    }
+                    match Reference::new(r.grid, q, r.qd.clone(), r.qdd.clone()) {
+                        Ok(r) if r.grid.intervals <= MAX_INTERVALS => Some(r),
+                        Ok(r) => {
+                            ck.err(
+                                key.key("csv"),
+                                format!(
+                                    "has {} intervals of h; at most {MAX_INTERVALS}",
+                                    r.grid.intervals
+                                ),
+                            );
+                            None
+                        }
+                        Err(e) => {
+                            ck.lib(key.key("csv"), e);
+                            None
+                        }
+                    }
+                }
+                Err(msg) => {
+                    ck.err(key.key("csv"), msg);
+                    None
+                }
+            }
+        }
+    }
+}
+
+/// The grid of a trajectory of `duration` s with step `h`.
+fn grid(ck: &mut Ck, key: KeyPath, h: f64, duration: f64) -> Option<TimeGrid> {
+    let n = duration / h;
+    if !(n.is_finite() && n.round() >= 1.0 && n.round() <= MAX_INTERVALS as f64) {
+        ck.err(
+            key,
+            format!("lasts {duration} s: with h = {h} s that is {n:.0} intervals, outside 1 … {MAX_INTERVALS}"),
+        );
+        return None;
+    }
+    match TimeGrid::from_duration(h, duration) {
+        Ok(g) => Some(g),
+        Err(_) => {
+            ck.err(
+                key,
+                format!(
+                    "lasts {duration} s in all, which is not a whole number of h = {h} s steps"
+                ),
+            );
+            None
+        }
+    }
+}

@@ -1,0 +1,36 @@
+//! The experiments shipped with coilc (`coilc example`): each a TOML file
+//! (and any data files it needs) embedded in the library, so that the
+//! default run and the examples are read by the same loader as a user's
+//! file.
+
+/// A shipped experiment.
+#[derive(Debug, Clone, Copy)]
+pub struct Example {
+    /// Its name (`coilc example NAME`).
+    pub name: &'static str,
+    /// One line on what it shows.
+    pub summary: &'static str,
+    /// The experiment file, TOML.
+    pub toml: &'static str,
+    /// Data files it refers to, `(file name, contents)`, written next to it.
+    pub files: &'static [(&'static str, &'static str)],
+}
+
+const EXAMPLES: &[Example] = &[
+    Example {
+        name: "paper",
+        summary: "the PUMA 560 experiment of the paper (the default run): comparison, transient growth, eps study",
+        toml: include_str!("../../experiments/paper.toml"),
+        files: &[],
+    },
+];
+
+/// Every shipped experiment, the default (`paper`) first.
+pub fn examples() -> &'static [Example] {
+    EXAMPLES
+}
+
+/// The shipped experiment called `name`.
+pub fn example(name: &str) -> Option<&'static Example> {
+    EXAMPLES.iter().find(|e| e.name == name)
+}

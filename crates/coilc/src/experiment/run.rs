@@ -1,0 +1,189 @@
+//! Running a [`Plan`]: every job on a small pool of threads (one simulator
+//! per thread, nothing shared but the read-only plan), results in job order.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use crate::error::{Error, Result};
+use crate::ilc::{Method, TrialRecord};
+use crate::sim::{run_ilc, IlcOutcome, Simulator};
+
+use super::build::Plan;
+
+/// A trial kept whole (every recorded row), for per-sample files and
+/// figures.
+#[derive(Debug, Clone)]
+pub struct KeptTrial {
+    /// Trial index.
+    pub trial: usize,
+    /// The trial as recorded (rows `0 … K` plus the stop row).
+    pub record: TrialRecord,
+}
+
+/// What one job produced.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// Index into [`Plan::jobs`].
+    pub job: usize,
+    /// Index into [`Plan::parts`].
+    pub part: usize,
+    /// The method.
+    pub method: Method,
+    /// BEA margin `δ`, rad.
+    pub delta: f64,
+    /// BEA tube radius `ε`, rad.
+    pub eps: f64,
+    /// Per-trial metrics, summary and the learned input.
+    pub outcome: IlcOutcome,
+    /// The trials kept whole (see [`keep_trial`]).
+    pub kept: Vec<KeptTrial>,
+}
+
+/// Everything a plan's run produced, in job order.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// One result per job.
+    pub runs: Vec<RunResult>,
+    /// Wall-clock time of the run, s (the only field that is not a result).
+    pub wall_time_s: f64,
+}
+
+impl Outcome {
+    /// The runs of part `part`, in job order.
+    pub fn part(&self, part: usize) -> impl Iterator<Item = &RunResult> {
+        self.runs.iter().filter(move |r| r.part == part)
+    }
+}
+
+/// How to run a plan.
+#[derive(Debug, Default)]
+pub struct RunOptions<'a> {
+    /// Worker threads (default: the available parallelism).
+    pub threads: Option<usize>,
+    /// Set from another thread (a Ctrl-C handler) to stop: jobs not yet
+    /// started are skipped and the run returns [`Error::Cancelled`].
+    pub cancel: Option<&'a AtomicBool>,
+}
+
+/// Whether trial `trial` of a run of `trials` is kept whole: the first six
+/// (the transient the figures show), trial 10, the last, and the first
+/// accurate one (`first_accurate`).
+pub fn keep_trial(trial: usize, trials: usize, first_accurate: bool) -> bool {
+    trial <= 5 || trial == 10 || trial + 1 == trials || first_accurate
+}
+
+/// Runs every job of `plan`; `progress(job, trial)` is called after each
+/// trial (from worker threads). The first error ends the run (jobs in
+/// flight finish).
+pub fn run_plan<F>(plan: &Plan, opts: &RunOptions, progress: F) -> Result<Outcome>
+where
+    F: Fn(usize, usize) + Sync,
+{
+    let started = Instant::now();
+    let jobs = &plan.jobs;
+    // Longest jobs first (standard ILC always runs full-length trials,
+    // BEA's early trials are short), so the threads finish together.
+    let cost = |m: Method| match m {
+        Method::Standard => 0,
+        Method::Coilc => 1,
+        Method::Bea | Method::CoilcBraking => 2,
+    };
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by_key(|&i| cost(jobs[i].method));
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let slots: Vec<Mutex<Option<Result<RunResult>>>> =
+        jobs.iter().map(|_| Mutex::new(None)).collect();
+    let workers = opts
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .clamp(1, jobs.len().max(1));
+    let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| {
+                while let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    if cancelled() || failed.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let r = run_job(plan, i, &progress);
+                    if r.is_err() {
+                        failed.store(true, Ordering::Relaxed);
+                    }
+                    if let Ok(mut slot) = slots[i].lock() {
+                        *slot = Some(r);
+                    }
+                }
+            });
+        }
+    });
+    let mut runs = Vec::with_capacity(jobs.len());
+    let mut first_error = None;
+    for slot in slots {
+        match slot.into_inner().ok().flatten() {
+            Some(Ok(r)) => runs.push(r),
+            Some(Err(e)) => {
+                first_error.get_or_insert(e);
+            }
+            None => {}
+        }
+    }
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    if runs.len() < jobs.len() {
+        return Err(Error::Cancelled {
+            finished: runs.len(),
+            total: jobs.len(),
+        });
+    }
+    Ok(Outcome {
+        runs,
+        wall_time_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+fn run_job<F: Fn(usize, usize)>(plan: &Plan, i: usize, progress: &F) -> Result<RunResult> {
+    let job = &plan.jobs[i];
+    let mut sim = Simulator::new(
+        plan.truth.clone(),
+        plan.estimate.clone(),
+        plan.controller.clone(),
+        plan.sim.clone(),
+    )?;
+    let trials = job.settings.trials();
+    let mut kept = Vec::new();
+    let mut seen_accurate = false;
+    let outcome = run_ilc(
+        &mut sim,
+        &plan.reference,
+        &job.settings,
+        &plan.u0,
+        |trial, record, m, _u| {
+            progress(i, trial);
+            let first_accurate = !seen_accurate && m.is_accurate(plan.mu);
+            seen_accurate |= first_accurate;
+            if keep_trial(trial, trials, first_accurate) {
+                kept.push(KeptTrial {
+                    trial,
+                    record: record.clone(),
+                });
+            }
+        },
+    )
+    .map_err(|e| Error::Job {
+        part: plan.parts[job.part].key.clone(),
+        method: job.method.as_str(),
+        source: Box::new(e),
+    })?;
+    Ok(RunResult {
+        job: i,
+        part: job.part,
+        method: job.method,
+        delta: job.delta,
+        eps: job.eps,
+        outcome,
+        kept,
+    })
+}
