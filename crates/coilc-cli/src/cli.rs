@@ -8,6 +8,10 @@
 use clap::{Args, Parser, Subcommand};
 
 /// Iterative learning control for constrained robot arms.
+///
+/// `coilc run` runs an experiment (the paper's PUMA 560 experiment by
+/// default), `coilc check FILE` validates one, `coilc example` ships some,
+/// `coilc model` inspects arms. Each command's options: `coilc COMMAND --help`.
 #[derive(Debug, Parser)]
 #[command(name = "coilc", version)]
 #[command(propagate_version = true, arg_required_else_help = true)]
@@ -20,57 +24,108 @@ pub struct Cli {
 /// The top-level commands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run an experiment file (or, with no file, the built-in `paper`
+    /// experiment: PUMA 560, standard ILC, BEA and COILC) and write its
+    /// results folder.
+    Run(RunArgs),
+    /// Check an experiment file without running it: every problem with its
+    /// file, line, column and key; exit 0 when it can run, 2 when not.
+    Check(CheckArgs),
+    /// List the shipped experiments, print one, or write it (with its data
+    /// files) into a folder.
+    Example(ExampleArgs),
     /// Inspect the built-in robot models: list them, show their parameters,
     /// evaluate their dynamics at a state.
     Model(ModelArgs),
-    /// Run the paper experiment (PUMA 560; standard ILC, BEA and COILC,
-    /// main and aggressive learning gain) and write its report.
-    Run(RunArgs),
 }
 
-/// `coilc run [--out DIR] [--trials N] …`: with no arguments, the paper
-/// experiment of SPEC §5 as built in.
+/// Largest number of `--set` overrides (a command line is for a few keys;
+/// more belong in a file).
+pub const MAX_OVERRIDES: usize = 1000;
+
+/// `coilc run [FILE] [--set key=value]… [--out DIR] …`
 #[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
 pub struct RunArgs {
-    /// Results folder (created if missing; files in it are overwritten).
+    /// The experiment file (TOML) [default: the built-in `paper`
+    /// experiment; `coilc example paper` prints it].
+    #[arg(value_name = "FILE")]
+    pub file: Option<std::path::PathBuf>,
+    /// Override any key of the file, e.g. `--set law.gd_over_kd=1.2` or
+    /// `--set arm.payload.mass_kg=3` (repeatable; values are TOML, a bare
+    /// word is a string). Checked exactly as the file is.
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
+    /// Results folder. A run writes a fresh folder beside it and renames
+    /// it into place when done; it replaces a folder an earlier coilc run
+    /// wrote and refuses any other non-empty folder.
     #[arg(long, value_name = "DIR", default_value = "coilc-results")]
     pub out: std::path::PathBuf,
-    /// Iteration budget per method [default: the experiment's, 50].
+    /// Worker threads [default: all cores].
     #[arg(long, value_name = "N")]
-    pub trials: Option<usize>,
-    /// End each run at its first accurate trial instead of spending the
-    /// whole budget.
-    #[arg(long)]
-    pub stop_when_accurate: bool,
-    /// Skip the transient-growth part (aggressive learning gain).
+    pub threads: Option<usize>,
+    /// Skip the part with this key (repeatable), e.g. `--skip-part epsilon_study`.
+    #[arg(long, value_name = "KEY")]
+    pub skip_part: Vec<String>,
+    /// Skip the `transient_growth` part (same as `--skip-part transient_growth`).
     #[arg(long)]
     pub skip_transient_growth: bool,
-    /// Skip the ε study (BEA with two smaller margins δ, paper Fig. 3).
+    /// Skip the `epsilon_study` part (same as `--skip-part epsilon_study`).
     #[arg(long)]
     pub skip_epsilon_study: bool,
-    /// Unknown payload at the flange, kg [default: 2.5, the rated payload].
+    /// Iteration budget per method (`--set run.trials=N`).
+    #[arg(long, value_name = "N")]
+    pub trials: Option<usize>,
+    /// End each run at its first accurate trial (`--set run.stop_when_accurate=true`).
+    #[arg(long)]
+    pub stop_when_accurate: bool,
+    /// Unknown payload mass, kg (`--set arm.payload.mass_kg=KG`).
     #[arg(long, value_name = "KG")]
     pub payload: Option<f64>,
-    /// Tool length: the payload's distance along the approach axis, m
-    /// [default: 0.2].
+    /// Payload distance along the last link's z axis, m
+    /// (`--set arm.payload.position_m=[0,0,M]`).
     #[arg(long, value_name = "M")]
     pub tool: Option<f64>,
-    /// Feedback natural frequency on every joint, rad/s (ζ = 1); the
-    /// learning gains follow it [default: 10].
+    /// Feedback natural frequency on every joint, rad/s, with ζ = 1
+    /// (`--set feedback.omega_n_rad_s=W --set feedback.zeta=1`); laws given
+    /// relative to K_d and K_p follow it.
     #[arg(long, value_name = "RAD_S")]
     pub omega_n: Option<f64>,
-    /// Accuracy μ, rad [default: 0.065].
+    /// Accuracy μ, rad (`--set accuracy.mu_rad=RAD`).
     #[arg(long, value_name = "RAD")]
     pub mu: Option<f64>,
-    /// BEA margin δ, rad; ε = μ + δ [default: 0.035].
+    /// BEA margin δ, rad; ε = μ + δ (`--set accuracy.delta_rad=RAD`).
     #[arg(long, value_name = "RAD")]
     pub delta: Option<f64>,
-    /// RK4 sub-steps per 1 ms sample [default: 1].
+    /// RK4 sub-steps per sample (`--set simulation.substeps=N`).
     #[arg(long, value_name = "N")]
     pub substeps: Option<usize>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// `coilc check FILE [--set key=value]…`
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// The experiment file (TOML).
+    #[arg(value_name = "FILE")]
+    pub file: std::path::PathBuf,
+    /// Overrides, as for `coilc run`.
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
+}
+
+/// `coilc example [NAME] [--out DIR]`
+#[derive(Debug, Args)]
+pub struct ExampleArgs {
+    /// The example to print (without a name: the list).
+    #[arg(value_name = "NAME")]
+    pub name: Option<String>,
+    /// Write `NAME.toml` and its data files into this folder instead of
+    /// printing.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
 }
 
 /// `coilc model …`

@@ -8,6 +8,7 @@
 
 mod cli;
 mod model_cmd;
+mod outdir;
 mod results;
 mod run_cmd;
 
@@ -37,6 +38,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Model(args) => model_cmd::run(args, &mut out)?,
         Command::Run(args) => run_cmd::run(args, &mut out)?,
+        Command::Check(args) => run_cmd::check(args, &mut out)?,
+        Command::Example(args) => run_cmd::example(args, &mut out)?,
     }
     out.flush()?;
     Ok(())

@@ -111,6 +111,9 @@ fn show(model: &Model, out: &mut dyn Write) -> Result<()> {
     let law = match model.coulomb_law() {
         CoulombLaw::Discontinuous => "discontinuous Coulomb law".to_string(),
         CoulombLaw::Tanh { v_s } => format!("tanh Coulomb law, v_s = {} rad/s", num(v_s)),
+        CoulombLaw::TanhSymmetric { v_s } => {
+            format!("symmetric tanh Coulomb law, v_s = {} rad/s", num(v_s))
+        }
     };
     writeln!(
         out,

@@ -1,36 +1,82 @@
-//! Writing what a run produced: the terminal tables, `summary.json`, CSV
-//! files, SVG figures and `report.html`. Every file is written to a
-//! temporary name and renamed, so an interrupted run never leaves a
-//! half-written file behind under the final name.
+//! The writers: terminal tables, `summary.json`, CSV files, SVG figures and
+//! `report.html`, all drawn from the plan and the outcome of a run (nothing
+//! here computes a result). Files go into the run's staging folder through
+//! [`write_atomic`].
+//!
+//! Names are the same everywhere: a sample outside the position box is a
+//! *violation* (`violations` in JSON and CSV), a sample over a velocity
+//! limit a *velocity violation*; every key and column carries its unit.
 
 use std::fmt::Write as _;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
+use coilc::experiment::{Outcome, Plan, PlanPart, RunResult, MAIN_PART};
 use coilc::ilc::diagnostics::Diagnostic;
 use coilc::ilc::metrics::TrialMetrics;
 use coilc::ilc::{LearningLaw, LearningSignal, Method, TrialRecord, Weighting};
 use coilc::Signal;
 use serde_json::{json, Value};
 
-use crate::run_cmd::{MethodRun, Part, RunContext, EPS_STUDY_DELTAS};
+pub use crate::outdir::write_atomic;
 use coilc_cli::report::html::{Figure, HtmlReport, Section};
 use coilc_cli::report::svg::{render_panels, Band, Chart, HLine, Series};
 use coilc_cli::report::table::Table;
 
-/// Writes `contents` to `path` atomically (temporary file, then rename).
-pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
-    let tmp = path.with_extension("part");
-    std::fs::write(&tmp, contents).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} into place", tmp.display()))
+/// What the writers draw from.
+pub struct Ctx<'a> {
+    /// The checked plan (settings, reference, box).
+    pub plan: &'a Plan,
+    /// What the run produced.
+    pub outcome: &'a Outcome,
+    /// The command line, for the report.
+    pub command: String,
+    /// When the run ended (UTC), for the report.
+    pub date: String,
+}
+
+/// A number in its shortest round-trip form, with an exponent for very
+/// small or large magnitudes (`7.355e-16`, not `0.0000000000000007355`).
+pub fn num(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 || (1e-4..1e15).contains(&a) || !x.is_finite() {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// The part the comparison lives in: `main`, else the first part that is
+/// not a study over δ.
+fn main_part(plan: &Plan) -> Option<usize> {
+    plan.parts
+        .iter()
+        .position(|p| p.key == MAIN_PART)
+        .or_else(|| plan.parts.iter().position(|p| !p.delta_study))
+}
+
+/// The folder of one run: `DIR/METHOD` in the main part,
+/// `DIR/PART/METHOD` in another, `DIR/PART/delta_D/METHOD` in a δ study.
+pub fn run_dir(plan: &Plan, r: &RunResult) -> PathBuf {
+    let part = &plan.parts[r.part];
+    let m = r.method.as_str();
+    if Some(r.part) == main_part(plan) {
+        PathBuf::from(m)
+    } else if part.delta_study {
+        PathBuf::from(&part.key)
+            .join(format!("delta_{:.3}", r.delta))
+            .join(m)
+    } else {
+        PathBuf::from(&part.key).join(m)
+    }
 }
 
 /// One row a sample: `t_s`, `q*_rad`, `qd*_rad_s`, `tau*_Nm`, `u*_Nm`,
-/// `e*_rad` (SPEC §7).
-pub fn write_trial_csv(path: &Path, r: &TrialRecord) -> Result<()> {
+/// `e*_rad`, `yd*_rad` (the desired position, `q + e`).
+pub fn trial_csv(r: &TrialRecord) -> String {
     let n = r.dof();
-    let mut s = String::with_capacity(r.len() * n * 5 * 12);
+    let mut s = String::with_capacity(r.len() * n * 6 * 10);
     s.push_str("t_s");
     for (prefix, unit) in [
         ("q", "rad"),
@@ -38,6 +84,7 @@ pub fn write_trial_csv(path: &Path, r: &TrialRecord) -> Result<()> {
         ("tau", "Nm"),
         ("u", "Nm"),
         ("e", "rad"),
+        ("yd", "rad"),
     ] {
         for j in 1..=n {
             let _ = write!(s, ",{prefix}{j}_{unit}");
@@ -45,22 +92,25 @@ pub fn write_trial_csv(path: &Path, r: &TrialRecord) -> Result<()> {
     }
     s.push('\n');
     for k in 0..r.len() {
-        let _ = write!(s, "{}", r.t[k]);
+        s.push_str(&num(r.t[k]));
         for sig in [&r.q, &r.qd, &r.tau, &r.u, &r.e] {
             for v in sig.sample(k) {
-                let _ = write!(s, ",{v}");
+                let _ = write!(s, ",{}", num(*v));
             }
+        }
+        for (q, e) in r.q.sample(k).iter().zip(r.e.sample(k)) {
+            let _ = write!(s, ",{}", num(q + e));
         }
         s.push('\n');
     }
-    write_atomic(path, s.as_bytes())
+    s
 }
 
 /// One row a trial.
-pub fn write_trials_csv(path: &Path, trials: &[TrialMetrics]) -> Result<()> {
+pub fn trials_csv(trials: &[TrialMetrics]) -> String {
     let n = trials.first().map_or(0, |m| m.max_error.len());
     let mut s = String::from(
-        "trial,stop_time_s,stop_reason,max_error_rad,samples_outside,velocity_violations,saturated_samples,min_bound_distance_rad",
+        "trial,stop_time_s,stop_reason,max_error_rad,violations,velocity_violations,saturated_samples,min_bound_distance_rad",
     );
     for j in 1..=n {
         let _ = write!(s, ",max_e{j}_rad");
@@ -73,90 +123,70 @@ pub fn write_trials_csv(path: &Path, trials: &[TrialMetrics]) -> Result<()> {
         let _ = write!(
             s,
             "{l},{},{},{},{},{},{},{}",
-            m.stop_time,
+            num(m.stop_time),
             m.reason,
-            m.max_error_norm,
+            num(m.max_error_norm),
             m.samples_outside,
             m.velocity_violations,
             m.saturated_samples,
-            m.min_bound_distance
+            num(m.min_bound_distance)
         );
         for v in m.max_error.iter().chain(&m.rms_error) {
-            let _ = write!(s, ",{v}");
+            let _ = write!(s, ",{}", num(*v));
         }
         s.push('\n');
     }
-    write_atomic(path, s.as_bytes())
+    s
 }
 
 /// The learned feedforward, one row an input interval: `t_s`, `u*_Nm`.
-pub fn write_input_csv(path: &Path, u: &Signal, h: f64) -> Result<()> {
+pub fn input_csv(u: &Signal, h: f64) -> String {
     let mut s = String::from("t_s");
     for j in 1..=u.dof() {
         let _ = write!(s, ",u{j}_Nm");
     }
     s.push('\n');
     for k in 0..u.samples() {
-        let _ = write!(s, "{}", k as f64 * h);
+        s.push_str(&num(k as f64 * h));
         for v in u.sample(k) {
-            let _ = write!(s, ",{v}");
+            let _ = write!(s, ",{}", num(*v));
         }
         s.push('\n');
     }
-    write_atomic(path, s.as_bytes())
+    s
 }
 
-fn runs_of(runs: &[MethodRun], part: Part) -> impl Iterator<Item = &MethodRun> {
-    runs.iter().filter(move |r| r.part == part)
+fn violations(r: &RunResult) -> usize {
+    r.outcome.trials.iter().map(|m| m.samples_outside).sum()
 }
 
-/// BEA runs of the ε study with their `(δ, ε)`, the main run's included,
-/// in increasing ε.
-fn eps_runs<'a>(ctx: &RunContext, runs: &'a [MethodRun]) -> Vec<(f64, f64, &'a MethodRun)> {
-    let mu = ctx.exp.mu;
-    let mut v: Vec<(f64, f64, &MethodRun)> = runs
+fn velocity_violations(r: &RunResult) -> usize {
+    r.outcome.trials.iter().map(|m| m.velocity_violations).sum()
+}
+
+fn saturated(r: &RunResult) -> usize {
+    r.outcome.trials.iter().map(|m| m.saturated_samples).sum()
+}
+
+fn early_stops(r: &RunResult) -> usize {
+    r.outcome
+        .trials
         .iter()
-        .filter_map(|r| match r.part {
-            Part::EpsilonStudy(i) => Some((EPS_STUDY_DELTAS[i], r)),
-            Part::Main if r.method == Method::Bea => Some((ctx.exp.delta, r)),
-            _ => None,
-        })
-        .map(|(d, r)| (d, mu + d, r))
-        .collect();
-    v.sort_by(|a, b| a.1.total_cmp(&b.1));
-    v
+        .filter(|m| !m.reason.is_completed())
+        .count()
 }
 
-fn eps_table(ctx: &RunContext, runs: &[MethodRun]) -> Table {
-    let mut t = Table::new([
-        "δ (rad)",
-        "ε (rad)",
-        "first accurate trial",
-        "robot time Σ S_l (s)",
-        "samples outside box",
-    ]);
-    for (d, e, r) in eps_runs(ctx, runs) {
-        t.push_row([
-            format!("{d:.3}"),
-            format!("{e:.3}"),
-            fmt_opt(r.outcome.summary.first_accurate_trial),
-            r.outcome
-                .summary
-                .robot_time_s
-                .map_or("-".into(), |v| format!("{v:.3}")),
-            violations(r).to_string(),
-        ]);
-    }
-    t.caption("BEA for several ε (paper Fig. 3): a wider tube lets the early trials run longer")
+fn fmt_opt(x: Option<usize>) -> String {
+    x.map_or("never".into(), |v| v.to_string())
 }
 
 /// Smallest error drawn on a log axis, rad: a trial with exactly zero error
-/// (possible only for a trajectory that starts and stays on `y_d`) is drawn
-/// at the floor instead of failing the chart; the tables show the value.
+/// is drawn at the floor instead of failing the chart; the tables show the
+/// value.
 const LOG_FLOOR: f64 = 1e-12;
 
 /// `(trial, f(metrics))` for every trial of a run, for charts.
-fn per_trial(r: &MethodRun, f: impl Fn(&TrialMetrics) -> f64) -> Vec<(f64, f64)> {
+fn per_trial(r: &RunResult, f: impl Fn(&TrialMetrics) -> f64) -> Vec<(f64, f64)> {
     r.outcome
         .trials
         .iter()
@@ -165,85 +195,80 @@ fn per_trial(r: &MethodRun, f: impl Fn(&TrialMetrics) -> f64) -> Vec<(f64, f64)>
         .collect()
 }
 
-fn violations(r: &MethodRun) -> usize {
-    r.outcome.trials.iter().map(|m| m.samples_outside).sum()
+fn runs_of<'a>(ctx: &'a Ctx, part: usize) -> Vec<&'a RunResult> {
+    ctx.outcome.part(part).collect()
 }
 
-fn too_fast(r: &MethodRun) -> usize {
-    r.outcome.trials.iter().map(|m| m.velocity_violations).sum()
-}
-
-fn saturated(r: &MethodRun) -> usize {
-    r.outcome.trials.iter().map(|m| m.saturated_samples).sum()
-}
-
-fn fmt_opt(x: Option<usize>) -> String {
-    x.map_or("never".into(), |v| v.to_string())
-}
-
-/// The per-trial table and the summary of each part, as plain text.
-pub fn print_tables(out: &mut dyn Write, ctx: &RunContext, runs: &[MethodRun]) -> Result<()> {
-    for part in [Part::Main, Part::TransientGrowth] {
-        let rs: Vec<&MethodRun> = runs_of(runs, part).collect();
+/// The terminal output: per part, a table with one row per trial and a
+/// summary; per δ study, one row per δ.
+pub fn print_tables(out: &mut dyn Write, ctx: &Ctx) -> Result<()> {
+    for (pi, part) in ctx.plan.parts.iter().enumerate() {
+        let rs = runs_of(ctx, pi);
         if rs.is_empty() {
             continue;
         }
-        let title = match part {
-            Part::Main => format!("Main comparison — {}", law_name(&ctx.exp.law)),
-            Part::TransientGrowth => {
-                format!(
-                    "Transient growth (Fig. 1) — {}",
-                    law_name(&ctx.exp.aggressive_law)
-                )
-            }
-            Part::EpsilonStudy(_) => unreachable!("the ε study has its own table"),
-        };
-        writeln!(out, "\n{title}")?;
-        let mut header = vec!["trial".to_string()];
-        for r in &rs {
-            let m = r.method.as_str();
-            header.push(format!("S_l {m} (s)"));
-            header.push(format!("max|e| {m} (rad)"));
-            header.push(format!("stop {m}"));
+        if part.delta_study {
+            writeln!(out, "\n{}", part.title)?;
+            write!(out, "{}", delta_table(ctx, part, &rs).to_text())?;
+            continue;
         }
-        let mut t = Table::new(header);
-        let rows = rs.iter().map(|r| r.outcome.trials.len()).max().unwrap_or(0);
-        for l in 0..rows {
-            let mut row = vec![l.to_string()];
-            for r in &rs {
-                match r.outcome.trials.get(l) {
-                    Some(m) => {
-                        row.push(format!("{:.3}", m.stop_time));
-                        row.push(format!("{:.4}", m.max_error_norm));
-                        row.push(m.reason.to_string());
-                    }
-                    None => row.extend(["-".to_string(), "-".to_string(), "-".to_string()]),
-                }
-            }
-            t.push_row(row);
-        }
-        write!(out, "{}", t.to_text())?;
+        writeln!(out, "\n{} — {}", part.title, law_name(&part.law))?;
+        write!(out, "{}", trial_table(&rs).to_text())?;
         writeln!(out)?;
-        write!(out, "{}", summary_table(ctx, &rs, part).to_text())?;
-    }
-    if eps_runs(ctx, runs).len() > 1 {
-        writeln!(out, "\nε study (BEA, main law)")?;
-        write!(out, "{}", eps_table(ctx, runs).to_text())?;
+        write!(out, "{}", summary_table(ctx, part, &rs).to_text())?;
     }
     Ok(())
 }
 
-fn summary_table(ctx: &RunContext, rs: &[&MethodRun], part: Part) -> Table {
-    let diag = match part {
-        Part::Main | Part::EpsilonStudy(_) => &ctx.diag_main,
-        Part::TransientGrowth => &ctx.diag_aggr,
-    };
+fn trial_table(rs: &[&RunResult]) -> Table {
+    let mut header = vec!["trial".to_string()];
+    for r in rs {
+        let m = r.method.as_str();
+        header.push(format!("S_l {m} (s)"));
+        header.push(format!("max|e| {m} (rad)"));
+        header.push(format!("stop {m}"));
+    }
+    let mut t = Table::new(header);
+    let rows = rs.iter().map(|r| r.outcome.trials.len()).max().unwrap_or(0);
+    for l in 0..rows {
+        let mut row = vec![l.to_string()];
+        for r in rs {
+            match r.outcome.trials.get(l) {
+                Some(m) => {
+                    row.push(format!("{:.3}", m.stop_time));
+                    row.push(format!("{:.4}", m.max_error_norm));
+                    row.push(m.reason.to_string());
+                }
+                None => row.extend(["-".to_string(), "-".to_string(), "-".to_string()]),
+            }
+        }
+        t.push_row(row);
+    }
+    t
+}
+
+fn diag_text(d: &Diagnostic) -> String {
+    format!(
+        "{} {:.4}, {}",
+        d.kind.as_str(),
+        d.value,
+        if d.predicts_divergence {
+            "diverges"
+        } else if d.monotone {
+            "monotone"
+        } else {
+            "not monotone"
+        }
+    )
+}
+
+fn summary_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
     let mut t = Table::new([
         "method",
         "first accurate trial",
         "robot time Σ S_l (s)",
-        "samples outside box",
-        "samples over a velocity limit",
+        "violations (samples outside box)",
+        "velocity violations",
         "samples saturated",
         "final max|e| (rad)",
         "diagnostic",
@@ -255,30 +280,51 @@ fn summary_table(ctx: &RunContext, rs: &[&MethodRun], part: Part) -> Table {
             fmt_opt(s.first_accurate_trial),
             s.robot_time_s.map_or("-".into(), |v| format!("{v:.3}")),
             violations(r).to_string(),
-            too_fast(r).to_string(),
+            velocity_violations(r).to_string(),
             saturated(r).to_string(),
             r.outcome
                 .trials
                 .last()
                 .map_or("-".into(), |m| format!("{:.4}", m.max_error_norm)),
-            format!(
-                "{} {:.4}, {}",
-                diag.kind.as_str(),
-                diag.value,
-                if diag.predicts_divergence {
-                    "diverges"
-                } else if diag.monotone {
-                    "monotone"
-                } else {
-                    "not monotone"
-                }
-            ),
+            diag_text(&part.diagnostic),
         ]);
     }
     t.caption(format!(
         "μ = {} rad, ε = {} rad; trials counted from 0 (the paper counts iterations from 1)",
-        ctx.exp.mu,
-        ctx.exp.eps()
+        ctx.plan.mu,
+        ctx.plan.eps()
+    ))
+}
+
+fn delta_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
+    let mut t = Table::new([
+        "method",
+        "δ (rad)",
+        "ε (rad)",
+        "first accurate trial",
+        "robot time Σ S_l (s)",
+        "violations (samples outside box)",
+    ]);
+    let mut sorted: Vec<&&RunResult> = rs.iter().collect();
+    sorted.sort_by(|a, b| a.eps.total_cmp(&b.eps));
+    for r in sorted {
+        t.push_row([
+            r.method.as_str().to_string(),
+            format!("{:.3}", r.delta),
+            format!("{:.3}", r.eps),
+            fmt_opt(r.outcome.summary.first_accurate_trial),
+            r.outcome
+                .summary
+                .robot_time_s
+                .map_or("-".into(), |v| format!("{v:.3}")),
+            violations(r).to_string(),
+        ]);
+    }
+    t.caption(format!(
+        "{} — {}; μ = {} rad",
+        part.title,
+        law_name(&part.law),
+        ctx.plan.mu
     ))
 }
 
@@ -298,7 +344,7 @@ pub fn law_name(law: &LearningLaw) -> String {
     format!("{sig}, {w}, lead {}, γ = {}", law.lead, law.gamma)
 }
 
-/// One number when every joint has the same gain, else the list.
+/// One number when every joint has the same value, else the list.
 fn fmt_vec(v: &[f64]) -> String {
     match v.first() {
         Some(&x) if v.iter().all(|y| *y == x) => format!("{x}"),
@@ -343,109 +389,181 @@ fn law_json(law: &LearningLaw) -> Value {
     })
 }
 
-fn settings_json(ctx: &RunContext, part: Part) -> Value {
-    let e = &ctx.exp;
-    let (law, diag) = match part {
-        Part::Main | Part::EpsilonStudy(_) => (&e.law, &ctx.diag_main),
-        Part::TransientGrowth => (&e.aggressive_law, &ctx.diag_aggr),
-    };
-    let b = e.bounds().expect("validated before the run");
+/// A model's source as the file names it.
+fn source_name(model: &Option<String>, urdf: &Option<PathBuf>, table: bool) -> String {
+    match (model, urdf) {
+        (Some(m), _) => m.clone(),
+        (None, Some(u)) => format!("URDF {}", u.display()),
+        _ if table => "DH table in the file".into(),
+        _ => "the simulated arm without its payload".into(),
+    }
+}
+
+fn settings_json(ctx: &Ctx, part: &PlanPart) -> Value {
+    let p = ctx.plan;
+    let e = &p.resolved;
+    let l = &e.limits;
+    let velocity = p.bounds.qd_max.clone();
     json!({
-        "robot": {
-            "truth": "puma560 (Corke & Armstrong-Hélouvry 1994; armature and friction on)",
-            "estimate": "puma560-akb-mapped (Armstrong, Khatib & Burdick 1986 in puma560 joint coordinates)",
-            "payload_kg": e.payload_kg,
-            "payload_offset_m": e.payload_offset,
-            "coulomb_smoothing_v_s_rad_s": e.coulomb_vs,
+        "arm": {
+            "model": source_name(&e.arm.model, &e.arm.urdf, e.arm.table.is_some()),
+            "simulated_model": p.truth.name(),
+            "friction": e.arm.friction,
+            "armature": e.arm.armature,
+            "coulomb": { "law": format!("{:?}", e.arm.coulomb.law).to_lowercase(), "v_s_rad_s": e.arm.coulomb.v_s_rad_s },
+            "payload": e.arm.payload.as_ref().map(|p| json!({ "mass_kg": p.mass_kg, "position_m": p.position_m, "inertia_kg_m2": p.inertia_kg_m2 })),
+        },
+        "estimate": {
+            "model": source_name(&e.estimate.model, &e.estimate.urdf, e.estimate.table.is_some()),
+            "name": p.estimate.name(),
         },
         "controller": {
             "law": "computed torque on the estimate: τ = M̂(q)(q̈_d + Kd ė + Kp e) + ĉ + ĝ + u",
-            "omega_n_rad_s": e.omega_n,
-            "zeta": e.zeta,
+            "kp": p.controller.kp,
+            "kd": p.controller.kd,
         },
-        "learning_law": law_json(law),
-        "diagnostic": diagnostic_json(diag),
-        "h_s": e.h,
-        "duration_s": ctx.reference.grid.duration(),
-        "substeps": e.sim.substeps,
-        "event_tolerance_s": e.sim.event_tolerance,
-        "mu_rad": e.mu,
-        "delta_rad": e.delta,
-        "eps_rad": e.eps(),
-        "trials": e.trials,
-        "table1_coordinates": "q_table = q + [0, 0, π, π/2, π/2, 0]",
-        "box_q_min_rad": b.q_min,
-        "box_q_max_rad": b.q_max,
-        "waypoints": { "times_s": e.waypoints.times, "positions_rad": e.waypoints.positions },
+        "learning_law": law_json(&part.law),
+        "diagnostic": diagnostic_json(&part.diagnostic),
+        "h_s": p.reference.grid.h,
+        "duration_s": p.reference.grid.duration(),
+        "substeps": p.sim.substeps,
+        "event_tolerance_s": p.sim.event_tolerance,
+        "mu_rad": p.mu,
+        "delta_rad": p.delta,
+        "eps_rad": p.eps(),
+        "trials": e.run.trials,
+        "limits": {
+            "coordinates": "as written in the experiment file: q_file = q_model + joint_offset_rad",
+            "joint_offset_rad": p.offset,
+            "position_min_rad": l.position_min_rad,
+            "position_max_rad": l.position_max_rad,
+            "velocity_rad_s": l.velocity_rad_s,
+            "torque_nm": l.torque_nm,
+            "desired_min_rad": l.desired_min_rad,
+            "desired_max_rad": l.desired_max_rad,
+            "coilc_stops_on_velocity": l.coilc_stops_on_velocity,
+        },
+        "box_q_min_rad": p.bounds.q_min,
+        "box_q_max_rad": p.bounds.q_max,
+        "box_qd_max_rad_s": velocity,
+        "trajectory": serde_json::to_value(&e.trajectory).unwrap_or(Value::Null),
     })
 }
 
-fn method_json(r: &MethodRun) -> Value {
+fn method_json(r: &RunResult) -> Value {
     let s = &r.outcome.summary;
     json!({
         "first_accurate_trial": s.first_accurate_trial,
         "robot_time_s": s.robot_time_s,
         "violations": violations(r),
-        "velocity_violations": too_fast(r),
+        "velocity_violations": velocity_violations(r),
         "saturated_samples": saturated(r),
+        "early_stops": early_stops(r),
         "total_time_s": s.total_time_s,
+        "final_max_error_rad": r.outcome.trials.last().map(|m| m.max_error_norm),
         "trials": r.outcome.trials.iter().enumerate().map(|(l, m)| json!({
             "trial": l,
             "stop_time_s": m.stop_time,
-            "max_error": m.max_error_norm,
             "stop_reason": m.reason.to_string(),
-            "samples_outside": m.samples_outside,
+            "max_error_rad": m.max_error_norm,
+            "violations": m.samples_outside,
             "velocity_violations": m.velocity_violations,
-            "min_bound_distance": m.min_bound_distance,
+            "saturated_samples": m.saturated_samples,
+            "min_bound_distance_rad": m.min_bound_distance,
         })).collect::<Vec<_>>(),
     })
 }
 
-fn methods_json(runs: &[MethodRun], part: Part) -> Value {
-    let mut o = serde_json::Map::new();
-    for r in runs_of(runs, part) {
-        o.insert(r.method.as_str().into(), method_json(r));
+/// `summary.json`: the main part's `settings` and `methods` at the top;
+/// every other part under its key (`{title, settings, methods}`, or for a
+/// δ study an array of runs with `method`, `delta_rad`, `eps_rad`).
+pub fn summary(ctx: &Ctx) -> Value {
+    let p = ctx.plan;
+    let mut s = json!({
+        "experiment": p.resolved.name,
+        "description": p.resolved.description,
+        "coilc_version": env!("CARGO_PKG_VERSION"),
+        "command": ctx.command,
+        "date": ctx.date,
+        "wall_time_s": ctx.outcome.wall_time_s,
+    });
+    let main = main_part(p);
+    for (pi, part) in p.parts.iter().enumerate() {
+        let rs = runs_of(ctx, pi);
+        let methods: serde_json::Map<String, Value> = rs
+            .iter()
+            .map(|r| (r.method.as_str().to_string(), method_json(r)))
+            .collect();
+        if Some(pi) == main {
+            s["settings"] = settings_json(ctx, part);
+            s["methods"] = Value::Object(methods);
+        } else if part.delta_study {
+            let mut v: Vec<&RunResult> = rs;
+            v.sort_by(|a, b| a.eps.total_cmp(&b.eps));
+            s[part.key.as_str()] = Value::Array(
+                v.iter()
+                    .map(|r| {
+                        let mut m = method_json(r);
+                        m["method"] = json!(r.method.as_str());
+                        m["delta_rad"] = json!(r.delta);
+                        m["eps_rad"] = json!(r.eps);
+                        m
+                    })
+                    .collect(),
+            );
+        } else {
+            s[part.key.as_str()] = json!({
+                "title": part.title,
+                "settings": settings_json(ctx, part),
+                "methods": methods,
+            });
+        }
     }
-    Value::Object(o)
+    s
 }
 
-/// Writes `summary.json`, the figures and `report.html` into `dir`.
-pub fn write_all(dir: &Path, ctx: &RunContext, runs: &[MethodRun], elapsed_s: f64) -> Result<()> {
-    let mut summary = json!({
-        "experiment": "Yovchev 2020 §4, PUMA 560 (SPEC §5)",
-        "coilc_version": env!("CARGO_PKG_VERSION"),
-        "wall_time_s": elapsed_s,
-        "settings": settings_json(ctx, Part::Main),
-        "methods": methods_json(runs, Part::Main),
-    });
-    if runs_of(runs, Part::TransientGrowth).next().is_some() {
-        summary["transient_growth"] = json!({
-            "settings": settings_json(ctx, Part::TransientGrowth),
-            "methods": methods_json(runs, Part::TransientGrowth),
-        });
-    }
-    let study = eps_runs(ctx, runs);
-    if study.len() > 1 {
-        summary["epsilon_study"] = Value::Array(
-            study
-                .iter()
-                .map(|(d, e, r)| {
-                    let mut m = method_json(r);
-                    m["delta_rad"] = json!(d);
-                    m["eps_rad"] = json!(e);
-                    m
-                })
-                .collect(),
-        );
-    }
-    let text = serde_json::to_string_pretty(&summary)?;
-    write_atomic(&dir.join("summary.json"), text.as_bytes())?;
+/// The manifest that marks a results folder as coilc's.
+pub fn manifest(ctx: &Ctx) -> String {
+    serde_json::to_string_pretty(&json!({
+        "written_by": format!("coilc {}", env!("CARGO_PKG_VERSION")),
+        "experiment": ctx.plan.resolved.name,
+        "date": ctx.date,
+    }))
+    .unwrap_or_default()
+}
 
-    let figures = figures(ctx, runs)?;
+/// Writes every file of a run into `dir`.
+pub fn write_all(dir: &Path, ctx: &Ctx) -> Result<()> {
+    let p = ctx.plan;
+    for r in &ctx.outcome.runs {
+        let d = dir.join(run_dir(p, r));
+        std::fs::create_dir_all(&d)?;
+        write_atomic(
+            &d.join("trials.csv"),
+            trials_csv(&r.outcome.trials).as_bytes(),
+        )?;
+        write_atomic(
+            &d.join("learned_input.csv"),
+            input_csv(&r.outcome.u, p.reference.grid.h).as_bytes(),
+        )?;
+        for k in &r.kept {
+            write_atomic(
+                &d.join(format!("trial_{:03}.csv", k.trial)),
+                trial_csv(&k.record).as_bytes(),
+            )?;
+        }
+    }
+    let text = serde_json::to_string_pretty(&summary(ctx))?;
+    write_atomic(&dir.join("summary.json"), text.as_bytes())?;
+    write_atomic(
+        &dir.join("resolved.toml"),
+        coilc::experiment::to_toml(&p.resolved).as_bytes(),
+    )?;
+    let figures = figures(ctx)?;
     for (name, _, svg) in &figures {
         write_atomic(&dir.join(name), svg.as_bytes())?;
     }
-    let html = report_html(ctx, runs, &figures);
+    let html = report_html(ctx, &figures);
     write_atomic(&dir.join("report.html"), html.as_bytes())
 }
 
@@ -461,38 +579,30 @@ fn method_color(m: Method) -> &'static str {
 }
 
 /// The joint whose limit COILC's trials stopped on most often (0-based), or
-/// joint 2 (index 1) when none did.
-fn stopping_joint(runs: &[MethodRun]) -> usize {
-    let mut count = [0usize; 16];
-    for r in runs_of(runs, Part::Main).filter(|r| r.method == Method::Coilc) {
+/// joint 2 (index 1, the paper's link 2) when none did.
+fn stopping_joint(rs: &[&RunResult], dof: usize) -> usize {
+    let mut count = vec![0usize; dof];
+    for r in rs.iter().filter(|r| r.method == Method::Coilc) {
         for m in &r.outcome.trials {
-            if let Some(j) = m.reason.joint() {
-                if j < count.len() {
-                    count[j] += 1;
-                }
+            if let Some(j) = m.reason.joint().filter(|j| *j < dof) {
+                count[j] += 1;
             }
         }
     }
-    let (j, c) = count
-        .iter()
-        .enumerate()
-        .max_by_key(|(_, c)| **c)
-        .expect("non-empty");
-    if *c == 0 {
-        1
-    } else {
-        j
+    match count.iter().enumerate().max_by_key(|(_, c)| **c) {
+        Some((j, c)) if *c > 0 => j,
+        _ => 1.min(dof - 1),
     }
 }
 
 /// `(file name, caption, svg)` of every figure.
-fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, String)>> {
+fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
+    let p = ctx.plan;
     let mut out = Vec::new();
-    let e = &ctx.exp;
-    let mu = e.mu;
+    let mu = p.mu;
     // Fig. 1: transient growth.
-    let tg: Vec<&MethodRun> = runs_of(runs, Part::TransientGrowth).collect();
-    if !tg.is_empty() {
+    if let Some(pi) = p.parts.iter().position(|x| x.key == "transient_growth") {
+        let tg = runs_of(ctx, pi);
         let mut a = Chart::new("sup ‖e‖ per trial", "trial", "max tracking error (rad)").log_y();
         let mut b = Chart::new(
             "closest approach to a limit",
@@ -501,10 +611,10 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
         )
         .hline(HLine::new(0.0, "limit").solid());
         for r in &tg {
-            let pts: Vec<(f64, f64)> = per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR));
+            let pts = per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR));
             a = a
                 .series(Series::line_markers(r.method.as_str(), pts).color(method_color(r.method)));
-            let pts: Vec<(f64, f64)> = per_trial(r, |m| m.min_bound_distance);
+            let pts = per_trial(r, |m| m.min_bound_distance);
             b = b
                 .series(Series::line_markers(r.method.as_str(), pts).color(method_color(r.method)));
         }
@@ -512,78 +622,106 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
         let svg = render_panels(
             &format!(
                 "Fig. 1 — transient growth with {}",
-                law_name(&e.aggressive_law)
+                law_name(&p.parts[pi].law)
             ),
             &[a, b],
             2,
         )?;
         out.push((
             "fig1_transient_growth.svg".into(),
-            "Fig. 1 — the aggressive learning gain: standard ILC's error grows before it converges and the arm leaves the box (negative distance); BEA and COILC stop the trials and stay inside.".into(),
+            "Fig. 1 — the aggressive learning gain: standard ILC's error grows and the arm leaves the box (negative distance); BEA and COILC stop the trials and stay inside.".into(),
             svg,
         ));
     }
-    // Fig. 3: BEA for several ε.
-    let study = eps_runs(ctx, runs);
-    if study.len() > 1 {
+    // Fig. 3: a δ study.
+    for (pi, part) in p.parts.iter().enumerate().filter(|(_, x)| x.delta_study) {
+        let mut rs = runs_of(ctx, pi);
+        rs.sort_by(|a, b| a.eps.total_cmp(&b.eps));
         let mut a = Chart::new("max tracking error", "trial", "sup ‖e‖ (rad)")
             .log_y()
             .hline(HLine::new(mu, "μ"));
         let mut b = Chart::new("trial duration", "trial", "S_l (s)");
-        for (_, eps, r) in &study {
-            let name = format!("ε = {eps:.3}");
-            let me: Vec<(f64, f64)> = per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR));
-            a = a.series(Series::line_markers(name.clone(), me));
-            let st: Vec<(f64, f64)> = per_trial(r, |m| m.stop_time);
-            b = b.series(Series::line_markers(name, st));
+        for r in &rs {
+            let name = format!("{} ε = {:.3}", r.method.as_str(), r.eps);
+            a = a.series(Series::line_markers(
+                name.clone(),
+                per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR)),
+            ));
+            b = b.series(Series::line_markers(name, per_trial(r, |m| m.stop_time)));
         }
+        let name = if part.key == "epsilon_study" {
+            "fig3_bea_epsilon.svg".to_string()
+        } else {
+            format!("fig3_{}.svg", part.key)
+        };
         out.push((
-            "fig3_bea_epsilon.svg".into(),
-            "Fig. 3 — BEA with several tube radii ε: (a) max error per trial, (b) trial duration."
-                .into(),
-            render_panels("Fig. 3 — influence of ε on BEA", &[a, b], 2)?,
+            name,
+            format!(
+                "Fig. 3 — {}: (a) max error per trial, (b) trial duration.",
+                part.title
+            ),
+            render_panels(&format!("Fig. 3 — {}", part.title), &[a, b], 2)?,
         ));
     }
-    // Fig. 5: link-2 trajectories of selected trials (and the stopping joint's).
-    let mut joints = vec![1usize];
-    let js = stopping_joint(runs);
-    if js != 1 {
+    let Some(mi) = main_part(p) else {
+        return Ok(out);
+    };
+    let main = runs_of(ctx, mi);
+    // Fig. 5: joint 2's trajectories in selected trials (and the joint the
+    // COILC trials stopped on).
+    let dof = p.dof();
+    let mut joints = vec![1.min(dof - 1)];
+    let js = stopping_joint(&main, dof);
+    if js != joints[0] {
         joints.push(js);
     }
+    let eps = p.eps();
+    let b = &p.bounds;
     for j in joints {
-        let b = e.bounds()?;
-        let (bea_lo, bea_hi) = e.table.bea_limits();
-        let yd: Vec<(f64, f64)> = (0..ctx.reference.grid.samples())
-            .map(|k| (ctx.reference.grid.time(k), ctx.reference.q.get(k, j)))
+        let yd: Vec<(f64, f64)> = (0..p.reference.grid.samples())
+            .map(|k| (p.reference.grid.time(k), p.reference.q.get(k, j)))
             .collect();
         let mut panels = Vec::new();
-        for r in runs_of(runs, Part::Main) {
-            let mut c = Chart::new(r.method.as_str(), "t (s)", format!("q{} (rad)", j + 1))
-                .band(Band::tube("y_d ± ε", &yd, e.eps()))
-                .series(Series::line("y_d", yd.clone()).color("#000000").dashed())
-                .hline(
-                    HLine::new(b.q_min[j], "link limits")
-                        .solid()
-                        .color("#CC0000"),
-                )
-                .hline(HLine::new(b.q_max[j], "").solid().color("#CC0000"))
-                .hline(HLine::new(bea_lo[j], "BEA y_d limits").color("#009E73"))
-                .hline(HLine::new(bea_hi[j], "").color("#009E73"));
+        for r in &main {
+            let mut c = Chart::new(
+                r.method.as_str(),
+                "t (s)",
+                format!("q{} (rad, model coordinates)", j + 1),
+            )
+            .band(Band::tube("y_d ± ε", &yd, eps))
+            .series(Series::line("y_d", yd.clone()).color("#000000").dashed())
+            .hline(
+                HLine::new(b.q_min[j], "link limits")
+                    .solid()
+                    .color("#CC0000"),
+            )
+            .hline(HLine::new(b.q_max[j], "").solid().color("#CC0000"));
+            if let Some((lo, hi)) = &p.desired_limits {
+                c = c
+                    .hline(HLine::new(lo[j], "y_d limits").color("#009E73"))
+                    .hline(HLine::new(hi[j], "").color("#009E73"));
+            }
             // Zoom on the data and the tube, with each limit shown when it
             // is near (a far limit would squash the curves to a line).
             let (mut lo, mut hi) = yd
                 .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                    (a.min(p.1 - e.eps()), b.max(p.1 + e.eps()))
+                    (a.min(p.1 - eps), b.max(p.1 + eps))
                 });
-            for tr in r.traces.iter().filter(|t| t.trial <= 5 || t.trial == 10) {
-                let pts: Vec<(f64, f64)> =
-                    tr.t.iter().copied().zip(tr.q[j].iter().copied()).collect();
-                for p in &pts {
-                    lo = lo.min(p.1);
-                    hi = hi.max(p.1);
+            for k in r
+                .kept
+                .iter()
+                .filter(|t| matches!(t.trial, 0 | 1 | 2 | 5 | 10))
+            {
+                let rec = &k.record;
+                let pts: Vec<(f64, f64)> = (0..rec.len())
+                    .map(|i| (rec.t[i], rec.q.get(i, j)))
+                    .collect();
+                for pt in &pts {
+                    lo = lo.min(pt.1);
+                    hi = hi.max(pt.1);
                 }
-                c = c.series(Series::line(format!("trial {}", tr.trial), pts));
+                c = c.series(Series::line(format!("trial {}", k.trial), pts));
             }
             if b.q_max[j] - hi < 0.5 {
                 hi = hi.max(b.q_max[j]);
@@ -607,14 +745,13 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
         out.push((
             name,
             format!(
-                "Fig. 5 — joint {} trajectories of selected trials with the link limits (red), the BEA y_d limits (green) and the BEA tube y_d ± ε.",
+                "Fig. 5 — joint {} trajectories of selected trials (model coordinates) with the link limits (red), the desired-trajectory limits (green, where given) and the BEA tube y_d ± ε.",
                 j + 1
             ),
             svg,
         ));
     }
-    // Fig. 6: S_l and max error per trial.
-    let main: Vec<&MethodRun> = runs_of(runs, Part::Main).collect();
+    // Fig. 6 and 7: S_l and max error per trial; error against robot time.
     let mut a = Chart::new("trial duration S_l", "trial", "S_l (s)");
     let mut bb = Chart::new("max tracking error", "trial", "sup ‖e‖ (rad)")
         .log_y()
@@ -624,10 +761,16 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
         .hline(HLine::new(mu, "μ"));
     for r in &main {
         let col = method_color(r.method);
-        let s: Vec<(f64, f64)> = per_trial(r, |m| m.stop_time);
-        a = a.series(Series::line_markers(r.method.as_str(), s).color(col));
-        let me: Vec<(f64, f64)> = per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR));
-        bb = bb.series(Series::line_markers(r.method.as_str(), me).color(col));
+        a = a.series(
+            Series::line_markers(r.method.as_str(), per_trial(r, |m| m.stop_time)).color(col),
+        );
+        bb = bb.series(
+            Series::line_markers(
+                r.method.as_str(),
+                per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR)),
+            )
+            .color(col),
+        );
         let mut acc = 0.0;
         let tp: Vec<(f64, f64)> = r
             .outcome
@@ -644,7 +787,7 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
         "fig6_duration_and_error.svg".into(),
         "Fig. 6 — (a) trial duration S_l per trial, (b) max tracking error per trial (log scale)."
             .into(),
-        render_panels("Fig. 6 — BEA vs COILC (and standard ILC)", &[a, bb], 2)?,
+        render_panels("Fig. 6 — trial duration and error per trial", &[a, bb], 2)?,
     ));
     out.push((
         "fig7_tracking_process.svg".into(),
@@ -654,66 +797,98 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
     Ok(out)
 }
 
-fn report_html(
-    ctx: &RunContext,
-    runs: &[MethodRun],
-    figures: &[(String, String, String)],
-) -> String {
-    let e = &ctx.exp;
-    let mut rep = HtmlReport::new("coilc — Constrained Output ILC on the PUMA 560")
-        .subtitle("Reproduction of Yovchev 2020 §4 (SPEC §5): standard ILC, BEA and COILC");
+fn list(v: &Option<Vec<f64>>) -> String {
+    v.as_ref().map_or("none".into(), |v| fmt_vec(v))
+}
+
+fn report_html(ctx: &Ctx, figures: &[(String, String, String)]) -> String {
+    let p = ctx.plan;
+    let e = &p.resolved;
+    let l = &e.limits;
+    let mut rep = HtmlReport::new(format!("coilc — {}", e.name)).subtitle(format!(
+        "coilc {} · {} · {}",
+        env!("CARGO_PKG_VERSION"),
+        ctx.date,
+        ctx.command
+    ));
+    if !e.description.is_empty() {
+        rep = rep.section(Section::new("Experiment").paragraph(e.description.clone()));
+    }
     let mut s = Section::new("Settings")
         .setting(
-            "robot (simulated)",
-            "puma560: Corke & Armstrong-Hélouvry 1994, armature and friction",
-        )
-        .setting(
-            "controller estimate",
-            "puma560-akb-mapped: Armstrong, Khatib & Burdick 1986",
-        )
-        .setting(
-            "unknown payload",
+            "simulated arm",
             format!(
-                "{} kg at {:?} m in the flange frame",
-                e.payload_kg, e.payload_offset
+                "{} (friction {}, armature {}, Coulomb smoothing {:?} with v_s = {} rad/s)",
+                p.truth.name(),
+                if e.arm.friction { "on" } else { "off" },
+                if e.arm.armature { "on" } else { "off" },
+                e.arm.coulomb.law,
+                e.arm.coulomb.v_s_rad_s
             ),
         )
-        .setting(
-            "Coulomb smoothing",
-            format!("tanh(q̇ / {} rad/s)", e.coulomb_vs),
-        )
+        .setting("controller estimate", p.estimate.name().to_string())
         .setting(
             "feedback",
             format!(
-                "computed torque, ω_n = {:?} rad/s, ζ = {:?}",
-                e.omega_n, e.zeta
+                "computed torque on the estimate, Kp = {} 1/s², Kd = {} 1/s",
+                fmt_vec(&p.controller.kp),
+                fmt_vec(&p.controller.kd)
             ),
         )
-        .setting("main learning law", law_name(&e.law))
-        .setting("aggressive learning law", law_name(&e.aggressive_law))
+        .setting(
+            "joint coordinates of the limits",
+            format!(
+                "q_file = q_model + {} rad (figures and CSV files use model coordinates)",
+                fmt_vec(&p.offset)
+            ),
+        )
+        .setting("position limits (min)", list(&l.position_min_rad))
+        .setting("position limits (max)", list(&l.position_max_rad))
+        .setting(
+            "velocity limits (rad/s)",
+            format!(
+                "{}{}",
+                list(&l.velocity_rad_s),
+                if l.velocity_rad_s.is_some() {
+                    if l.coilc_stops_on_velocity {
+                        " — a COILC stop condition, counted for every method"
+                    } else {
+                        " — counted for every method"
+                    }
+                } else {
+                    ""
+                }
+            ),
+        )
+        .setting("torque limits (N·m, saturation)", list(&l.torque_nm))
+        .setting(
+            "desired-trajectory limits",
+            match (&l.desired_min_rad, &l.desired_max_rad) {
+                (Some(a), Some(b)) => format!("{} … {}", fmt_vec(a), fmt_vec(b)),
+                _ => "none".into(),
+            },
+        )
         .setting(
             "grid",
             format!(
-                "h = {} s, T = {} s, RK4 ({} sub-step)",
-                e.h,
-                ctx.reference.grid.duration(),
-                e.sim.substeps
+                "h = {} s, T = {} s, RK4 ({} sub-step(s) per sample)",
+                p.reference.grid.h,
+                p.reference.grid.duration(),
+                p.sim.substeps
             ),
         )
         .setting(
             "accuracy",
-            format!("μ = {} rad, δ = {} rad, ε = {} rad", e.mu, e.delta, e.eps()),
+            format!("μ = {} rad, δ = {} rad, ε = {} rad", p.mu, p.delta, p.eps()),
         )
-        .setting("trials", e.trials.to_string())
-        .setting(
-            "Table 1 coordinates",
-            "q_table = q + [0, 0, π, π/2, π/2, 0]",
-        );
-    for (name, d) in [("main", &ctx.diag_main), ("aggressive", &ctx.diag_aggr)] {
+        .setting("trials", e.run.trials.to_string());
+    for part in &p.parts {
+        let d = &part.diagnostic;
         s = s.setting(
-            format!("diagnostic ({name})"),
+            format!("law and diagnostic ({})", part.key),
             format!(
-                "{} = {:.4}{}",
+                "{}; {} = {:.4}{}",
+                law_name(&part.law),
                 d.kind.as_str(),
                 d.value,
                 d.warning().map(|w| format!(" — {w}")).unwrap_or_default()
@@ -721,30 +896,44 @@ fn report_html(
         );
     }
     rep = rep.section(s);
-    for part in [Part::Main, Part::TransientGrowth] {
-        let rs: Vec<&MethodRun> = runs_of(runs, part).collect();
+    // Summaries and figures first, the long per-trial tables last.
+    for (pi, part) in p.parts.iter().enumerate() {
+        let rs = runs_of(ctx, pi);
         if rs.is_empty() {
             continue;
         }
-        let heading = match part {
-            Part::Main => "Summary — main comparison",
-            Part::TransientGrowth => "Summary — transient growth (aggressive gain)",
-            Part::EpsilonStudy(_) => unreachable!("not in this loop"),
+        let t = if part.delta_study {
+            delta_table(ctx, part, &rs)
+        } else {
+            summary_table(ctx, part, &rs)
         };
-        let mut sec = Section::new(heading).table(summary_table(ctx, &rs, part));
+        rep = rep.section(Section::new(format!("Summary — {}", part.title)).table(t));
+    }
+    let mut f = Section::new("Figures");
+    for (_, caption, svg) in figures {
+        f = f.figure(Figure::new(caption.clone(), svg.clone()));
+    }
+    rep = rep.section(f);
+    for (pi, part) in p.parts.iter().enumerate() {
+        let rs = runs_of(ctx, pi);
+        if rs.is_empty() {
+            continue;
+        }
         let mut t = Table::new([
             "trial",
             "method",
+            "δ (rad)",
             "S_l (s)",
             "max |e| (rad)",
             "stop reason",
-            "samples outside",
+            "violations",
         ]);
         for r in &rs {
             for (l, m) in r.outcome.trials.iter().enumerate() {
                 t.push_row([
                     l.to_string(),
                     r.method.as_str().to_string(),
+                    format!("{:.3}", r.delta),
                     format!("{:.4}", m.stop_time),
                     format!("{:.5}", m.max_error_norm),
                     m.reason.to_string(),
@@ -752,15 +941,9 @@ fn report_html(
                 ]);
             }
         }
-        sec = sec.table(t.caption("Per trial"));
-        rep = rep.section(sec);
+        rep = rep.section(
+            Section::new(format!("Per trial — {}", part.title)).table(t.caption("Per trial")),
+        );
     }
-    if eps_runs(ctx, runs).len() > 1 {
-        rep = rep.section(Section::new("ε study (BEA)").table(eps_table(ctx, runs)));
-    }
-    let mut f = Section::new("Figures");
-    for (_, caption, svg) in figures {
-        f = f.figure(Figure::new(caption.clone(), svg.clone()));
-    }
-    rep.section(f).render()
+    rep.render()
 }

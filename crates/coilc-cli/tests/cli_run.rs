@@ -74,9 +74,17 @@ fn short_run_writes_a_consistent_report() {
             assert!((s - t["stop_time_s"].as_f64().unwrap()).abs() < 1e-12);
             assert_eq!(row[2], t["stop_reason"].as_str().unwrap());
         }
-        // Sample file of trial 0: SPEC §7 headers, last row at S_0.
+        // Sample file of trial 0: headers with units, last row at S_0, the
+        // desired position is q + e.
         let (header, rows) = csv(&dir.join("trial_000.csv"));
-        assert_eq!(header.len(), 1 + 5 * 6);
+        assert_eq!(header.len(), 1 + 6 * 6);
+        assert_eq!(header[31], "yd1_rad");
+        for row in rows.iter().step_by(97) {
+            let v: Vec<f64> = row.iter().map(|c| c.parse().unwrap()).collect();
+            for j in 0..6 {
+                assert!((v[31 + j] - (v[1 + j] + v[25 + j])).abs() < 1e-12);
+            }
+        }
         assert_eq!(header[0], "t_s");
         assert_eq!(header[1], "q1_rad");
         assert_eq!(header[7], "qd1_rad_s");
@@ -117,7 +125,10 @@ fn bad_arguments_fail_cleanly() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("--trials"), "{err}");
+    assert!(
+        err.contains("`run.trials` must be 1") && err.contains("set on the command line"),
+        "{err}"
+    );
     assert!(!err.contains("panicked"));
     let o = coilc(&["run", "--trials", "x"]);
     assert_eq!(o.status.code(), Some(2));
@@ -135,17 +146,18 @@ fn bad_arguments_fail_cleanly() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("eq. 11") && err.contains("output 2") && err.contains("0.1050"),
+        err.contains("bea") && err.contains("output 2") && err.contains("0.1050"),
         "{err}"
     );
-    assert!(!out.join("summary.json").exists());
-    let o = coilc(&["run", "--payload=-1", "--quiet"]);
+    assert!(!out.exists(), "a refused run writes nothing");
+    let o = coilc(&["run", "--payload", "-1", "--quiet"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--payload"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("arm.payload.mass_kg"), "{err}");
 }
 
 /// `first_accurate_trial` and `robot_time_s` in `summary.json` follow from
-/// the per-trial CSV by SPEC §7's definitions: the first full-length trial
+/// the per-trial CSV by their definitions: the first full-length trial
 /// with `sup ‖e‖ ≤ μ`, and `Σ S_l` over trials `0 …` that one.
 #[test]
 fn summary_follows_from_the_trial_rows() {

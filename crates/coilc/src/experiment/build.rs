@@ -107,9 +107,12 @@ pub struct Plan {
     pub parts: Vec<PlanPart>,
     /// Every run, in part order.
     pub jobs: Vec<Job>,
-    /// Things worth saying that do not stop the run (predicted transient
-    /// growth, model warnings).
+    /// Things worth saying that do not stop the run (a predicted
+    /// divergence or transient growth).
     pub warnings: Vec<String>,
+    /// Physical-consistency findings of the arm model (published parameter
+    /// sets have some; `coilc check` lists them).
+    pub model_warnings: Vec<String>,
 }
 
 impl Plan {
@@ -289,9 +292,11 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         }
     };
     let dof = base.dof();
-    for w in base.warnings() {
-        warnings.push(format!("arm model {}: {w}", base.name()));
-    }
+    let model_warnings: Vec<String> = base
+        .warnings()
+        .iter()
+        .map(|w| format!("arm model {}: {w}", base.name()))
+        .collect();
     let base = base.with_friction(a.friction).with_armature(a.armature);
     let mut truth = base.clone();
     if let Some(p) = &a.payload {
@@ -821,6 +826,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         parts,
         jobs,
         warnings,
+        model_warnings,
     })
 }
 

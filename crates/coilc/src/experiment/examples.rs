@@ -23,6 +23,27 @@ const EXAMPLES: &[Example] = &[
         toml: include_str!("../../experiments/paper.toml"),
         files: &[],
     },
+    Example {
+        name: "paper-pd",
+        summary: "the paper experiment with a PD-type learning law (one comparison part)",
+        toml: include_str!("../../experiments/paper-pd.toml"),
+        files: &[],
+    },
+    Example {
+        name: "planar-2link",
+        summary: "a two-link arm written as a DH table in the file, an unmodelled tip payload, the elbow near its limit",
+        toml: include_str!("../../experiments/planar-2link.toml"),
+        files: &[],
+    },
+    Example {
+        name: "csv-trajectory",
+        summary: "the two-link arm tracking a trajectory read from a CSV file shipped next to it",
+        toml: include_str!("../../experiments/csv-trajectory.toml"),
+        files: &[(
+            "csv-trajectory.csv",
+            include_str!("../../experiments/csv-trajectory.csv"),
+        )],
+    },
 ];
 
 /// Every shipped experiment, the default (`paper`) first.

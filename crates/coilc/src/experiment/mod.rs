@@ -111,7 +111,7 @@ pub fn text_of(bytes: &[u8]) -> Result<&str, String> {
 
 /// The experiment as a TOML document (what `resolved.toml` holds).
 pub fn to_toml(exp: &Experiment) -> String {
-    toml::to_string_pretty(exp).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
+    toml::to_string(exp).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
 }
 
 /// Parses, builds and reports: the plan, or every problem. The folder of

@@ -66,11 +66,15 @@ pub struct RunOptions<'a> {
     pub cancel: Option<&'a AtomicBool>,
 }
 
-/// Whether trial `trial` of a run of `trials` is kept whole: the first six
-/// (the transient the figures show), trial 10, the last, and the first
-/// accurate one (`first_accurate`).
-pub fn keep_trial(trial: usize, trials: usize, first_accurate: bool) -> bool {
-    trial <= 5 || trial == 10 || trial + 1 == trials || first_accurate
+/// Whether trial `trial` of a run of `trials` is kept whole: the first,
+/// the last and the first accurate one (`first_accurate`); in the main
+/// comparison (`detailed`) also trials 1, 2, 5 and 10, which the
+/// trajectory figures draw.
+pub fn keep_trial(trial: usize, trials: usize, first_accurate: bool, detailed: bool) -> bool {
+    trial == 0
+        || trial + 1 == trials
+        || first_accurate
+        || (detailed && matches!(trial, 1 | 2 | 5 | 10))
 }
 
 /// Runs every job of `plan`; `progress(job, trial)` is called after each
@@ -153,6 +157,7 @@ fn run_job<F: Fn(usize, usize)>(plan: &Plan, i: usize, progress: &F) -> Result<R
         plan.sim.clone(),
     )?;
     let trials = job.settings.trials();
+    let detailed = plan.parts[job.part].key == super::MAIN_PART;
     let mut kept = Vec::new();
     let mut seen_accurate = false;
     let outcome = run_ilc(
@@ -164,7 +169,7 @@ fn run_job<F: Fn(usize, usize)>(plan: &Plan, i: usize, progress: &F) -> Result<R
             progress(i, trial);
             let first_accurate = !seen_accurate && m.is_accurate(plan.mu);
             seen_accurate |= first_accurate;
-            if keep_trial(trial, trials, first_accurate) {
+            if keep_trial(trial, trials, first_accurate, detailed) {
                 kept.push(KeptTrial {
                     trial,
                     record: record.clone(),

@@ -324,7 +324,7 @@ pub struct SegmentSpec {
 }
 
 /// The constraint box and actuator limits, in user coordinates.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsSpec {
     /// Lower position bounds `Y^min`, rad (default: the arm model's).
@@ -351,6 +351,20 @@ pub struct LimitsSpec {
     /// Upper desired-trajectory limits, rad.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub desired_max_rad: Option<Vec<f64>>,
+}
+
+impl Default for LimitsSpec {
+    fn default() -> Self {
+        Self {
+            position_min_rad: None,
+            position_max_rad: None,
+            velocity_rad_s: None,
+            coilc_stops_on_velocity: true,
+            torque_nm: None,
+            desired_min_rad: None,
+            desired_max_rad: None,
+        }
+    }
 }
 
 /// Accuracy and the BEA tube: `ε = μ + δ`; give `delta_rad` or `eps_rad`.
