@@ -601,6 +601,10 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     // Admissibility of the trajectory that every method shares: inside the
     // box, desired speeds inside the velocity limits, inside the desired
     // limits.
+    let inside_box = matches!(
+        admissibility::position_margin(&reference, &position_box),
+        Ok(w) if w.margin > 0.0
+    );
     match admissibility::position_margin(&reference, &position_box) {
         Ok(w) if w.margin <= 0.0 => ck.err(
             kp!("trajectory"),
@@ -771,7 +775,11 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
                         continue;
                     }
                 };
-                // Paper eq. 11 (BEA) and eq. 13 (COILC), before any trial.
+                // Paper eq. 11 (BEA) and eq. 13 (COILC), before any trial
+                // (a trajectory outside the box is reported once, above).
+                if !inside_box {
+                    continue;
+                }
                 let adm = match m.0 {
                     Method::Standard => Ok(()),
                     Method::Bea => {
@@ -787,7 +795,16 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
                     } else {
                         e.to_string()
                     };
-                    ck.err(mkey.clone(), format!("cannot run this trajectory: {what}"));
+                    let rule = match m.0 {
+                        Method::Bea => {
+                            " (paper eq. 11: y_d stays at least ε inside every position bound)"
+                        }
+                        _ => " (paper eq. 13: y_d stays more than μ inside every position bound)",
+                    };
+                    ck.err(
+                        mkey.clone(),
+                        format!("cannot run this trajectory: {what}{rule}"),
+                    );
                     continue;
                 }
                 match IlcSettings::new(rule, part_law.clone(), bounds.clone(), mu, trials) {

@@ -273,7 +273,17 @@ fn from_table(table: Table, source: &Source) -> Result<Experiment, Problems> {
 
 /// serde's messages, reworded where they would puzzle a user.
 fn clean_message(m: &str) -> String {
+    // The TOML value deserialiser appends "in `key`"; the problem names
+    // the key already.
+    let m: String = m
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("in `"))
+        .collect::<Vec<_>>()
+        .join(" ");
     let m = m.trim();
+    if let Some(rest) = m.strip_prefix("invalid type: ") {
+        return format!("has the wrong type: {rest}");
+    }
     if let Some(rest) = m.strip_prefix("unknown field ") {
         return format!("is not a known key here: unknown field {rest}");
     }
