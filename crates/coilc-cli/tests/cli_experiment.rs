@@ -374,9 +374,9 @@ fn set_overrides_and_negative_numbers() {
         "--set",
         "joints.offset_rad[0]=-1",
         "--set",
-        "limits.position_min_rad[0]=-4.14",
+        "limits.position_min_rad[0]=-4.5",
         "--set",
-        "limits.position_max_rad[0]=2.14",
+        "limits.position_max_rad[0]=2.5",
         "--skip-part",
         "transient_growth",
         "--skip-epsilon-study",
@@ -394,8 +394,8 @@ fn set_overrides_and_negative_numbers() {
         s["settings"]["limits"]["joint_offset_rad"][0].as_f64(),
         Some(-1.0)
     );
-    // Model coordinates: q_min = -4.14 - (-1).
-    assert!((s["settings"]["box_q_min_rad"][0].as_f64().unwrap() + 3.14).abs() < 1e-12);
+    // Model coordinates: q_min = -4.5 - (-1).
+    assert_eq!(s["settings"]["box_q_min_rad"][0].as_f64(), Some(-3.5));
     assert!(s.get("transient_growth").is_none() && s.get("epsilon_study").is_none());
     // Bad overrides.
     for (arg, want) in [
@@ -562,8 +562,8 @@ fn a_results_folder_is_never_left_half_written() {
     let kill = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status();
+    let o = child.wait_with_output().unwrap();
     if kill.is_ok_and(|s| s.success()) {
-        let o = child.wait_with_output().unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{err}");
         assert!(
