@@ -30,9 +30,10 @@ use super::spec::*;
 /// Largest RK4 sub-step count per sample a file may ask for.
 pub const MAX_SUBSTEPS: usize = 1000;
 
-/// Largest number of grid intervals (samples − 1) of one trial: 10⁷ is
-/// almost three hours at 1 kHz, and every trial record holds that many rows.
-pub const MAX_INTERVALS: usize = 10_000_000;
+/// Largest number of grid intervals (samples − 1) of one trial: 10⁶ is
+/// 16.7 minutes at 1 kHz; every trial record preallocates that many rows
+/// (about 56 bytes per joint and row), so the bound bounds memory.
+pub const MAX_INTERVALS: usize = 1_000_000;
 
 /// The key every default part uses, and the part `summary.json` puts at its
 /// top level.

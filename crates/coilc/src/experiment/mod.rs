@@ -51,6 +51,8 @@
 mod build;
 mod csv;
 mod examples;
+#[doc(hidden)]
+pub mod fuzz;
 pub(crate) mod load;
 mod run;
 mod spec;
