@@ -247,7 +247,8 @@ fn trial_table(rs: &[&RunResult]) -> Table {
     t
 }
 
-fn diag_text(d: &Diagnostic) -> String {
+/// A diagnostic in one phrase: kind, value, and what it predicts.
+pub fn diag_text(d: &Diagnostic) -> String {
     format!(
         "{} {:.4}, {}",
         d.kind.as_str(),

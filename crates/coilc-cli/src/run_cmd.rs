@@ -227,18 +227,10 @@ pub fn check(args: CheckArgs, out: &mut dyn Write) -> Result<()> {
         let d = &p.diagnostic;
         writeln!(
             out,
-            "  part `{}`: {}; diagnostic {} = {:.4} ({})",
+            "  part `{}`: {}; diagnostic {}",
             p.key,
             results::law_name(&p.law),
-            d.kind.as_str(),
-            d.value,
-            if d.predicts_divergence {
-                "predicts divergence"
-            } else if d.monotone {
-                "monotone convergence"
-            } else {
-                "converges, not monotonically"
-            }
+            results::diag_text(d)
         )?;
     }
     for w in plan.warnings.iter().chain(&plan.model_warnings) {

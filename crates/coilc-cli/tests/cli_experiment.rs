@@ -425,6 +425,26 @@ fn set_overrides_and_negative_numbers() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// Starts a long run into `out` and kills it (SIGKILL) part-way.
+fn run_and_kill(out: &Path) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_coilc"))
+        .args([
+            "run",
+            "--trials",
+            "2000",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    child.kill().unwrap();
+    child.wait().unwrap();
+}
+
 #[test]
 fn a_results_folder_is_never_left_half_written() {
     let dir = tmp("owned");
@@ -482,22 +502,7 @@ fn a_results_folder_is_never_left_half_written() {
 
     // Killed mid-run (SIGKILL): the folder still holds the second result,
     // byte for byte; nothing half-written appears under the target name.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_coilc"))
-        .args([
-            "run",
-            "--trials",
-            "2000",
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(700));
-    child.kill().unwrap();
-    child.wait().unwrap();
+    run_and_kill(&out);
     assert_eq!(
         summary(&out),
         second,
@@ -524,22 +529,7 @@ fn a_results_folder_is_never_left_half_written() {
 
     // Killed before any result existed: the target is absent.
     let fresh = dir.join("fresh");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_coilc"))
-        .args([
-            "run",
-            "--trials",
-            "2000",
-            "--quiet",
-            "--out",
-            fresh.to_str().unwrap(),
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(700));
-    child.kill().unwrap();
-    child.wait().unwrap();
+    run_and_kill(&fresh);
     assert!(!fresh.exists());
 
     // Ctrl-C (SIGINT): the runs in flight finish, nothing is written, and

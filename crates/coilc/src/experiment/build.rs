@@ -913,6 +913,16 @@ fn law(
             }
         }
     };
+    let gd_gain = |ck: &mut Ck| {
+        gain(
+            ck,
+            &spec.gd,
+            spec.gd_over_kd,
+            "gd",
+            "gd_over_kd",
+            &c.controller.kd,
+        )
+    };
     let signal = match spec.signal {
         SignalKind::D => {
             unused(
@@ -923,16 +933,7 @@ fn law(
                     ("ga", spec.ga.is_some()),
                 ],
             );
-            LearningSignal::D {
-                gd: gain(
-                    ck,
-                    &spec.gd,
-                    spec.gd_over_kd,
-                    "gd",
-                    "gd_over_kd",
-                    &c.controller.kd,
-                )?,
-            }
+            LearningSignal::D { gd: gd_gain(ck)? }
         }
         SignalKind::Pd => {
             unused(ck, &[("ga", spec.ga.is_some())]);
@@ -944,14 +945,7 @@ fn law(
                 "gp_over_kp",
                 &c.controller.kp,
             );
-            let gd = gain(
-                ck,
-                &spec.gd,
-                spec.gd_over_kd,
-                "gd",
-                "gd_over_kd",
-                &c.controller.kd,
-            );
+            let gd = gd_gain(ck);
             LearningSignal::Pd { gp: gp?, gd: gd? }
         }
         SignalKind::Acceleration => {

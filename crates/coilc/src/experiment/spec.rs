@@ -212,7 +212,9 @@ pub struct PayloadSpec {
 }
 
 /// The controller's estimate: another model, or the simulated arm
-/// (without its payload) perturbed.
+/// (without its payload) perturbed. (The model keys repeat [`ArmSpec`]'s:
+/// serde's `flatten` would share them but cannot be combined with
+/// `deny_unknown_fields`, and unknown keys must stay errors.)
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EstimateSpec {
