@@ -167,22 +167,78 @@ fn sync_dir(dir: &Path) {
     }
 }
 
-/// Writes `contents` to `path` atomically: a uniquely named temporary file
-/// in the same folder, synced, then renamed over `path`.
+/// Writes `contents` to `path` atomically: a temporary file in the same
+/// folder with a name no other writer uses (process id and a counter,
+/// created with `create_new`), synced, then renamed over `path`, and the
+/// folder synced so the rename itself is durable. (Written here rather than
+/// with the `tempfile` crate, whose `rustix` dependency brings a `-sys`
+/// crate into the tree.)
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let mut f = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
-    f.write_all(contents)
-        .with_context(|| format!("writing {}", path.display()))?;
-    f.as_file()
-        .sync_all()
-        .with_context(|| format!("syncing {}", path.display()))?;
-    f.persist(path)
-        .map_err(|e| e.error)
-        .with_context(|| format!("renaming into {}", path.display()))?;
+    let name = path
+        .file_name()
+        .with_context(|| format!("`{}` does not name a file", path.display()))?
+        .to_string_lossy();
+    let tmp = dir.join(format!(
+        ".{name}.tmp-{}-{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let result = (|| -> Result<()> {
+        let mut f = fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+            .with_context(|| format!("creating {}", tmp.display()))?;
+        f.write_all(contents)
+            .with_context(|| format!("writing {}", tmp.display()))?;
+        f.sync_all()
+            .with_context(|| format!("syncing {}", tmp.display()))?;
+        fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result?;
+    sync_dir(dir);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn write_atomic_replaces_and_leaves_no_temporary_files() {
+        let dir = std::env::temp_dir().join(format!("coilc-atomic-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("a.txt");
+        write_atomic(&p, b"one").unwrap();
+        write_atomic(&p, b"two").unwrap();
+        assert_eq!(fs::read_to_string(&p).unwrap(), "two");
+        let names: Vec<_> = fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("a.txt")]);
+        // A folder in the way: an error naming the file, nothing left behind.
+        let d = dir.join("sub");
+        fs::create_dir_all(d.join("x")).unwrap();
+        fs::write(d.join("x").join("f"), b"f").unwrap();
+        assert!(write_atomic(&d.join("x"), b"no").is_err());
+        let left: Vec<_> = fs::read_dir(&d)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect();
+        assert_eq!(left, vec![std::ffi::OsString::from("x")]);
+        let _ = fs::remove_dir_all(&dir);
+    }
 }
