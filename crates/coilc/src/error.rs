@@ -62,6 +62,16 @@ pub enum Error {
         /// Margin the rule requires.
         required: f64,
     },
+    /// A URDF file is malformed or describes something coilc cannot model.
+    Urdf {
+        /// The file, as given (a path or a label).
+        file: String,
+        /// The element the problem is in, with its line
+        /// (`<joint name="elbow"> (line 40) <limit> (line 44)`).
+        element: String,
+        /// What is wrong and what was expected.
+        what: String,
+    },
     /// The simulated state became NaN or infinite.
     NonFiniteState {
         /// 0-based trial index.
@@ -106,6 +116,11 @@ impl fmt::Display for Error {
                  is {margin:.4} from its nearer bound; {method} requires {required:.4}",
                 output + 1
             ),
+            Error::Urdf {
+                file,
+                element,
+                what,
+            } => write!(f, "{file}: {element}: {what}"),
             Error::NonFiniteState { trial, time } => write!(
                 f,
                 "trial {trial}: the simulated state became non-finite at t = {time:.6} s"

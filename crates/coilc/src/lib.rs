@@ -56,12 +56,13 @@ pub use dynamics::{
     aba, coriolis, crba, forward_kinematics, gravity, joint_friction, nonlinear_effects, rnea,
 };
 pub use model::{
-    Consistency, CoulombLaw, DhConvention, DhRow, JointLimits, JointType, LinkSpec, Model,
-    ModelBuilder, ModelWarning, Motor,
+    Consistency, CoulombLaw, DhConvention, DhRow, Frame, JointLimits, JointOrigin, JointType,
+    LinkSpec, Model, ModelBuilder, ModelWarning, Motor,
 };
 pub mod paper;
 pub mod sim;
 pub mod trajectory;
+pub mod urdf;
 
 /// The README's code blocks, compiled and run as doc tests.
 #[doc = include_str!("../../../README.md")]

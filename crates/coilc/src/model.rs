@@ -13,6 +13,14 @@
 //! pair instead of general 6×6 spatial transforms, and treats both DH
 //! conventions with one code path.
 //!
+//! A link may instead carry a general [`JointOrigin`] (URDF's `<origin>`
+//! and `<axis>`): any fixed rotation and translation from the parent link
+//! frame, then a motion about any unit axis. DH rows and general origins are
+//! two ways of producing the same fixed placements; the builder picks a
+//! joint frame with `z` along the axis (folding the constant rotation into
+//! the placement, and its inverse into the body's inertia and its children's
+//! placements), so the algorithms never see the difference.
+//!
 //! # Motor terms (link side, the Robotics Toolbox convention)
 //! With gear ratio `G`, motor inertia `Jm`, motor viscous friction `B` and
 //! Coulomb friction `Tc = [Tc⁺, Tc⁻]` (motor side), the joint torque is
@@ -151,6 +159,124 @@ impl LinkSpec {
     }
 }
 
+/// A general joint placement (URDF's `<origin xyz rpy>` and `<axis>`): the
+/// joint frame at `q = 0` is `rotation`, `translation` in the parent link's
+/// frame, and the joint then turns about (revolute) or slides along
+/// (prismatic) `axis`, given in that joint frame. The child link's frame is
+/// the joint frame after the motion, so the link's centre of mass and
+/// inertia ([`LinkSpec::com`], [`LinkSpec::inertia`]) are in it; the
+/// link's DH row is ignored.
+///
+/// Validated by [`ModelBuilder::build`]: finite, `rotation` proper
+/// orthonormal, `axis` non-zero (it is normalised).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointOrigin {
+    /// Rotation parent link frame ← joint frame, row-major.
+    pub rotation: [[f64; 3]; 3],
+    /// Joint-frame origin in the parent link frame, m.
+    pub translation: [f64; 3],
+    /// Motion axis in the joint frame (any non-zero length).
+    pub axis: [f64; 3],
+}
+
+impl JointOrigin {
+    /// From URDF's `xyz` (m), `rpy` (rad; `R = Rz(yaw)·Ry(pitch)·Rx(roll)`,
+    /// fixed axes) and `axis`.
+    pub fn from_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3], axis: [f64; 3]) -> Self {
+        let r = rpy_matrix(rpy);
+        Self {
+            rotation: to_rows(&r),
+            translation: xyz,
+            axis,
+        }
+    }
+
+    /// The fixed placement as a homogeneous 4×4 (parent link ← joint frame).
+    pub fn transform(&self) -> Matrix4<f64> {
+        homogeneous(
+            &Matrix3::from_fn(|r, c| self.rotation[r][c]),
+            &Vector3::from(self.translation),
+        )
+    }
+
+    /// Roll, pitch, yaw (rad) of [`JointOrigin::rotation`], the inverse of
+    /// [`JointOrigin::from_xyz_rpy`] (pitch in `[−π/2, π/2]`).
+    pub fn rpy(&self) -> [f64; 3] {
+        matrix_rpy(&Matrix3::from_fn(|r, c| self.rotation[r][c]))
+    }
+}
+
+/// `Rz(yaw)·Ry(pitch)·Rx(roll)`, URDF's fixed-axis roll–pitch–yaw.
+pub(crate) fn rpy_matrix(rpy: [f64; 3]) -> Matrix3<f64> {
+    let (sr, cr) = rpy[0].sin_cos();
+    let (sp, cp) = rpy[1].sin_cos();
+    let (sy, cy) = rpy[2].sin_cos();
+    // Written out (not a product of three rotations) so that zero angles
+    // give exact zeros and ones.
+    Matrix3::new(
+        cy * cp,
+        cy * sp * sr - sy * cr,
+        cy * sp * cr + sy * sr,
+        sy * cp,
+        sy * sp * sr + cy * cr,
+        sy * sp * cr - cy * sr,
+        -sp,
+        cp * sr,
+        cp * cr,
+    )
+}
+
+/// Roll, pitch, yaw of a rotation matrix (inverse of [`rpy_matrix`]).
+pub(crate) fn matrix_rpy(r: &Matrix3<f64>) -> [f64; 3] {
+    let pitch = (-r[(2, 0)]).atan2(r[(0, 0)].hypot(r[(1, 0)]));
+    if r[(0, 0)].hypot(r[(1, 0)]) < 1e-12 {
+        // Gimbal lock: only roll − yaw (or roll + yaw) is defined; put it
+        // all in roll.
+        return [(-r[(1, 2)]).atan2(r[(1, 1)]), pitch, 0.0];
+    }
+    [
+        r[(2, 1)].atan2(r[(2, 2)]),
+        pitch,
+        r[(1, 0)].atan2(r[(0, 0)]),
+    ]
+}
+
+pub(crate) fn to_rows(r: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    [
+        [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+        [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+        [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+    ]
+}
+
+/// A named frame rigidly attached to a link (or to the world): a URDF link
+/// that a fixed joint merged into its parent (`tool0`, `ee_link`, a camera
+/// mount), kept so that its pose can still be asked for. Built by
+/// [`ModelBuilder::frame`], which validates it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    name: String,
+    parent: Option<usize>,
+    transform: Matrix4<f64>,
+}
+
+impl Frame {
+    /// The frame's name (a URDF link name).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// 0-based index of the link it is fixed to; `None` for the world.
+    pub fn parent(&self) -> Option<usize> {
+        self.parent
+    }
+
+    /// Its pose in the parent link frame (or world), homogeneous 4×4.
+    pub fn transform(&self) -> &Matrix4<f64> {
+        &self.transform
+    }
+}
+
 /// How the builder treats physically inconsistent inertias (published
 /// parameter sets often contain them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -278,9 +404,17 @@ pub struct Model {
     name: String,
     convention: DhConvention,
     specs: Vec<LinkSpec>,
+    origins: Vec<Option<JointOrigin>>,
+    frames: Vec<Frame>,
     pub(crate) bodies: Vec<Body>,
-    /// World-frame gravity acceleration vector, m/s².
+    /// Gravity acceleration in the root frame of the recursions, m/s²
+    /// (`root_rotᵀ·g_world`).
     pub(crate) gravity: Vector3<f64>,
+    world_gravity: [f64; 3],
+    /// World ← root frame of the recursions: identity for DH arms; a
+    /// rotation about the first joint's twist for general joints, chosen
+    /// so that every revolute placement takes the fast form.
+    pub(crate) root_rot: Matrix3<f64>,
     base: Matrix4<f64>,
     tool: Matrix4<f64>,
     /// From the last joint frame to the tool frame.
@@ -309,14 +443,46 @@ impl Model {
     }
 
     /// The links as described by the user (DH rows, inertial parameters in
-    /// the DH link frames, motors, limits).
+    /// the link frames, motors, limits). A link with a general joint (see
+    /// [`Model::joint_origin`]) has its DH row ignored.
     pub fn links(&self) -> &[LinkSpec] {
         &self.specs
     }
 
+    /// The general placement of joint `i` (0-based), or `None` when the
+    /// joint comes from its DH row (or `i` is out of range).
+    pub fn joint_origin(&self, i: usize) -> Option<&JointOrigin> {
+        self.origins.get(i).and_then(Option::as_ref)
+    }
+
+    /// Whether every joint comes from a DH row (no general origins).
+    pub fn is_dh(&self) -> bool {
+        self.origins.iter().all(Option::is_none)
+    }
+
+    /// Named frames fixed to links or to the world (see [`Frame`]).
+    pub fn frames(&self) -> &[Frame] {
+        &self.frames
+    }
+
+    /// World pose of the link or frame called `name` after
+    /// [`crate::forward_kinematics`] filled `data`: a link's frame
+    /// ([`Data::link_poses`](crate::Data::link_poses)) or a [`Frame`]'s,
+    /// homogeneous 4×4 (m). `None` for an unknown name.
+    pub fn frame_pose(&self, data: &crate::Data, name: &str) -> Option<Matrix4<f64>> {
+        if let Some(i) = self.specs.iter().position(|s| s.name == name) {
+            return data.link_poses.get(i).copied();
+        }
+        let f = self.frames.iter().find(|f| f.name == name)?;
+        match f.parent {
+            None => Some(f.transform),
+            Some(i) => data.link_poses.get(i).map(|p| p * f.transform),
+        }
+    }
+
     /// World-frame gravity acceleration, m/s² (for example `[0, 0, −9.81]`).
     pub fn gravity_vector(&self) -> [f64; 3] {
-        [self.gravity.x, self.gravity.y, self.gravity.z]
+        self.world_gravity
     }
 
     /// Base transform (world → frame 0), homogeneous 4×4.
@@ -472,6 +638,8 @@ impl Model {
             base: self.base,
             tool: self.tool,
             links: self.specs.clone(),
+            origins: self.origins.clone(),
+            frames: self.frames.clone(),
             consistency: Consistency::Warn,
             friction: self.friction_on,
             armature: self.armature_on,
@@ -496,6 +664,9 @@ pub struct ModelBuilder {
     base: Matrix4<f64>,
     tool: Matrix4<f64>,
     links: Vec<LinkSpec>,
+    /// Parallel to `links`: a general placement, or `None` for the DH row.
+    origins: Vec<Option<JointOrigin>>,
+    frames: Vec<Frame>,
     consistency: Consistency,
     friction: bool,
     armature: bool,
@@ -513,6 +684,8 @@ impl ModelBuilder {
             base: Matrix4::identity(),
             tool: Matrix4::identity(),
             links: Vec::new(),
+            origins: Vec::new(),
+            frames: Vec::new(),
             consistency: Consistency::Warn,
             friction: true,
             armature: true,
@@ -547,13 +720,41 @@ impl ModelBuilder {
                     offset: offset[i],
                 },
             ));
+            self.origins.push(None);
         }
         Ok(self)
     }
 
-    /// Appends one link.
+    /// Appends one link placed by its DH row.
     pub fn link(mut self, spec: LinkSpec) -> Self {
         self.links.push(spec);
+        self.origins.push(None);
+        self
+    }
+
+    /// Appends one link placed by a general joint origin (its DH row is
+    /// ignored; its centre of mass and inertia are in the child link frame
+    /// of `origin`).
+    pub fn joint_link(mut self, spec: LinkSpec, origin: JointOrigin) -> Self {
+        self.links.push(spec);
+        self.origins.push(Some(origin));
+        self
+    }
+
+    /// Adds a named frame fixed to link `parent` (0-based; `None`: the
+    /// world) at `transform` (parent link frame ← frame). Names must not
+    /// repeat a link's or another frame's (checked by `build`).
+    pub fn frame(
+        mut self,
+        name: impl Into<String>,
+        parent: Option<usize>,
+        transform: Matrix4<f64>,
+    ) -> Self {
+        self.frames.push(Frame {
+            name: name.into(),
+            parent,
+            transform,
+        });
         self
     }
 
@@ -623,6 +824,37 @@ impl ModelBuilder {
         for (what, t) in [("base", &self.base), ("tool", &self.tool)] {
             check_transform(what, t)?;
         }
+        if self.origins.len() != self.links.len() {
+            // Only `link_mut` could break this, and it cannot add links.
+            return Err(Error::InvalidModel {
+                link: None,
+                what: "internal: joint origins and links differ in number".into(),
+            });
+        }
+        for (k, f) in self.frames.iter().enumerate() {
+            if let Some(p) = f.parent {
+                if p >= self.links.len() {
+                    return Err(Error::InvalidModel {
+                        link: None,
+                        what: format!(
+                            "frame `{}` is fixed to link {}, but the model has {} links",
+                            f.name,
+                            p + 1,
+                            self.links.len()
+                        ),
+                    });
+                }
+            }
+            check_transform(&format!("frame `{}`", f.name), &f.transform)?;
+            let dup = self.links.iter().any(|l| l.name == f.name)
+                || self.frames[..k].iter().any(|g| g.name == f.name);
+            if dup {
+                return Err(Error::InvalidModel {
+                    link: None,
+                    what: format!("frame name `{}` is used twice", f.name),
+                });
+            }
+        }
         let mut warnings = Vec::new();
         for (i, l) in self.links.iter().enumerate() {
             let bad = |what: String| Error::InvalidModel {
@@ -632,6 +864,23 @@ impl ModelBuilder {
             let dh = [l.dh.a, l.dh.alpha, l.dh.d, l.dh.theta, l.dh.offset];
             if dh.iter().any(|v| !v.is_finite()) {
                 return Err(bad(format!("DH row {dh:?} is not finite")));
+            }
+            if let Some(o) = &self.origins[i] {
+                let r = Matrix3::from_fn(|r, c| o.rotation[r][c]);
+                let t = homogeneous(&r, &Vector3::from(o.translation));
+                check_transform(&format!("joint origin of `{}`", l.name), &t).map_err(|e| {
+                    bad(match e {
+                        Error::InvalidModel { what, .. } => what,
+                        other => other.to_string(),
+                    })
+                })?;
+                let a = Vector3::from(o.axis);
+                if a.iter().any(|v| !v.is_finite()) || a.norm() < 1e-12 {
+                    return Err(bad(format!(
+                        "joint axis {:?} of `{}` must be finite and non-zero",
+                        o.axis, l.name
+                    )));
+                }
             }
             if !(l.mass.is_finite() && l.mass >= 0.0) {
                 return Err(bad(format!("mass {} kg is negative or not finite", l.mass)));
@@ -734,43 +983,58 @@ impl ModelBuilder {
         // (its Tz(d)·Tx(a)·Rx(α) part) precedes the next joint.
         let mut pending_rot = base_rot;
         let mut pending_trans = base_trans;
-        for l in &self.links {
+        for (l, origin) in self.links.iter().zip(&self.origins) {
             let dh = &l.dh;
             // Fixed placement of the joint frame, and the transform from the
             // joint frame to the DH link frame.
-            let (pre_r, pre_t, post_r, post_t) = match (conv, l.joint) {
-                (DhConvention::Standard, JointType::Revolute) => {
-                    let (r, t) = rz(dh.offset);
-                    let (pr, pt) = tz_tx_rx(dh.d, dh.a, dh.alpha);
-                    (r, t, pr, pt)
-                }
-                (DhConvention::Standard, JointType::Prismatic) => {
-                    let (r1, _) = rz(dh.theta);
-                    let t = Vector3::new(0.0, 0.0, dh.offset);
-                    let (pr, pt) = tz_tx_rx(0.0, dh.a, dh.alpha);
-                    (r1, r1 * t, pr, pt)
-                }
-                (DhConvention::Modified, JointType::Revolute) => {
-                    let (r, t) = rx_tx(dh.alpha, dh.a);
-                    let (rzr, _) = rz(dh.offset);
+            let (pre_r, pre_t, post_r, post_t) = match (origin, conv, l.joint) {
+                (Some(o), _, _) => {
+                    // Joint frame = origin · R_a with R_a·e_z = axis; the
+                    // link frame is the joint frame times R_aᵀ (so a
+                    // motion Rz(q) in the joint frame is the URDF motion
+                    // R_a·Rz(q)·R_aᵀ about the axis).
+                    let ra = axis_frame(&Vector3::from(o.axis));
                     (
-                        r * rzr,
-                        t + r * Vector3::new(0.0, 0.0, dh.d),
-                        Matrix3::identity(),
+                        Matrix3::from_fn(|r, c| o.rotation[r][c]) * ra,
+                        Vector3::from(o.translation),
+                        ra.transpose(),
                         Vector3::zeros(),
                     )
                 }
-                (DhConvention::Modified, JointType::Prismatic) => {
-                    let (r, t) = rx_tx(dh.alpha, dh.a);
-                    let (rzr, _) = rz(dh.theta);
-                    let rr = r * rzr;
-                    (
-                        rr,
-                        t + rr * Vector3::new(0.0, 0.0, dh.offset),
-                        Matrix3::identity(),
-                        Vector3::zeros(),
-                    )
-                }
+                (None, conv, joint) => match (conv, joint) {
+                    (DhConvention::Standard, JointType::Revolute) => {
+                        let (r, t) = rz(dh.offset);
+                        let (pr, pt) = tz_tx_rx(dh.d, dh.a, dh.alpha);
+                        (r, t, pr, pt)
+                    }
+                    (DhConvention::Standard, JointType::Prismatic) => {
+                        let (r1, _) = rz(dh.theta);
+                        let t = Vector3::new(0.0, 0.0, dh.offset);
+                        let (pr, pt) = tz_tx_rx(0.0, dh.a, dh.alpha);
+                        (r1, r1 * t, pr, pt)
+                    }
+                    (DhConvention::Modified, JointType::Revolute) => {
+                        let (r, t) = rx_tx(dh.alpha, dh.a);
+                        let (rzr, _) = rz(dh.offset);
+                        (
+                            r * rzr,
+                            t + r * Vector3::new(0.0, 0.0, dh.d),
+                            Matrix3::identity(),
+                            Vector3::zeros(),
+                        )
+                    }
+                    (DhConvention::Modified, JointType::Prismatic) => {
+                        let (r, t) = rx_tx(dh.alpha, dh.a);
+                        let (rzr, _) = rz(dh.theta);
+                        let rr = r * rzr;
+                        (
+                            rr,
+                            t + rr * Vector3::new(0.0, 0.0, dh.offset),
+                            Matrix3::identity(),
+                            Vector3::zeros(),
+                        )
+                    }
+                },
             };
             let rot = pending_rot * pre_r;
             let trans = pending_trans + pending_rot * pre_t;
@@ -831,12 +1095,23 @@ impl ModelBuilder {
         }
         let tail_rot = pending_rot * tool_rot;
         let tail_trans = pending_trans + pending_rot * tool_trans;
+        let root_rot = if self.origins.iter().any(Option::is_some) {
+            fast_form(&mut bodies)
+        } else {
+            // DH arms factor as they are (unchanged since before general
+            // joints existed).
+            Matrix3::identity()
+        };
         Model {
             name: self.name,
             convention: conv,
             specs: self.links,
+            origins: self.origins,
+            frames: self.frames,
             bodies,
-            gravity: Vector3::from(self.gravity),
+            gravity: root_rot.transpose() * Vector3::from(self.gravity),
+            world_gravity: self.gravity,
+            root_rot,
             base: self.base,
             tool: self.tool,
             tail_rot,
@@ -909,4 +1184,90 @@ pub(crate) fn homogeneous(r: &Matrix3<f64>, t: &Vector3<f64>) -> Matrix4<f64> {
     m.fixed_view_mut::<3, 3>(0, 0).copy_from(r);
     m.fixed_view_mut::<3, 1>(0, 3).copy_from(t);
     m
+}
+
+/// A rotation whose third column is the unit vector along `axis` (non-zero):
+/// the joint frame of a general joint. Built from coordinate vectors, so a
+/// coordinate axis (URDF's usual `0 1 0`) gives a matrix of exact 0 and ±1.
+fn axis_frame(axis: &Vector3<f64>) -> Matrix3<f64> {
+    let z = axis.normalize();
+    let helper = if z.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let x = (helper - z * helper.dot(&z)).normalize();
+    let y = z.cross(&x);
+    Matrix3::from_columns(&[x, y, z])
+}
+
+/// `r = Rz(γ)·Rx(α)·Rz(φ)` (z–x–z Euler angles), as `(γ, α, φ)`.
+fn zxz(r: &Matrix3<f64>) -> (f64, f64, f64) {
+    let s = r[(0, 2)].hypot(r[(1, 2)]);
+    if s < 1e-12 {
+        // Parallel axes: only γ + φ (or φ − γ) is defined; put it in φ.
+        if r[(2, 2)] > 0.0 {
+            (0.0, 0.0, r[(1, 0)].atan2(r[(0, 0)]))
+        } else {
+            (0.0, std::f64::consts::PI, (-r[(1, 0)]).atan2(r[(0, 0)]))
+        }
+    } else {
+        (
+            r[(0, 2)].atan2(-r[(1, 2)]),
+            s.atan2(r[(2, 2)]),
+            r[(2, 0)].atan2(r[(2, 1)]),
+        )
+    }
+}
+
+/// Puts an all-revolute chain of general joints into the fast form of
+/// [`RxForm`]: each joint frame may be turned about its own axis by a
+/// constant `β` without changing the motion, and with `rotᵢ =
+/// Rz(γᵢ)·Rx(αᵢ)·Rz(φᵢ)` the choice `β₍ᵢ₋₁₎ = γᵢ` (the root frame turned by
+/// `γ₀`) leaves every placement as `Rx(αᵢ)·Rz(φᵢ + γᵢ₊₁)`. The bodies'
+/// inertias, link frames and the tail are re-expressed in the turned frames.
+/// Returns the root rotation (world ← root frame); leaves the bodies as
+/// they were (identity root) for chains with a prismatic joint, or when the
+/// rebuilt chain would differ from the original by more than rounding.
+fn fast_form(bodies: &mut [Body]) -> Matrix3<f64> {
+    let ident = Matrix3::identity();
+    if bodies.iter().any(|b| b.joint != JointType::Revolute) || bodies.iter().all(|b| b.rx_ok) {
+        return ident;
+    }
+    let rz = |a: f64| *Rotation3::from_axis_angle(&Vector3::z_axis(), a).matrix();
+    let rx = |a: f64| *Rotation3::from_axis_angle(&Vector3::x_axis(), a).matrix();
+    let angles: Vec<(f64, f64, f64)> = bodies.iter().map(|b| zxz(&b.rot)).collect();
+    let n = bodies.len();
+    let mut out = bodies.to_vec();
+    for i in 0..n {
+        let (gamma, alpha, phi) = angles[i];
+        let next = if i + 1 < n { angles[i + 1].0 } else { 0.0 };
+        let twist = rz(next);
+        let rot = rx(alpha) * rz(phi + next);
+        // The rebuilt placement, seen from the untwisted frames, must be
+        // the original one.
+        if (rz(gamma) * rot * twist.transpose() - bodies[i].rot)
+            .abs()
+            .max()
+            > 1e-13
+        {
+            return ident;
+        }
+        let Some(form) = RxForm::factor(&rot, 1e-14) else {
+            return ident;
+        };
+        let b = &mut out[i];
+        b.rot = rot;
+        b.trans = rz(gamma).transpose() * bodies[i].trans;
+        b.h = twist.transpose() * bodies[i].h;
+        let ib = twist.transpose() * bodies[i].ibar * twist;
+        b.ibar = (ib + ib.transpose()) * 0.5;
+        b.to_link_rot = twist.transpose() * bodies[i].to_link_rot;
+        b.to_link_trans = twist.transpose() * bodies[i].to_link_trans;
+        b.rx = form;
+        b.rx_ok = true;
+    }
+    // The last frame is not turned (β = 0), so the tail stays as it is.
+    bodies.clone_from_slice(&out);
+    rz(angles[0].0)
 }

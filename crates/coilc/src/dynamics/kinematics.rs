@@ -1,6 +1,6 @@
 //! Forward kinematics.
 
-use nalgebra::{Matrix3, Matrix4, Vector3};
+use nalgebra::{Matrix4, Vector3};
 
 use super::{check_q, placements};
 use crate::data::Data;
@@ -22,7 +22,7 @@ pub fn forward_kinematics<'a>(
         return Ok(&data.pose);
     }
     placements(model, &mut data.links, q);
-    let mut rot = Matrix3::identity();
+    let mut rot = model.root_rot;
     let mut pos = Vector3::zeros();
     for (i, (l, b)) in data.links.iter().zip(&model.bodies).enumerate() {
         pos += rot * l.trans;

@@ -433,7 +433,7 @@ pub(crate) fn forward_kinematics_core(model: &Model, data: &mut Data, q: &[f64])
     let links = &mut data.links[..n];
     let poses = &mut data.link_poses[..n];
     angles(bodies, links, q);
-    let mut rot = nalgebra::Matrix3::identity();
+    let mut rot = model.root_rot;
     let mut pos = V3::zeros();
     for ((b, l), pose) in bodies.iter().zip(links.iter()).zip(poses.iter_mut()) {
         pos += rot * b.trans;
@@ -622,10 +622,19 @@ mod tests {
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0
         };
+        // The UR5 from URDF: general joint origins and axes, put into the
+        // fast form by turning each joint frame about its axis.
+        let ur5 = crate::urdf::load_str(
+            include_str!("../../tests/fixtures/ur5.urdf"),
+            "ur5.urdf",
+            &crate::urdf::UrdfOptions::default(),
+        )
+        .unwrap();
         for m in [
             models::puma560(),
             models::puma560_akb(),
             models::puma560_akb_mapped(),
+            ur5,
         ] {
             assert!(all_rx(&m), "{} should take the fast path", m.name());
             let mut d1 = Data::new(&m);
@@ -653,7 +662,7 @@ mod tests {
                 super::super::aba::aba_core_general(&m, &mut d2, &q, &qd, &x);
                 close(&d1.qdd, &d2.qdd, "aba");
                 forward_kinematics_core(&m, &mut d1, &q);
-                let mut p2 = nalgebra::Matrix3::identity();
+                let mut p2 = m.root_rot;
                 let mut t2 = V3::zeros();
                 for (i, b) in m.bodies.iter().enumerate() {
                     let (r, t) = super::super::joint_transform(b, q[i]);
