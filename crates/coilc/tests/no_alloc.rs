@@ -2,7 +2,9 @@
 //! `crba`, `aba`, `gravity`, `coriolis`, `nonlinear_effects`,
 //! `forward_kinematics` and `joint_friction`, on the PUMA 560 models (with
 //! the discontinuous and the smoothed Coulomb law) and on random arms with
-//! prismatic joints in both DH conventions — and neither does their error
+//! prismatic joints in both DH conventions, and on two URDF arms (the UR5,
+//! on the revolute fast path; an arm with prismatic and fixed joints, on
+//! the general path) — and neither does their error
 //! path for non-finite input (a real-time loop may meet a NaN). A counting
 //! `#[global_allocator]` wraps `std::alloc::System` in this test binary
 //! only. It counts allocations (`alloc`, `alloc_zeroed`, `realloc`) made on
@@ -23,7 +25,7 @@ use std::cell::Cell;
 use std::hint::black_box;
 
 use coilc::{models, CoulombLaw, Data, DhConvention, Model};
-use common::{random_arm, random_nonzero, random_q, Rng};
+use common::{hand_arm_model, random_arm, random_nonzero, random_q, ur5, Rng};
 
 thread_local! {
     // Const-initialised `Cell`s of `Copy` types: no lazy initialisation
@@ -108,6 +110,10 @@ fn models_under_test() -> Vec<Model> {
         models::planar_2r(1.0, 0.8, 2.0, 1.0),
         random_arm(&mut rng, DhConvention::Standard),
         random_arm(&mut rng, DhConvention::Modified),
+        // URDF arms: general joints on the fast path, and with prismatic
+        // joints on the general path.
+        ur5(),
+        hand_arm_model(7, false).1,
     ]
 }
 

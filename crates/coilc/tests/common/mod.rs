@@ -199,6 +199,8 @@ pub fn test_models() -> Vec<Model> {
         coilc::models::puma560_akb_mapped(),
         random_arm(&mut rng, DhConvention::Standard),
         random_arm(&mut rng, DhConvention::Modified),
+        ur5(),
+        hand_arm_model(7, false).1,
     ]
 }
 
@@ -230,4 +232,260 @@ pub fn col3(m: &Matrix4<f64>) -> Vector3<f64> {
 
 pub fn rot3(m: &Matrix4<f64>) -> Matrix3<f64> {
     m.fixed_view::<3, 3>(0, 0).into_owned()
+}
+
+// ------------------------------------------------------ URDF test arms ----
+
+/// `(mass, inertial xyz, inertial rpy, [ixx, ixy, ixz, iyy, iyz, izz])`.
+pub type HandInertial = (f64, [f64; 3], [f64; 3], [f64; 6]);
+
+/// One `<link>` of a generated URDF arm, with or without `<inertial>`.
+pub struct HandLink {
+    pub name: String,
+    pub inertial: Option<HandInertial>,
+}
+
+/// One `<joint>` of a generated URDF arm.
+pub struct HandJoint {
+    pub name: String,
+    /// `revolute`, `continuous`, `prismatic` or `fixed`.
+    pub kind: &'static str,
+    pub parent: usize,
+    pub child: usize,
+    pub xyz: [f64; 3],
+    pub rpy: [f64; 3],
+    /// Any non-zero length (the loader normalises it).
+    pub axis: [f64; 3],
+    pub damping: f64,
+    pub friction: f64,
+    /// Whether the joint is a coordinate of the loaded model (on the chain
+    /// to the tip and movable); the others are locked at 0.
+    pub coordinate: bool,
+}
+
+/// A URDF arm known term by term, so that tests can compute its kinematics
+/// and mass properties independently of the loader ([`HandArm::poses`]).
+pub struct HandArm {
+    pub links: Vec<HandLink>,
+    pub joints: Vec<HandJoint>,
+    pub tip: &'static str,
+}
+
+/// `Rz(y)·Ry(p)·Rx(r)` from nalgebra's own rotations (not the loader's code).
+pub fn rpy(r: [f64; 3]) -> Matrix3<f64> {
+    (Rotation3::from_axis_angle(&Vector3::z_axis(), r[2])
+        * Rotation3::from_axis_angle(&Vector3::y_axis(), r[1])
+        * Rotation3::from_axis_angle(&Vector3::x_axis(), r[0]))
+    .into_inner()
+}
+
+fn hom(r: &Matrix3<f64>, t: &Vector3<f64>) -> Matrix4<f64> {
+    let mut m = Matrix4::identity();
+    m.fixed_view_mut::<3, 3>(0, 0).copy_from(r);
+    m.fixed_view_mut::<3, 1>(0, 3).copy_from(t);
+    m
+}
+
+impl HandArm {
+    /// The URDF text, with the decorations a real file has (visual and
+    /// collision with `package://` meshes, gazebo, transmission, unused
+    /// attributes) so that the loader must ignore them.
+    pub fn urdf(&self) -> String {
+        let mut s = String::from("<?xml version=\"1.0\"?>\n<robot name=\"hand-arm\">\n  <gazebo><plugin name=\"x\" filename=\"libx.so\"/></gazebo>\n");
+        for l in &self.links {
+            s += &format!("  <link name=\"{}\">\n", l.name);
+            s += "    <visual><geometry><mesh filename=\"package://nowhere/meshes/a.dae\"/></geometry></visual>\n";
+            s += "    <collision><geometry><box size=\"0.1 0.1 0.1\"/></geometry></collision>\n";
+            if let Some((m, xyz, r, i)) = &l.inertial {
+                s += &format!(
+                    "    <inertial>\n      <origin xyz=\"{:e} {:e} {:e}\" rpy=\"{:e} {:e} {:e}\"/>\n      <mass value=\"{m:e}\"/>\n      <inertia ixx=\"{:e}\" ixy=\"{:e}\" ixz=\"{:e}\" iyy=\"{:e}\" iyz=\"{:e}\" izz=\"{:e}\"/>\n    </inertial>\n",
+                    xyz[0], xyz[1], xyz[2], r[0], r[1], r[2], i[0], i[1], i[2], i[3], i[4], i[5]
+                );
+            }
+            s += "  </link>\n";
+        }
+        for j in &self.joints {
+            s += &format!(
+                "  <joint name=\"{}\" type=\"{}\">\n    <parent link=\"{}\"/>\n    <child link=\"{}\"/>\n    <origin xyz=\"{:e} {:e} {:e}\" rpy=\"{:e} {:e} {:e}\"/>\n    <axis xyz=\"{:e} {:e} {:e}\"/>\n",
+                j.name, j.kind, self.links[j.parent].name, self.links[j.child].name,
+                j.xyz[0], j.xyz[1], j.xyz[2], j.rpy[0], j.rpy[1], j.rpy[2], j.axis[0], j.axis[1], j.axis[2]
+            );
+            if j.kind != "fixed" {
+                s += "    <limit lower=\"-2.5\" upper=\"2.5\" effort=\"50\" velocity=\"2\"/>\n";
+                s += &format!(
+                    "    <dynamics damping=\"{:e}\" friction=\"{:e}\" spring_stiffness=\"3\"/>\n",
+                    j.damping, j.friction
+                );
+            }
+            s += "  </joint>\n";
+        }
+        s += "  <transmission name=\"t1\"><type>SimpleTransmission</type></transmission>\n</robot>\n";
+        s
+    }
+
+    /// World pose of every link at coordinates `q` (one per coordinate
+    /// joint, in file order, which is root-to-tip here); joints that are
+    /// not coordinates at 0. Links are listed parents first.
+    pub fn poses(&self, q: &[f64]) -> Vec<Matrix4<f64>> {
+        let mut p = vec![Matrix4::identity(); self.links.len()];
+        let mut k = 0;
+        for j in &self.joints {
+            let x = if j.coordinate {
+                k += 1;
+                q[k - 1]
+            } else {
+                0.0
+            };
+            let a = Vector3::from(j.axis).normalize();
+            let motion = match j.kind {
+                "revolute" | "continuous" => hom(
+                    Rotation3::from_axis_angle(&Unit::new_normalize(a), x).matrix(),
+                    &Vector3::zeros(),
+                ),
+                "prismatic" => hom(&Matrix3::identity(), &(a * x)),
+                _ => Matrix4::identity(),
+            };
+            p[j.child] = p[j.parent] * hom(&rpy(j.rpy), &Vector3::from(j.xyz)) * motion;
+        }
+        p
+    }
+
+    /// `(mass, world centre of mass, world inertia about it)` of every link
+    /// with an `<inertial>`, at `q`.
+    pub fn bodies(&self, q: &[f64]) -> Vec<(f64, Vector3<f64>, Matrix3<f64>)> {
+        let poses = self.poses(q);
+        self.links
+            .iter()
+            .zip(&poses)
+            .filter_map(|(l, t)| {
+                let (m, xyz, r, i) = l.inertial?;
+                let rl = rot3(t) * rpy(r);
+                let il = Matrix3::new(i[0], i[1], i[2], i[1], i[3], i[4], i[2], i[4], i[5]);
+                Some((
+                    m,
+                    rot3(t) * Vector3::from(xyz) + col3(t),
+                    rl * il * rl.transpose(),
+                ))
+            })
+            .collect()
+    }
+}
+
+/// A seeded random 6-coordinate URDF arm: a `world` root fixed to `base`,
+/// revolute, prismatic, continuous joints about random non-unit axes with
+/// random `rpy` origins, a fixed joint to a massive link in mid-chain, a
+/// fixed massless `tool0` without `<inertial>` at the tip, and an off-chain
+/// prismatic "finger" (a branch, so the tip must be named: `tool0`). Every
+/// inertial frame is rotated; damping and friction are non-zero.
+pub fn hand_arm(rng: &mut Rng) -> HandArm {
+    use std::f64::consts::PI;
+    let mut links = Vec::new();
+    let mut add_link = |rng: &mut Rng, name: &str, massive: bool| {
+        let inertial = if massive {
+            let m = rng.uniform(0.3, 4.0);
+            let i = rng.inertia(m);
+            Some((
+                m,
+                [
+                    rng.uniform(-0.1, 0.1),
+                    rng.uniform(-0.1, 0.1),
+                    rng.uniform(-0.1, 0.2),
+                ],
+                [
+                    rng.uniform(-PI, PI),
+                    rng.uniform(-1.5, 1.5),
+                    rng.uniform(-PI, PI),
+                ],
+                [i[0][0], i[0][1], i[0][2], i[1][1], i[1][2], i[2][2]],
+            ))
+        } else {
+            None
+        };
+        links.push(HandLink {
+            name: name.to_string(),
+            inertial,
+        });
+        links.len() - 1
+    };
+    let world = add_link(rng, "world", false);
+    let base = add_link(rng, "base", true);
+    let l1 = add_link(rng, "l1", true);
+    let l2 = add_link(rng, "l2", true);
+    let l2b = add_link(rng, "l2_mount", true);
+    let l3 = add_link(rng, "l3", true);
+    let l4 = add_link(rng, "l4", true);
+    let l5 = add_link(rng, "l5", true);
+    let l6 = add_link(rng, "l6", true);
+    let finger = add_link(rng, "finger", true);
+    let tool0 = add_link(rng, "tool0", false);
+    let mut joints = Vec::new();
+    let mut j = |rng: &mut Rng, name: &str, kind: &'static str, parent, child, coordinate| {
+        let mut axis = [
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-1.0, 1.0),
+        ];
+        let s = rng.uniform(0.5, 2.0);
+        axis.iter_mut().for_each(|a| *a *= s);
+        joints.push(HandJoint {
+            name: name.to_string(),
+            kind,
+            parent,
+            child,
+            xyz: [
+                rng.uniform(-0.2, 0.2),
+                rng.uniform(-0.2, 0.2),
+                rng.uniform(0.0, 0.3),
+            ],
+            rpy: [
+                rng.uniform(-PI, PI),
+                rng.uniform(-1.5, 1.5),
+                rng.uniform(-PI, PI),
+            ],
+            axis,
+            damping: rng.uniform(0.1, 1.0),
+            friction: rng.uniform(0.05, 0.5),
+            coordinate,
+        });
+    };
+    j(rng, "world_joint", "fixed", world, base, false);
+    j(rng, "j1", "revolute", base, l1, true);
+    j(rng, "j2", "prismatic", l1, l2, true);
+    j(rng, "mount", "fixed", l2, l2b, false);
+    j(rng, "j3", "continuous", l2b, l3, true);
+    j(rng, "j4", "revolute", l3, l4, true);
+    j(rng, "j5", "prismatic", l4, l5, true);
+    j(rng, "finger_joint", "prismatic", l4, finger, false);
+    j(rng, "j6", "revolute", l5, l6, true);
+    j(rng, "tool_joint", "fixed", l6, tool0, false);
+    HandArm {
+        links,
+        joints,
+        tip: "tool0",
+    }
+}
+
+/// [`hand_arm`] loaded through the URDF loader (tip `tool0`).
+pub fn hand_arm_model(seed: u64, rigid: bool) -> (HandArm, Model) {
+    let arm = hand_arm(&mut Rng::new(seed));
+    let model = coilc::urdf::load_str(
+        &arm.urdf(),
+        "hand-arm.urdf",
+        &coilc::urdf::UrdfOptions {
+            tip: Some(arm.tip.to_string()),
+            rigid,
+        },
+    )
+    .expect("the generated URDF arm loads");
+    (arm, model)
+}
+
+/// The UR5 of `fixtures/ur5.urdf`.
+pub fn ur5() -> Model {
+    coilc::urdf::load_str(
+        include_str!("../fixtures/ur5.urdf"),
+        "ur5.urdf",
+        &coilc::urdf::UrdfOptions::default(),
+    )
+    .expect("the UR5 URDF loads")
 }
