@@ -87,24 +87,28 @@ pub struct ModelArgs {
 pub enum ModelCommand {
     /// List the built-in model names with a one-line description.
     List,
-    /// Print a model's parameters: DH table, inertias, motors, limits and
-    /// consistency warnings.
+    /// Print a model's parameters: DH table or joint origins, inertias,
+    /// motors, limits and consistency warnings.
     Show {
-        /// Model name (see `coilc model list`).
+        /// Model name (see `coilc model list`) or path of a URDF file.
         name: String,
+        /// URDF only: the chain's last link (needed when the tree branches).
+        #[arg(long, value_name = "LINK")]
+        tip: Option<String>,
     },
     /// Evaluate the dynamics at one state: inverse dynamics, mass matrix,
     /// gravity, Coriolis vector, forward dynamics and tool pose.
     Eval(EvalArgs),
 }
 
-/// `coilc model eval NAME --q … [--qd …] [--qdd …] [--tau …] [--rigid] [--json]`
+/// `coilc model eval NAME|FILE.urdf --q … [--qd …] [--qdd …] [--tau …]
+/// [--rigid] [--tip LINK] [--frame LINK] [--json]`
 ///
 /// Vectors are comma-separated, one entry per joint (`--q 0.1,0.2,0.3,0,0,0`);
 /// a leading minus sign is fine (`--q -0.1,0,0,0,0,0`).
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// Model name (see `coilc model list`).
+    /// Model name (see `coilc model list`) or path of a URDF file.
     pub name: String,
     /// Joint positions, rad (m for prismatic joints).
     #[arg(long, value_name = "Q1,Q2,…", allow_hyphen_values = true)]
@@ -123,7 +127,14 @@ pub struct EvalArgs {
     /// armature off.
     #[arg(long)]
     pub rigid: bool,
-    /// Print one JSON object instead of text.
+    /// URDF only: the chain's last link, whose pose `pose` is [default: the
+    /// child link of the last movable joint, when the tree has one chain].
+    #[arg(long, value_name = "LINK")]
+    pub tip: Option<String>,
+    /// Report the pose of this link (or fixed frame) instead of the tip's.
+    #[arg(long, value_name = "LINK")]
+    pub frame: Option<String>,
+    /// Print one JSON object instead of text (warnings go to stderr).
     #[arg(long)]
     pub json: bool,
 }

@@ -1,4 +1,5 @@
-//! `coilc model list | show | eval`: inspecting the built-in models.
+//! `coilc model list | show | eval`: inspecting the built-in models and
+//! URDF files.
 //!
 //! Every command writes to the `out` it is given (stdout in the binary) and
 //! returns errors instead of printing them; `main.rs` prints the chain.
@@ -16,7 +17,10 @@ use crate::cli::{EvalArgs, ModelArgs, ModelCommand};
 pub fn run(args: ModelArgs, out: &mut dyn Write) -> Result<()> {
     match args.command {
         ModelCommand::List => list(out),
-        ModelCommand::Show { name } => show(&load(&name)?, out),
+        ModelCommand::Show { name, tip } => {
+            let model = load_with(&name, tip.as_deref())?;
+            show(&model, out)
+        }
         ModelCommand::Eval(eval_args) => eval(&eval_args, out),
     }
 }
@@ -25,10 +29,32 @@ pub fn run(args: ModelArgs, out: &mut dyn Write) -> Result<()> {
 pub fn load(name: &str) -> Result<Model> {
     models::by_name(name).ok_or_else(|| {
         anyhow!(
-            "unknown model '{name}'; valid names: {}",
+            "unknown model '{name}'; valid names: {}, or the path of a URDF file (*.urdf)",
             models::NAMES.join(", ")
         )
     })
+}
+
+/// Whether a model argument names a URDF file rather than a built-in
+/// model: it ends in `.urdf` (any case).
+pub fn is_urdf_path(name: &str) -> bool {
+    name.to_ascii_lowercase().ends_with(".urdf")
+}
+
+/// A built-in model, or a URDF file loaded with `tip` (see
+/// [`coilc::urdf::load_file`]); `tip` is refused for built-in models.
+pub fn load_with(name: &str, tip: Option<&str>) -> Result<Model> {
+    if is_urdf_path(name) {
+        let options = coilc::urdf::UrdfOptions {
+            tip: tip.map(str::to_string),
+            rigid: false,
+        };
+        Ok(coilc::urdf::load_file(name, &options)?)
+    } else if tip.is_some() {
+        bail!("--tip applies to URDF files only; '{name}' is a built-in model")
+    } else {
+        load(name)
+    }
 }
 
 /// One line about a built-in model (empty for a name this table lacks).
@@ -86,6 +112,9 @@ fn show(model: &Model, out: &mut dyn Write) -> Result<()> {
     let modified = model.convention() == DhConvention::Modified;
     writeln!(out, "model: {}", model.name())?;
     writeln!(out, "joints: {}", model.dof())?;
+    if !model.is_dh() {
+        return show_general(model, out);
+    }
     match model.convention() {
         DhConvention::Standard => writeln!(
             out,
@@ -176,6 +205,95 @@ fn show(model: &Model, out: &mut dyn Write) -> Result<()> {
         3,
     )?;
 
+    show_inertial_and_limits(model, out)
+}
+
+/// `show` for a model with general joint origins (a URDF file): the origin
+/// and axis of every joint instead of a DH table, and the fixed frames.
+fn show_general(model: &Model, out: &mut dyn Write) -> Result<()> {
+    writeln!(
+        out,
+        "kinematics: general joint origins (URDF): T(i-1,i) = Trans(xyz)·Rz(yaw)·Ry(pitch)·Rx(roll), \
+         then a rotation about (revolute) or a translation along (prismatic) the axis"
+    )?;
+    writeln!(out, "gravity (m/s²): {}", num_list(&model.gravity_vector()))?;
+    write_transform(
+        out,
+        "tool transform (last link frame ← tip, m)",
+        model.tool(),
+    )?;
+    writeln!(
+        out,
+        "friction (viscous d·q̇ + Coulomb f·sign(q̇)): {}",
+        on_off(model.friction_enabled())
+    )?;
+    writeln!(out)?;
+    writeln!(
+        out,
+        "joints (origin in the parent link frame; each joint moves the link named):"
+    )?;
+    let rows: Vec<Vec<String>> = model
+        .links()
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let (xyz, rpy, axis) = match model.joint_origin(i) {
+                Some(o) => (
+                    num_list(&o.translation),
+                    num_list(&o.rpy()),
+                    num_list(&o.axis),
+                ),
+                None => ("DH".to_string(), String::new(), String::new()),
+            };
+            let kind = match l.joint {
+                JointType::Revolute => "revolute",
+                JointType::Prismatic => "prismatic",
+            };
+            vec![
+                (i + 1).to_string(),
+                l.name.clone(),
+                kind.to_string(),
+                xyz,
+                rpy,
+                axis,
+            ]
+        })
+        .collect();
+    write_table(
+        out,
+        &["joint", "link", "type", "xyz (m)", "rpy (rad)", "axis"],
+        &rows,
+        3,
+    )?;
+    writeln!(out)?;
+    if model.frames().is_empty() {
+        writeln!(out, "fixed frames: none")?;
+    } else {
+        writeln!(
+            out,
+            "fixed frames (links merged rigidly into a moving link or the world):"
+        )?;
+        let rows: Vec<Vec<String>> = model
+            .frames()
+            .iter()
+            .map(|f| {
+                let t = f.transform();
+                vec![
+                    f.name().to_string(),
+                    f.parent()
+                        .map_or_else(|| "world".to_string(), |p| model.links()[p].name.clone()),
+                    num_list(&[t[(0, 3)], t[(1, 3)], t[(2, 3)]]),
+                ]
+            })
+            .collect();
+        write_table(out, &["frame", "fixed to", "position (m)"], &rows, 2)?;
+    }
+    show_inertial_and_limits(model, out)
+}
+
+/// The parts of `show` common to DH and general models.
+fn show_inertial_and_limits(model: &Model, out: &mut dyn Write) -> Result<()> {
+    let links = model.links();
     // Inertial parameters.
     writeln!(out)?;
     writeln!(
@@ -366,7 +484,13 @@ struct EvalInput {
 }
 
 fn eval(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
-    let model = load(&args.name)?;
+    let model = load_with(&args.name, args.tip.as_deref())?;
+    if is_urdf_path(&args.name) {
+        // Warnings go to stderr, so that `--json` output stays pure JSON.
+        for w in model.warnings() {
+            eprintln!("warning: {}: {w}", args.name);
+        }
+    }
     let model = if args.rigid {
         model.with_friction(false).with_armature(false)
     } else {
@@ -407,7 +531,18 @@ fn eval(args: &EvalArgs, out: &mut dyn Write) -> Result<()> {
         ),
         None => None,
     };
-    let p = coilc::forward_kinematics(&model, &mut data, &q).context("forward kinematics")?;
+    let mut p = *coilc::forward_kinematics(&model, &mut data, &q).context("forward kinematics")?;
+    if let Some(f) = &args.frame {
+        p = model.frame_pose(&data, f).ok_or_else(|| {
+            let mut names: Vec<&str> = model.links().iter().map(|l| l.name.as_str()).collect();
+            names.extend(model.frames().iter().map(|f| f.name()));
+            anyhow!(
+                "--frame '{f}' is not a link or frame of {}; valid names: {}",
+                model.name(),
+                names.join(", ")
+            )
+        })?;
+    }
     let pose = (0..4)
         .map(|r| (0..4).map(|c| p[(r, c)]).collect())
         .collect();

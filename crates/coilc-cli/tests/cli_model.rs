@@ -482,3 +482,171 @@ fn overflowing_forward_dynamics_is_an_error() {
     assert!(err.contains("forward dynamics is not finite"), "{err}");
     assert!(out.stdout.is_empty());
 }
+
+// ------------------------------------------------------------- URDF ----
+
+const UR5: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../coilc/tests/fixtures/ur5.urdf"
+);
+const PANDA: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../coilc/tests/fixtures/panda_like.urdf"
+);
+const UR5_REF: &str = include_str!("../../coilc/tests/fixtures/ur5_pinocchio.json");
+
+fn join(v: &Value) -> String {
+    vec(v)
+        .iter()
+        .map(|x| format!("{x:e}"))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+#[test]
+fn show_a_urdf_file_lists_joints_frames_and_limits() {
+    let text = ok(&["model", "show", UR5]);
+    for needle in [
+        "model: ur5",
+        "joints: 6",
+        "general joint origins (URDF)",
+        "wrist_3_link",
+        "[0, 0.13585, 0]",
+        "tool0",
+        "ee_link",
+        "3.15",
+    ] {
+        assert!(text.contains(needle), "`{needle}` missing: {text}");
+    }
+}
+
+#[test]
+fn eval_a_urdf_file_matches_pinocchio() {
+    let r: Value = serde_json::from_str(UR5_REF).unwrap();
+    for s in r["states"].as_array().unwrap().iter().take(3) {
+        let i = &s["input"];
+        let (q, qd, qdd, tau) = (
+            join(&i["q"]),
+            join(&i["qd"]),
+            join(&i["qdd"]),
+            join(&i["tau"]),
+        );
+        let base = [
+            "--q", &q, "--qd", &qd, "--qdd", &qdd, "--tau", &tau, "--rigid",
+        ];
+        let mut args = vec![UR5];
+        args.extend_from_slice(&base);
+        let v = eval_json(&args);
+        let o = &s["output"];
+        for k in ["tau", "gravity", "coriolis", "qdd"] {
+            assert!(dev(&vec(&v[k]), &vec(&o[k])) <= 1e-9, "{k}");
+        }
+        for k in ["mass_matrix", "pose"] {
+            assert!(dev(&mat(&v[k]), &mat(&o[k])) <= 1e-9, "{k}");
+        }
+        for frame in ["tool0", "ee_link"] {
+            let mut a = args.clone();
+            a.extend_from_slice(&["--frame", frame]);
+            let v = eval_json(&a);
+            assert!(
+                dev(&mat(&v["pose"]), &mat(&s["frames"][frame])) <= 1e-9,
+                "{frame}"
+            );
+        }
+    }
+}
+
+#[test]
+fn tip_picks_the_chain_of_a_branching_file() {
+    // Two fingers: two chains, so the tip must be named; the error lists them.
+    let err = fails(&["model", "show", PANDA]);
+    assert!(err.contains("panda_leftfinger, panda_rightfinger"), "{err}");
+    assert!(err.contains("--tip"), "{err}");
+    let text = ok(&["model", "show", PANDA, "--tip", "panda_hand"]);
+    assert!(text.contains("joints: 7"), "{text}");
+    // The pose is the tip's; --frame gives another link's.
+    let q = "0.1,-0.3,0.2,-1.5,0.4,1.2,-0.6";
+    let hand = eval_json(&[PANDA, "--q", q, "--tip", "panda_hand"]);
+    let same = eval_json(&[
+        PANDA,
+        "--q",
+        q,
+        "--tip",
+        "panda_hand",
+        "--frame",
+        "panda_hand",
+    ]);
+    let link7 = eval_json(&[
+        PANDA,
+        "--q",
+        q,
+        "--tip",
+        "panda_hand",
+        "--frame",
+        "panda_link7",
+    ]);
+    assert_eq!(mat(&hand["pose"]), mat(&same["pose"]));
+    let d = dev(&mat(&hand["pose"]), &mat(&link7["pose"]));
+    assert!(d > 0.05, "the hand is 0.107 m beyond link 7: {d}");
+    // Tip at a finger: 8 joints (the other finger, a mimic, stays locked).
+    let text = ok(&["model", "show", PANDA, "--tip", "panda_leftfinger"]);
+    assert!(text.contains("joints: 8"), "{text}");
+    let err = fails(&["model", "show", PANDA, "--tip", "panda_rightfinger"]);
+    assert!(err.contains("mimics joint `panda_finger_joint1`"), "{err}");
+    let err = fails(&["model", "eval", PANDA, "--q", q, "--tip", "hand"]);
+    assert!(
+        err.contains("tip `hand`") && err.contains("not a link"),
+        "{err}"
+    );
+    let err = fails(&[
+        "model",
+        "eval",
+        UR5,
+        "--q",
+        "0,0,0,0,0,0",
+        "--frame",
+        "nowhere",
+    ]);
+    assert!(
+        err.contains("--frame 'nowhere'") && err.contains("tool0"),
+        "{err}"
+    );
+    let err = fails(&["model", "show", "puma560", "--tip", "link6"]);
+    assert!(err.contains("--tip applies to URDF files only"), "{err}");
+}
+
+#[test]
+fn bad_urdf_files_exit_2_naming_the_file_and_element() {
+    let dir = std::env::temp_dir().join(format!("coilc-cli-urdf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("bad.urdf");
+    let text = std::fs::read_to_string(UR5)
+        .unwrap()
+        .replace(r#"<mass value="8.393"/>"#, r#"<mass value="-8.393"/>"#);
+    std::fs::write(&file, text).unwrap();
+    let path = file.to_str().unwrap();
+    let err = fails(&["model", "show", path]);
+    assert!(err.contains(path), "{err}");
+    assert!(err.contains("<link name=\"upper_arm_link\">"), "{err}");
+    assert!(err.contains("negative"), "{err}");
+    let err = fails(&["model", "show", "/nonexistent/arm.urdf"]);
+    assert!(
+        err.contains("/nonexistent/arm.urdf") && err.contains("cannot be read"),
+        "{err}"
+    );
+    // A triangle-inequality breach is a warning: on stderr, JSON intact.
+    let text = std::fs::read_to_string(UR5)
+        .unwrap()
+        .replace(r#"izz="0.033822""#, r#"izz="0.05""#);
+    std::fs::write(&file, text).unwrap();
+    let o = coilc(&["model", "eval", path, "--q", "0,0,0,0,0,0", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("warning:") && stderr(&o).contains("triangle"),
+        "{}",
+        stderr(&o)
+    );
+    let v: Value = serde_json::from_str(&stdout(&o)).expect("stdout is only JSON");
+    assert_eq!(vec(&v["tau"]).len(), 6);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

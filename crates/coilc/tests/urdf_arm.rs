@@ -148,3 +148,43 @@ fn limits_and_continuous_joints() {
     assert!(model.velocity_limits().iter().all(|v| *v == Some(2.0)));
     assert!(model.torque_limits().iter().all(|v| *v == Some(50.0)));
 }
+
+/// `--tip panda_hand` on the Panda-like file: the 7-joint arm carrying its
+/// hand and both fingers (one a mimic joint), locked and merged exactly
+/// into link 7; its total mass and centre of mass agree with the sum over
+/// the file's links, at any joint position.
+#[test]
+fn panda_hand_carries_its_fingers() {
+    let text = include_str!("fixtures/panda_like.urdf");
+    let opts = coilc::urdf::UrdfOptions {
+        tip: Some("panda_hand".into()),
+        rigid: true,
+    };
+    let m = coilc::urdf::load_str(text, "panda_like.urdf", &opts).unwrap();
+    assert_eq!(m.dof(), 7);
+    let l7 = &m.links()[6];
+    assert!(
+        (l7.mass - (0.7355 + 0.73 + 2.0 * 0.015)).abs() < 1e-12,
+        "{}",
+        l7.mass
+    );
+    // Centre of mass of link 7's body in its frame: hand at z = 0.107 + 0.0415,
+    // fingers at z = 0.107 + 0.0584 + 0.0269 (their ±y offsets cancel).
+    let z =
+        (0.7355 * 0.0616 + 0.73 * (0.107 + 0.0415) + 0.03 * (0.107 + 0.0584 + 0.0269)) / l7.mass;
+    assert!((l7.com[2] - z).abs() < 1e-12, "{:?} vs {z}", l7.com);
+    // The tip pose is the hand's: link 7 then 0.107 m along its z, −45° about it.
+    let mut d = Data::new(&m);
+    let q = [0.3, -0.5, 0.2, -1.8, 0.1, 1.4, 0.7];
+    let tip = *coilc::forward_kinematics(&m, &mut d, &q).unwrap();
+    let p7 = m.frame_pose(&d, "panda_link7").unwrap();
+    let off = p7.fixed_view::<3, 3>(0, 0) * Vector3::new(0.0, 0.0, 0.107);
+    for r in 0..3 {
+        assert!((tip[(r, 3)] - p7[(r, 3)] - off[r]).abs() < 1e-12);
+    }
+    // Both fingers are frames fixed to link 7, at their closed (q = 0) place.
+    for f in ["panda_leftfinger", "panda_rightfinger"] {
+        let fr = m.frames().iter().find(|x| x.name() == f).unwrap();
+        assert_eq!(fr.parent(), Some(6));
+    }
+}

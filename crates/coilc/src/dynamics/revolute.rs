@@ -630,19 +630,30 @@ mod tests {
             &crate::urdf::UrdfOptions::default(),
         )
         .unwrap();
+        let panda = crate::urdf::load_str(
+            include_str!("../../tests/fixtures/panda_like.urdf"),
+            "panda_like.urdf",
+            &crate::urdf::UrdfOptions {
+                tip: Some("panda_hand".into()),
+                rigid: false,
+            },
+        )
+        .unwrap();
         for m in [
             models::puma560(),
             models::puma560_akb(),
             models::puma560_akb_mapped(),
             ur5,
+            panda,
         ] {
             assert!(all_rx(&m), "{} should take the fast path", m.name());
             let mut d1 = Data::new(&m);
             let mut d2 = Data::new(&m);
             for _ in 0..50 {
-                let q: Vec<f64> = (0..6).map(|_| rnd()).collect();
-                let qd: Vec<f64> = (0..6).map(|_| rnd()).collect();
-                let x: Vec<f64> = (0..6).map(|_| rnd()).collect();
+                let n = m.dof();
+                let q: Vec<f64> = (0..n).map(|_| rnd()).collect();
+                let qd: Vec<f64> = (0..n).map(|_| rnd()).collect();
+                let x: Vec<f64> = (0..n).map(|_| rnd()).collect();
                 for (vel, acc, g) in [
                     (true, true, true),
                     (true, false, true),
