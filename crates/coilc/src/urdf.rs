@@ -72,17 +72,23 @@ const MAX_ABS: f64 = 1e9;
 pub fn load_file(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<Model> {
     let path = path.as_ref();
     let file = path.display().to_string();
-    let text = std::fs::read(path).map_err(|e| Error::Urdf {
+    let bytes = std::fs::read(path).map_err(|e| Error::Urdf {
         file: file.clone(),
         element: "file".into(),
         what: format!("cannot be read: {e}"),
     })?;
-    let text = String::from_utf8(text).map_err(|e| Error::Urdf {
-        file: file.clone(),
+    load_bytes(&bytes, &file, options)
+}
+
+/// Loads a URDF document from raw bytes (which must be UTF-8), as
+/// [`load_str`] does; the entry point of the fuzz target.
+pub fn load_bytes(bytes: &[u8], file: &str, options: &UrdfOptions) -> Result<Model> {
+    let text = std::str::from_utf8(bytes).map_err(|e| Error::Urdf {
+        file: file.to_string(),
         element: "file".into(),
         what: format!("is not UTF-8 text: {e}"),
     })?;
-    load_str(&text, &file, options)
+    load_str(text, file, options)
 }
 
 /// Loads a URDF document held in `text`; `file` names it in error messages
