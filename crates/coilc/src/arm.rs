@@ -18,13 +18,17 @@
 //!
 //! Every quantity carries its unit in its key (SI, rad). Keys that are
 //! absent take the documented default (zero offsets, no motor, no limits).
+//!
+//! A link may give a general joint instead of its DH row, as URDF does:
+//! `origin = { xyz_m = [0, 0.13585, 0], rpy_rad = [0, 1.5708, 0] }` and
+//! `axis = [0, 1, 0]`.
 
 use nalgebra::{Matrix4, Rotation3, Translation3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::model::{
-    DhConvention, DhRow, JointLimits, JointType, LinkSpec, Model, ModelBuilder, Motor,
+    DhConvention, DhRow, JointLimits, JointOrigin, JointType, LinkSpec, Model, ModelBuilder, Motor,
 };
 
 /// Which DH convention a table uses (see [`DhConvention`]).
@@ -154,6 +158,16 @@ pub struct LinkRow {
     /// Joint limits (default: none).
     #[serde(default)]
     pub limits: LimitsRow,
+    /// A general joint instead of the DH row (URDF's `<origin>`): the joint
+    /// frame's placement in the previous link's frame; the DH keys must
+    /// then be absent (zero), and `com_m`/`inertia_kg_m2` are in the frame
+    /// the joint moves (see [`crate::JointOrigin`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<Placement>,
+    /// With `origin`: the joint axis in the joint frame, any non-zero
+    /// length (URDF's `<axis>`; default `[0, 0, 1]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis: Option<[f64; 3]>,
 }
 
 /// A whole arm as a table (see the module docs).
@@ -201,7 +215,27 @@ impl ArmTable {
             b = b.tool(p.to_matrix());
         }
         for (i, row) in self.link.iter().enumerate() {
-            b = b.link(row.to_spec(i)?);
+            let spec = row.to_spec(i)?;
+            b = match (&row.origin, row.axis) {
+                (Some(o), axis) => {
+                    let dh = [row.a_m, row.alpha_rad, row.d_m, row.theta_rad, row.offset];
+                    if dh.iter().any(|&v| v != 0.0) {
+                        return Err(Error::InvalidModel {
+                            link: Some(i),
+                            what: "`origin` places the joint: the DH keys a_m, alpha_rad, d_m, theta_rad and offset must be absent".into(),
+                        });
+                    }
+                    let axis = axis.unwrap_or([0.0, 0.0, 1.0]);
+                    b.joint_link(spec, JointOrigin::from_xyz_rpy(o.xyz_m, o.rpy_rad, axis))
+                }
+                (None, Some(_)) => {
+                    return Err(Error::InvalidModel {
+                        link: Some(i),
+                        what: "`axis` needs `origin` (a DH joint moves about z)".into(),
+                    })
+                }
+                (None, None) => b.link(spec),
+            };
         }
         b.build()
     }
@@ -321,6 +355,8 @@ impl LinkRow {
                 velocity_rad_s: spec.limits.velocity,
                 torque_nm: spec.limits.torque,
             },
+            origin: None,
+            axis: None,
         }
     }
 }
