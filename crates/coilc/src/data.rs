@@ -145,8 +145,10 @@ impl Data {
         &self.pose
     }
 
-    /// World poses of the DH link frames from the last
-    /// [`crate::forward_kinematics`] call; len `dof`.
+    /// World poses of the link frames (DH link frames, or a general
+    /// joint's child link frame) from the last
+    /// [`crate::forward_kinematics`] call; len `dof`. See also
+    /// [`Model::frame_pose`] for links and frames by name.
     pub fn link_poses(&self) -> &[Matrix4<f64>] {
         &self.link_poses
     }

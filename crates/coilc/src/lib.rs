@@ -2,10 +2,11 @@
 //!
 //! ## Brief overview
 //!
-//! - [`Model`] — an immutable description of a serial arm (DH or modified-DH
-//!   kinematics, link inertias, armature, friction, limits), built by
-//!   [`ModelBuilder`] or taken from [`models`] (the two published PUMA 560
-//!   parameter sets).
+//! - [`Model`] — an immutable description of a serial arm (DH, modified-DH
+//!   or general URDF-style joints, link inertias, armature, friction,
+//!   limits), built by [`ModelBuilder`], loaded from a URDF file by
+//!   [`urdf::load_file`], or taken from [`models`] (the two published
+//!   PUMA 560 parameter sets).
 //! - [`Data`] — the preallocated workspace an algorithm writes into; one per
 //!   thread, built once with [`Data::new`].
 //! - Algorithms, all in place and allocation-free: [`rnea`] (inverse

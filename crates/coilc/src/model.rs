@@ -437,7 +437,9 @@ impl Model {
         self.bodies.len()
     }
 
-    /// The DH convention of the table the model was built from.
+    /// The DH convention of the table the model was built from (the
+    /// builder's; it says nothing about links with a general joint, see
+    /// [`Model::is_dh`]).
     pub fn convention(&self) -> DhConvention {
         self.convention
     }
@@ -490,7 +492,8 @@ impl Model {
         &self.base
     }
 
-    /// Tool transform (last DH frame → tool), homogeneous 4×4.
+    /// Tool transform (last link frame → tool), homogeneous 4×4; for a
+    /// URDF model the tip link's pose in the last moving link's frame.
     pub fn tool(&self) -> &Matrix4<f64> {
         &self.tool
     }

@@ -9,7 +9,7 @@ use crate::model::{homogeneous, Model};
 
 /// Forward kinematics: the tool pose `⁰T_tool(q) = base · Πᵢ ᵢ₋₁Tᵢ(qᵢ) ·
 /// tool` as a homogeneous 4×4 (rotation, translation in m), world ← tool.
-/// Also stores the world pose of every DH link frame
+/// Also stores the world pose of every link frame
 /// ([`Data::link_poses`]). `q` len `model.dof()`.
 pub fn forward_kinematics<'a>(
     model: &Model,
