@@ -63,6 +63,8 @@ fn link() -> impl Strategy<Value = LinkRow> {
                         velocity_rad_s: vel,
                         torque_nm: Some(50.0),
                     },
+                    origin: None,
+                    axis: None,
                 }
             },
         )

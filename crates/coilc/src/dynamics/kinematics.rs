@@ -1,6 +1,6 @@
 //! Forward kinematics.
 
-use nalgebra::{Matrix3, Matrix4, Vector3};
+use nalgebra::{Matrix4, Vector3};
 
 use super::{check_q, placements};
 use crate::data::Data;
@@ -9,7 +9,7 @@ use crate::model::{homogeneous, Model};
 
 /// Forward kinematics: the tool pose `⁰T_tool(q) = base · Πᵢ ᵢ₋₁Tᵢ(qᵢ) ·
 /// tool` as a homogeneous 4×4 (rotation, translation in m), world ← tool.
-/// Also stores the world pose of every DH link frame
+/// Also stores the world pose of every link frame
 /// ([`Data::link_poses`]). `q` len `model.dof()`.
 pub fn forward_kinematics<'a>(
     model: &Model,
@@ -22,7 +22,7 @@ pub fn forward_kinematics<'a>(
         return Ok(&data.pose);
     }
     placements(model, &mut data.links, q);
-    let mut rot = Matrix3::identity();
+    let mut rot = model.root_rot;
     let mut pos = Vector3::zeros();
     for (i, (l, b)) in data.links.iter().zip(&model.bodies).enumerate() {
         pos += rot * l.trans;
