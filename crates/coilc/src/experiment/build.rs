@@ -226,6 +226,7 @@ fn source_model(
     key: &KeyPath,
     model: &Option<String>,
     urdf: &Option<PathBuf>,
+    tip: &Option<String>,
     table: &Option<ArmTable>,
     base_dir: &Path,
 ) -> Option<Option<Model>> {
@@ -237,6 +238,13 @@ fn source_model(
         ck.err(
             key.clone(),
             "gives more than one of `model`, `urdf` and `table`; keep one",
+        );
+        return None;
+    }
+    if tip.is_some() && urdf.is_none() {
+        ck.err(
+            key.key("tip"),
+            "applies to a URDF arm only (`urdf = \"…\"`)",
         );
         return None;
     }
@@ -257,14 +265,17 @@ fn source_model(
     }
     if let Some(path) = urdf {
         let full = base_dir.join(path);
-        ck.err(
-            key.key("urdf"),
-            format!(
-                "`{}`: URDF arms are not supported by this build yet",
-                full.display()
-            ),
-        );
-        return None;
+        let opts = crate::urdf::UrdfOptions {
+            tip: tip.clone(),
+            rigid: false,
+        };
+        return match crate::urdf::load_file(&full, &opts) {
+            Ok(m) => Some(Some(m)),
+            Err(e) => {
+                ck.lib(key.key("urdf"), e);
+                None
+            }
+        };
     }
     if let Some(t) = table {
         return match t.to_model() {
@@ -285,7 +296,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     // The arm.
     let arm_key = kp!("arm");
     let a = &exp.arm;
-    let base = match source_model(ck, &arm_key, &a.model, &a.urdf, &a.table, base_dir)? {
+    let base = match source_model(ck, &arm_key, &a.model, &a.urdf, &a.tip, &a.table, base_dir)? {
         Some(m) => m,
         None => {
             ck.err(arm_key, "needs one of `model`, `urdf` or `table`");
@@ -448,10 +459,11 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     // The estimate.
     let e = &exp.estimate;
     let est_key = kp!("estimate");
-    let mut estimate = match source_model(ck, &est_key, &e.model, &e.urdf, &e.table, base_dir)? {
-        Some(m) => m,
-        None => base.clone(),
-    };
+    let mut estimate =
+        match source_model(ck, &est_key, &e.model, &e.urdf, &e.tip, &e.table, base_dir)? {
+            Some(m) => m,
+            None => base.clone(),
+        };
     if estimate.dof() != dof {
         ck.err(
             est_key,
