@@ -6,8 +6,9 @@
 //! [`StopMonitor`] whether to go on, computes its torque, and appends the
 //! sample to a preallocated [`TrialRecord`]; between trials the
 //! [`LearningLaw`] turns the record into the next feedforward, and the
-//! driver persists the learned input (here: prints its size; a driver would
-//! write `LearningState` atomically). Run:
+//! driver persists the learned input as a [`LearningState`] (here: checks
+//! that its JSON reads back; a driver writes it atomically — temporary
+//! name, fsync, rename — and resumes from it after a restart). Run:
 //! `cargo run --release -p coilc --example robot_loop`.
 
 use coilc::ilc::{
@@ -42,6 +43,7 @@ fn main() -> coilc::Result<()> {
     let mut record = TrialRecord::new(grid, 2);
     let u0 = Signal::zeros(grid.intervals, 2);
     let mut u = u0.clone();
+    let mut state = LearningState::new(0, &u, &law, grid)?;
     let (mut d_robot, mut d_model) = (Data::new(&robot), Data::new(&model));
     for trial in 0..8 {
         record.clear();
@@ -86,8 +88,12 @@ fn main() -> coilc::Result<()> {
         );
         // 4. Between trials: learn from what was executed, then persist.
         law.update(&record, &reference, &u0, &mut u, &mut ws)?;
-        let state = LearningState::from_input(trial + 1, &u);
-        assert_eq!(state.u.len(), grid.intervals * 2);
+        state.set_input(trial + 1, &u)?;
+        state.record_trial(record.stop_time, record.reason, record.max_error_norm());
+        let saved = state.to_json();
+        let restored = LearningState::from_json(&saved)?;
+        restored.check_compatible(&law, grid, 2)?;
+        assert_eq!(restored.input()?, u);
     }
     Ok(())
 }

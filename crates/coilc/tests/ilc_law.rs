@@ -382,10 +382,12 @@ fn update_refuses_bad_shapes() {
 }
 
 #[test]
-fn learning_state_round_trips() {
+fn learning_state_keeps_the_input() {
     let u = ramp(2, |k, j| k as f64 * 0.5 - j as f64);
-    let s = LearningState::from_input(7, &u);
-    assert_eq!((s.trial, s.dof, s.u.len()), (7, 2, 2 * N));
-    assert_eq!(s.to_input(N).unwrap(), u);
-    assert!(s.to_input(N + 1).is_err());
+    let law = LearningLaw::new(LearningSignal::D { gd: vec![1.0; 2] });
+    let grid = TimeGrid::new(H, N).unwrap();
+    let s = LearningState::new(7, &u, &law, grid).unwrap();
+    assert_eq!((s.trial(), s.dof(), s.grid()), (7, 2, grid));
+    assert_eq!(s.input().unwrap(), u);
+    assert!(LearningState::new(7, &u, &law, TimeGrid::new(H, N + 1).unwrap()).is_err());
 }

@@ -12,13 +12,15 @@
 //! the optional torque clamp limits the whole input.
 
 use crate::error::{check_vec, Error, Result};
-use crate::ilc::record::TrialRecord;
+use crate::ilc::record::{StopReason, TrialRecord};
 use crate::signal::{Reference, Signal, TimeGrid};
 use crate::{crba, Data, Model};
 
 /// The learning signal `s[k]` (per joint, `⊙` the element-wise product).
-/// Gains have one entry per joint.
-#[derive(Debug, Clone, PartialEq)]
+/// Gains have one entry per joint. Serialised as `{"kind": "pd", "gp":
+/// […], "gd": […]}`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum LearningSignal {
     /// D-type, the paper's literal form: `s = Γ_d ⊙ (q̇_d − q̇)`;
     /// `gd` in 1/s (so `s` is rad/s² — an acceleration — before weighting).
@@ -54,8 +56,9 @@ impl LearningSignal {
     }
 }
 
-/// The weighting `W` of the learning signal.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// The weighting `W` of the learning signal (`"constant"`, `"model_based"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Weighting {
     /// `W = I`: `u* = s` (the gains carry the units).
     #[default]
@@ -72,14 +75,17 @@ pub enum Weighting {
 /// from the filter's steady state for its first value, so a constant
 /// passes unchanged, edges included (a straight line passes up to a
 /// start-up transient that decays over the padding).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct QFilter {
     /// −3 dB frequency of one pass, Hz; `0 < cutoff_hz < 1/(2h)`.
     pub cutoff_hz: f64,
 }
 
-/// What the updated input is on `(S_l, T]`, where the trial did not run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// What the updated input is on `(S_l, T]`, where the trial did not run
+/// (`"keep"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum AfterStop {
     /// As the paper (eqs. 8, 14): `u* = 0` there, so the input becomes
     /// `(1 − γ) u_l + γ u_0` (unchanged with `γ = 0`).
@@ -89,7 +95,8 @@ pub enum AfterStop {
 
 /// The learning update law (SPEC §2–3). Build with [`LearningLaw::new`] and
 /// adjust the public fields; [`LearningLaw::validate`] checks them.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LearningLaw {
     /// The learning signal and its gains.
     pub signal: LearningSignal,
@@ -534,52 +541,342 @@ fn check_nyquist(f: QFilter, grid: TimeGrid) -> Result<()> {
     Ok(())
 }
 
-/// The learning state to persist after every trial (SPEC §6), as plain
-/// data: the driver serialises it (e.g. as JSON) and writes it atomically.
-#[derive(Debug, Clone, PartialEq)]
+/// Format version written into every learning-state file; bumped on
+/// incompatible changes.
+pub const LEARNING_STATE_VERSION: u32 = 1;
+
+/// The `format` tag of a learning-state file.
+const LEARNING_STATE_FORMAT: &str = "coilc-learning-state";
+
+/// Largest input a state file may describe, values (`N·dof`): 100 M values
+/// (800 MB) — far beyond any trial (a 60 s trial at 10 kHz on 12 joints is
+/// 7.2 M), small enough that a corrupt size cannot ask for unbounded memory.
+pub const MAX_STATE_VALUES: usize = 100_000_000;
+
+/// What the learning-state history keeps of one trial: when and why it
+/// ended and its largest tracking error.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrialStop {
+    stop_time_s: f64,
+    #[serde(with = "reason_string")]
+    stop_reason: StopReason,
+    max_error_rad: f64,
+}
+
+impl TrialStop {
+    /// `S_l`, when the trial ended, s.
+    pub fn stop_time_s(&self) -> f64 {
+        self.stop_time_s
+    }
+
+    /// Why the trial ended.
+    pub fn stop_reason(&self) -> StopReason {
+        self.stop_reason
+    }
+
+    /// `sup_t ‖e(t)‖₂` over the trial, rad.
+    pub fn max_error_rad(&self) -> f64 {
+        self.max_error_rad
+    }
+}
+
+/// Serialises a [`StopReason`] as its report string (`position_max:5`).
+mod reason_string {
+    use crate::ilc::record::StopReason;
+
+    pub fn serialize<S: serde::Serializer>(r: &StopReason, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(r)
+    }
+
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<StopReason, D::Error> {
+        let text = <std::borrow::Cow<'de, str> as serde::Deserialize>::deserialize(d)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+/// The learning state to persist after every trial, so learning survives a
+/// restart of the controller: the input for the next trial, its index, the
+/// law and grid it belongs to and the stop history.
+///
+/// [`LearningState::to_json`] writes a versioned JSON text
+/// (`{"format": "coilc-learning-state", "version": 1, "trial", "dof", "h",
+/// "intervals", "law", "u", "history"}`, `u` sample-major, `N·dof` values);
+/// [`LearningState::from_json`] reads it back bit for bit and refuses other
+/// versions, bad shapes and non-finite values. Writing the file atomically
+/// (temporary name, fsync, rename) is the caller's job.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LearningState {
-    /// Index of the trial this input is for (0-based): after trial `l` was
-    /// learned from, `trial = l + 1`.
-    pub trial: usize,
-    /// Joints per input sample.
-    pub dof: usize,
-    /// The feedforward `u[k]`, N·m (or the signal's unit with constant
-    /// weighting), sample-major: `u[k·dof + j]`, `N·dof` values.
-    pub u: Vec<f64>,
+    format: String,
+    version: u32,
+    trial: usize,
+    dof: usize,
+    h: f64,
+    intervals: usize,
+    law: LearningLaw,
+    u: Vec<f64>,
+    history: Vec<TrialStop>,
+}
+
+/// Only the version, read first so that a file of another version is
+/// refused by its version rather than by a shape it may not share.
+#[derive(serde::Deserialize)]
+struct VersionProbe {
+    format: Option<String>,
+    version: Option<u32>,
 }
 
 impl LearningState {
-    /// Captures `u` (N × dof) as the input for trial `trial`.
-    pub fn from_input(trial: usize, u: &Signal) -> Self {
-        Self {
+    /// The state after `trial` trials were learned from: `u` (`N × dof`,
+    /// `N = grid.intervals()`, finite) is the input for trial `trial`
+    /// (0-based), `law` the law that learned it (validated for `dof`).
+    /// The history starts empty ([`LearningState::record_trial`]).
+    pub fn new(trial: usize, u: &Signal, law: &LearningLaw, grid: TimeGrid) -> Result<Self> {
+        let dof = u.dof();
+        law.validate(dof)?;
+        if u.samples() != grid.intervals {
+            return Err(Error::DimensionMismatch {
+                argument: "learning state u",
+                expected: grid.intervals,
+                found: u.samples(),
+            });
+        }
+        check_finite_input("learning state u", u.as_slice(), dof)?;
+        Ok(Self {
+            format: LEARNING_STATE_FORMAT.into(),
+            version: LEARNING_STATE_VERSION,
             trial,
-            dof: u.dof(),
+            dof,
+            h: grid.h,
+            intervals: grid.intervals,
+            law: law.clone(),
             u: u.as_slice().to_vec(),
+            history: Vec::new(),
+        })
+    }
+
+    /// Index of the trial this input is for (0-based): after trial `l` was
+    /// learned from, `trial = l + 1`.
+    pub fn trial(&self) -> usize {
+        self.trial
+    }
+
+    /// Joints per input sample.
+    pub fn dof(&self) -> usize {
+        self.dof
+    }
+
+    /// The grid the input is sampled on (`N` intervals of `h` s).
+    pub fn grid(&self) -> TimeGrid {
+        // Checked when the state was built or read.
+        TimeGrid {
+            h: self.h,
+            intervals: self.intervals,
         }
     }
 
-    /// The input as a [`Signal`] for a grid of `intervals` steps; refuses a
-    /// state of the wrong size or with non-finite values.
-    pub fn to_input(&self, intervals: usize) -> Result<Signal> {
-        if self.dof == 0 || self.u.len() != intervals * self.dof {
-            return Err(Error::DimensionMismatch {
-                argument: "learning state u",
-                expected: intervals * self.dof.max(1),
-                found: self.u.len(),
-            });
-        }
-        if let Some(i) = self.u.iter().position(|v| !v.is_finite()) {
-            return Err(Error::InvalidParameter {
-                name: "learning state u".into(),
-                reason: format!(
-                    "not finite at sample {} joint {}",
-                    i / self.dof,
-                    i % self.dof + 1
-                ),
-            });
-        }
+    /// The law that learned the input.
+    pub fn law(&self) -> &LearningLaw {
+        &self.law
+    }
+
+    /// The learned input as a [`Signal`] (`N × dof`, N·m with model-based
+    /// weighting), checked finite.
+    pub fn input(&self) -> Result<Signal> {
+        check_finite_input("learning state u", &self.u, self.dof)?;
         Signal::from_vec(self.dof, self.u.clone())
     }
+
+    /// Replaces the input by `u` (`N × dof`, finite) for trial `trial`:
+    /// the step after an update. The history is kept.
+    pub fn set_input(&mut self, trial: usize, u: &Signal) -> Result<()> {
+        if u.dof() != self.dof || u.samples() != self.intervals {
+            return Err(Error::DimensionMismatch {
+                argument: "learning state u",
+                expected: self.intervals * self.dof,
+                found: u.as_slice().len(),
+            });
+        }
+        check_finite_input("learning state u", u.as_slice(), self.dof)?;
+        self.trial = trial;
+        self.u.clear();
+        self.u.extend_from_slice(u.as_slice());
+        Ok(())
+    }
+
+    /// Appends one trial's stop record: `S_l` (s), why it ended and
+    /// `sup_t ‖e‖₂` (rad). A non-finite value is kept as given and makes
+    /// [`LearningState::from_json`] refuse the file, naming the trial.
+    pub fn record_trial(&mut self, stop_time_s: f64, stop_reason: StopReason, max_error_rad: f64) {
+        self.history.push(TrialStop {
+            stop_time_s,
+            stop_reason,
+            max_error_rad,
+        });
+    }
+
+    /// The stop record of every trial learned from, trial 0 first.
+    pub fn history(&self) -> &[TrialStop] {
+        &self.history
+    }
+
+    /// Refuses a state from a different arm size, grid or law: the error
+    /// names the difference (`dof`, `h`, `intervals`, or the law's field:
+    /// `signal`, `gp`, `gd`, `ga`, `weighting`, `gamma`, `lead`, `q_filter`,
+    /// `torque_limit`, `after_stop`) with both values.
+    pub fn check_compatible(&self, law: &LearningLaw, grid: TimeGrid, dof: usize) -> Result<()> {
+        let refuse = |what: &str, saved: String, now: String| {
+            Err(Error::InvalidParameter {
+                name: "learning state".into(),
+                reason: format!(
+                    "the saved state's {what} is {saved}, this run's is {now}; \
+                     the state belongs to another arm, grid or law"
+                ),
+            })
+        };
+        if self.dof != dof {
+            return refuse("dof (joints)", self.dof.to_string(), dof.to_string());
+        }
+        if self.h != grid.h {
+            return refuse(
+                "grid step h",
+                format!("{} s", self.h),
+                format!("{} s", grid.h),
+            );
+        }
+        if self.intervals != grid.intervals {
+            return refuse(
+                "grid intervals",
+                self.intervals.to_string(),
+                grid.intervals.to_string(),
+            );
+        }
+        if let Some((field, saved, now)) = law_difference(&self.law, law) {
+            return refuse(&format!("law's {field}"), saved, now);
+        }
+        Ok(())
+    }
+
+    /// The state as versioned JSON text (floats written so that
+    /// [`LearningState::from_json`] reads them back bit for bit).
+    pub fn to_json(&self) -> String {
+        // Serialising plain data to a string cannot fail: no maps with
+        // non-string keys, no fallible custom serialisers.
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// Reads a state written by [`LearningState::to_json`]. Refuses
+    /// another format or version, unknown or missing keys, a `u` whose
+    /// length is not `intervals·dof`, a non-finite value (naming the sample
+    /// and joint, or the trial of the history), a bad grid or law.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let bad = |reason: String| Error::InvalidParameter {
+            name: "learning state".into(),
+            reason,
+        };
+        let probe: VersionProbe = serde_json::from_str(text)
+            .map_err(|e| bad(format!("not a learning-state JSON object: {e}")))?;
+        if probe.format.as_deref() != Some(LEARNING_STATE_FORMAT) {
+            return Err(bad(format!(
+                "`format` is {:?}, expected \"{LEARNING_STATE_FORMAT}\"",
+                probe.format
+            )));
+        }
+        match probe.version {
+            Some(LEARNING_STATE_VERSION) => {}
+            Some(v) => {
+                return Err(bad(format!(
+                    "version {v} is not supported (this library reads version \
+                     {LEARNING_STATE_VERSION})"
+                )))
+            }
+            None => return Err(bad("the `version` key is missing".into())),
+        }
+        let s: Self = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
+        let grid = TimeGrid::new(s.h, s.intervals).map_err(|e| bad(e.to_string()))?;
+        if s.dof == 0 || s.dof > MAX_STATE_VALUES {
+            return Err(bad(format!("dof {} is not a number of joints", s.dof)));
+        }
+        let expected = grid
+            .intervals
+            .checked_mul(s.dof)
+            .filter(|n| *n <= MAX_STATE_VALUES)
+            .ok_or_else(|| {
+                bad(format!(
+                    "{} × {} input values is too large",
+                    s.intervals, s.dof
+                ))
+            })?;
+        if s.u.len() != expected {
+            return Err(Error::DimensionMismatch {
+                argument: "learning state u",
+                expected,
+                found: s.u.len(),
+            });
+        }
+        check_finite_input("learning state u", &s.u, s.dof)?;
+        s.law.validate(s.dof)?;
+        for (l, t) in s.history.iter().enumerate() {
+            if !(t.stop_time_s.is_finite() && t.max_error_rad.is_finite()) {
+                return Err(bad(format!("history: trial {l} has a non-finite value")));
+            }
+        }
+        Ok(s)
+    }
+}
+
+/// The first field in which two laws differ, with both values.
+fn law_difference(
+    saved: &LearningLaw,
+    now: &LearningLaw,
+) -> Option<(&'static str, String, String)> {
+    let d = |field, a: &dyn std::fmt::Debug, b: &dyn std::fmt::Debug| {
+        Some((field, format!("{a:?}"), format!("{b:?}")))
+    };
+    use LearningSignal as S;
+    match (&saved.signal, &now.signal) {
+        (S::D { gd: a }, S::D { gd: b }) if a != b => return d("gd", a, b),
+        (S::Pd { gp: a, .. }, S::Pd { gp: b, .. }) if a != b => return d("gp", a, b),
+        (S::Pd { gd: a, .. }, S::Pd { gd: b, .. }) if a != b => return d("gd", a, b),
+        (S::Acceleration { ga: a }, S::Acceleration { ga: b }) if a != b => return d("ga", a, b),
+        (a, b) if a.name() != b.name() => return d("signal", &a.name(), &b.name()),
+        _ => {}
+    }
+    if saved.weighting != now.weighting {
+        return d("weighting", &saved.weighting, &now.weighting);
+    }
+    if saved.gamma != now.gamma {
+        return d("gamma", &saved.gamma, &now.gamma);
+    }
+    if saved.lead != now.lead {
+        return d("lead", &saved.lead, &now.lead);
+    }
+    if saved.q_filter != now.q_filter {
+        return d("q_filter", &saved.q_filter, &now.q_filter);
+    }
+    if saved.torque_limit != now.torque_limit {
+        return d("torque_limit", &saved.torque_limit, &now.torque_limit);
+    }
+    if saved.after_stop != now.after_stop {
+        return d("after_stop", &saved.after_stop, &now.after_stop);
+    }
+    None
+}
+
+/// Refuses a non-finite value of sample-major `u`, naming sample and joint.
+fn check_finite_input(name: &str, u: &[f64], dof: usize) -> Result<()> {
+    if let Some(i) = u.iter().position(|v| !v.is_finite()) {
+        return Err(Error::InvalidParameter {
+            name: name.into(),
+            reason: format!(
+                "not finite at sample {} joint {}",
+                i / dof.max(1),
+                i % dof.max(1) + 1
+            ),
+        });
+    }
+    Ok(())
 }
 
 #[cfg(test)]

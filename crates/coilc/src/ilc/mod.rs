@@ -15,7 +15,8 @@ mod record;
 mod stop;
 
 pub use law::{
-    AfterStop, LawWorkspace, LearningLaw, LearningSignal, LearningState, QFilter, Weighting,
+    AfterStop, LawWorkspace, LearningLaw, LearningSignal, LearningState, QFilter, TrialStop,
+    Weighting, LEARNING_STATE_VERSION, MAX_STATE_VALUES,
 };
 pub use record::{StopReason, TrialRecord};
 pub use stop::{ConstraintBox, Method, StopMonitor, StopRule, Verdict};

@@ -230,6 +230,37 @@ impl TrialRecord {
     }
 }
 
+impl std::str::FromStr for StopReason {
+    type Err = Error;
+    /// Parses the [`Display`](fmt::Display) form: `completed`,
+    /// `error_bound`, `position_min:J`, `position_max:J`, `velocity_min:J`,
+    /// `velocity_max:J`, `braking:J` with `J ≥ 1`.
+    fn from_str(s: &str) -> Result<Self> {
+        let bad = || Error::InvalidParameter {
+            name: "stop_reason".into(),
+            reason: format!(
+                "`{s}` is not a stop reason (completed, error_bound, position_min:J, …)"
+            ),
+        };
+        match s {
+            "completed" => return Ok(StopReason::Completed),
+            "error_bound" => return Ok(StopReason::ErrorBound),
+            _ => {}
+        }
+        let (kind, joint) = s.split_once(':').ok_or_else(bad)?;
+        let j: usize = joint.parse().map_err(|_| bad())?;
+        let j = j.checked_sub(1).ok_or_else(bad)?;
+        match kind {
+            "position_min" => Ok(StopReason::PositionMin(j)),
+            "position_max" => Ok(StopReason::PositionMax(j)),
+            "velocity_min" => Ok(StopReason::VelocityMin(j)),
+            "velocity_max" => Ok(StopReason::VelocityMax(j)),
+            "braking" => Ok(StopReason::Braking(j)),
+            _ => Err(bad()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -240,6 +271,20 @@ mod tests {
         assert_eq!(StopReason::ErrorBound.to_string(), "error_bound");
         assert_eq!(StopReason::PositionMax(1).to_string(), "position_max:2");
         assert_eq!(StopReason::VelocityMin(0).to_string(), "velocity_min:1");
+        for r in [
+            StopReason::Completed,
+            StopReason::ErrorBound,
+            StopReason::PositionMin(0),
+            StopReason::PositionMax(4),
+            StopReason::VelocityMin(2),
+            StopReason::VelocityMax(1),
+            StopReason::Braking(5),
+        ] {
+            assert_eq!(r.to_string().parse::<StopReason>().unwrap(), r);
+        }
+        for bad in ["", "braking:0", "position_max:", "position:1", "braking:-1"] {
+            assert!(bad.parse::<StopReason>().is_err(), "{bad}");
+        }
     }
 
     #[test]
