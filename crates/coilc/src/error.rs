@@ -62,6 +62,16 @@ pub enum Error {
         /// Margin the rule requires.
         required: f64,
     },
+    /// A caller's hook (e.g. saving the learning state after an update)
+    /// reported a failure; the run ended there.
+    Hook {
+        /// Which hook (`"on_update"`).
+        hook: &'static str,
+        /// 0-based trial whose update the hook received.
+        trial: usize,
+        /// The hook's message.
+        message: String,
+    },
     /// The simulated state became NaN or infinite.
     NonFiniteState {
         /// 0-based trial index.
@@ -106,6 +116,11 @@ impl fmt::Display for Error {
                  is {margin:.4} from its nearer bound; {method} requires {required:.4}",
                 output + 1
             ),
+            Error::Hook {
+                hook,
+                trial,
+                message,
+            } => write!(f, "trial {trial}: the {hook} hook failed: {message}"),
             Error::NonFiniteState { trial, time } => write!(
                 f,
                 "trial {trial}: the simulated state became non-finite at t = {time:.6} s"

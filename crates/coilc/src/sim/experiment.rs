@@ -3,8 +3,8 @@
 use crate::error::{Error, Result};
 use crate::ilc::metrics::{run_summary, trial_metrics, RunSummary, TrialMetrics};
 use crate::ilc::{
-    admissibility, ConstraintBox, LawWorkspace, LearningLaw, Method, StopRule, TrialRecord,
-    Weighting,
+    admissibility, ConstraintBox, LawWorkspace, LearningLaw, LearningState, Method, StopRule,
+    TrialRecord, Weighting,
 };
 use crate::signal::{Reference, Signal};
 
@@ -138,40 +138,156 @@ impl IlcSettings {
 pub struct IlcOutcome {
     /// The method that ran.
     pub method: Method,
-    /// Per-trial metrics (SPEC §4), trial 0 first.
+    /// Index of the first trial this run executed: 0, or the resumed
+    /// state's [`LearningState::trial`]. `trials[i]` is trial
+    /// `first_trial + i`.
+    pub first_trial: usize,
+    /// Per-trial metrics of the trials this run executed, trial
+    /// `first_trial` first.
     pub trials: Vec<TrialMetrics>,
-    /// First accurate trial and robot time.
+    /// First accurate trial and robot time over every trial since trial 0
+    /// (a resumed run counts the saved history's trials too, so it reports
+    /// what the uninterrupted run reports).
     pub summary: RunSummary,
     /// The learned feedforward after the last update, `N × dof`, N·m.
     pub u: Signal,
 }
 
+/// The observer of [`RunHooks::observer`]: `(trial, record, metrics, u)`.
+type Observer<'a> = Box<dyn FnMut(usize, &TrialRecord, &TrialMetrics, &Signal) + 'a>;
+/// The hook of [`RunHooks::on_update`].
+type OnUpdate<'a> = Box<dyn FnMut(&LearningState) -> std::result::Result<(), String> + 'a>;
+
+/// What [`run_ilc_with`] does besides running: an observer of every trial,
+/// a hook that receives the learning state after every update (to save it
+/// atomically), and a saved state to resume from. Build with
+/// [`RunHooks::new`] and the builder methods; every part is optional.
+///
+/// The hooks are called once per trial, never inside the per-sample loop.
+#[derive(Default)]
+pub struct RunHooks<'a> {
+    observer: Option<Observer<'a>>,
+    on_update: Option<OnUpdate<'a>>,
+    resume: Option<LearningState>,
+}
+
+impl std::fmt::Debug for RunHooks<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunHooks")
+            .field("observer", &self.observer.is_some())
+            .field("on_update", &self.on_update.is_some())
+            .field("resume", &self.resume.as_ref().map(LearningState::trial))
+            .finish()
+    }
+}
+
+impl<'a> RunHooks<'a> {
+    /// No observer, no update hook, start at trial 0.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// `observer(trial, record, metrics, u)` sees every trial as it ends,
+    /// with the input `u` that trial ran (before the update): to stream
+    /// CSV, keep selected trials, draw progress.
+    pub fn observer(
+        mut self,
+        observer: impl FnMut(usize, &TrialRecord, &TrialMetrics, &Signal) + 'a,
+    ) -> Self {
+        self.observer = Some(Box::new(observer));
+        self
+    }
+
+    /// `on_update(state)` receives the learning state after every update:
+    /// after trial `l` was learned from, `state.trial() = l + 1`,
+    /// `state.input()` is the input for trial `l + 1` and
+    /// `state.history()` holds trials `0 … l`. Saving it (atomically) lets
+    /// a later run resume with [`RunHooks::resume`]. It is not called
+    /// after a trial that ends the run without an update (the first
+    /// accurate trial with [`IlcSettings::with_stop_when_accurate`]). An
+    /// `Err(message)` ends the run with [`Error::Hook`].
+    pub fn on_update(
+        mut self,
+        on_update: impl FnMut(&LearningState) -> std::result::Result<(), String> + 'a,
+    ) -> Self {
+        self.on_update = Some(Box::new(on_update));
+        self
+    }
+
+    /// Continue a run from a saved `state` (as written by
+    /// [`LearningState::to_json`] from [`RunHooks::on_update`]): the run
+    /// executes trials `state.trial() … settings.trials() − 1` from the
+    /// saved input and gives the same trials, learned input and summary as
+    /// the uninterrupted run. The state must belong to the run
+    /// ([`LearningState::check_compatible`] with the settings' law, the
+    /// reference's grid and joints) and carry one history entry per
+    /// learned trial.
+    pub fn resume(mut self, state: LearningState) -> Self {
+        self.resume = Some(state);
+        self
+    }
+}
+
 /// Runs `settings.trials()` trials of `settings.method()` on `sim` from the
 /// initial feedforward `u0` (`N × dof`), updating the input between trials
-/// with the shared law, in place. Refuses, before the first trial, a desired
-/// trajectory that breaks the stop rule's admissibility condition (paper
-/// eq. 11 for an error bound, eq. 13 for an output constraint). `observer(trial, record, metrics, u)` sees
-/// every trial as it ends, with the input that trial ran (to stream CSV,
-/// keep selected trials, draw progress). Allocates per run, not per sample.
+/// with the shared law, in place; `observer(trial, record, metrics, u)`
+/// sees every trial as it ends, with the input that trial ran. The same as
+/// [`run_ilc_with`] with only an observer.
 pub fn run_ilc<F>(
     sim: &mut Simulator,
     reference: &Reference,
     settings: &IlcSettings,
     u0: &Signal,
-    mut observer: F,
+    observer: F,
 ) -> Result<IlcOutcome>
 where
     F: FnMut(usize, &TrialRecord, &TrialMetrics, &Signal),
 {
-    if settings.bounds().dof() != reference.dof() {
+    run_ilc_with(
+        sim,
+        reference,
+        settings,
+        u0,
+        RunHooks::new().observer(observer),
+    )
+}
+
+/// Runs trials `first … settings.trials() − 1` of `settings.method()` on
+/// `sim` (`first` = 0, or the resumed state's trial), updating the input
+/// between trials with the shared law, in place, and calling the `hooks`
+/// ([`RunHooks`]).
+///
+/// Refuses, before the first trial: a desired trajectory that breaks the
+/// stop rule's admissibility condition (paper eq. 11 for an error bound,
+/// eq. 13 for an output constraint); a `u0` of the wrong shape or with a
+/// non-finite value (the error names sample and joint); a resume state that
+/// does not belong to the run. Allocates per run and per trial (the
+/// learning state's copy of the input), not per sample.
+pub fn run_ilc_with(
+    sim: &mut Simulator,
+    reference: &Reference,
+    settings: &IlcSettings,
+    u0: &Signal,
+    mut hooks: RunHooks<'_>,
+) -> Result<IlcOutcome> {
+    let grid = reference.grid;
+    let dof = reference.dof();
+    if settings.bounds().dof() != dof {
         return Err(Error::DimensionMismatch {
             argument: "reference",
             expected: settings.bounds().dof(),
-            found: reference.dof(),
+            found: dof,
+        });
+    }
+    if u0.dof() != dof || u0.samples() != grid.intervals {
+        return Err(Error::DimensionMismatch {
+            argument: "u0",
+            expected: grid.intervals * dof,
+            found: u0.as_slice().len(),
         });
     }
     // Refuse a desired trajectory the method cannot guarantee before any
-    // trial runs (SPEC §2): eq. 11 for BEA, eq. 13 for COILC.
+    // trial runs: eq. 11 for BEA, eq. 13 for COILC.
     match settings.rule() {
         StopRule::Never => {}
         StopRule::ErrorBound { eps } => {
@@ -187,15 +303,56 @@ where
             LawWorkspace::with_estimate(settings.law(), reference, sim.estimate())?
         }
     };
-    let mut record = TrialRecord::new(reference.grid, reference.dof());
-    let mut u = u0.clone();
+    // Also checks u0 finite, naming sample and joint.
+    let fresh = LearningState::new(0, u0, settings.law(), grid).map_err(|e| match e {
+        Error::InvalidParameter { reason, .. } => Error::InvalidParameter {
+            name: "u0".into(),
+            reason,
+        },
+        e => e,
+    })?;
+    let mut state = match hooks.resume.take() {
+        None => fresh,
+        Some(saved) => {
+            saved.check_compatible(settings.law(), grid, dof)?;
+            if saved.history().len() != saved.trial() {
+                return Err(Error::InvalidParameter {
+                    name: "learning state".into(),
+                    reason: format!(
+                        "it is for trial {} but its history holds {} trials; a resumed run \
+                         needs the stop record of every earlier trial",
+                        saved.trial(),
+                        saved.history().len()
+                    ),
+                });
+            }
+            if saved.trial() >= settings.trials() {
+                return Err(Error::InvalidParameter {
+                    name: "learning state".into(),
+                    reason: format!(
+                        "it is for trial {}, past the budget of {} trials (0 … {})",
+                        saved.trial(),
+                        settings.trials(),
+                        settings.trials() - 1
+                    ),
+                });
+            }
+            saved
+        }
+    };
+    let first = state.trial();
+    let mut u = state.input()?;
+    let mut record = TrialRecord::new(grid, dof);
     // Metrics are small; a budget far beyond what runs is not preallocated.
-    let mut trials = Vec::with_capacity(settings.trials().min(1024));
-    for l in 0..settings.trials() {
+    let mut trials = Vec::with_capacity((settings.trials() - first).min(1024));
+    for l in first..settings.trials() {
         sim.run_trial(l, reference, &u, settings.rule(), &mut record)?;
         let m = trial_metrics(&record, settings.bounds())?;
-        observer(l, &record, &m, &u);
+        if let Some(f) = hooks.observer.as_mut() {
+            f(l, &record, &m, &u);
+        }
         let accurate = m.is_accurate(settings.mu());
+        state.record_trial(m.stop_time, m.reason, m.max_error_norm);
         trials.push(m);
         if accurate && settings.stop_when_accurate() {
             break;
@@ -203,14 +360,58 @@ where
         settings
             .law
             .update(&record, reference, u0, &mut u, &mut ws)?;
+        state.set_input(l + 1, &u)?;
+        if let Some(f) = hooks.on_update.as_mut() {
+            f(&state).map_err(|message| Error::Hook {
+                hook: "on_update",
+                trial: l,
+                message,
+            })?;
+        }
     }
-    let summary = run_summary(&trials, settings.mu());
+    let summary = summary_with_history(&state, first, &trials, settings.mu());
     Ok(IlcOutcome {
         method: settings.method(),
+        first_trial: first,
         trials,
         summary,
         u,
     })
+}
+
+/// [`run_summary`] over the saved history's trials `0 … first − 1`
+/// followed by this run's trials, summing stop times in trial order (as the
+/// uninterrupted run does, so the sums agree to the bit).
+fn summary_with_history(
+    state: &LearningState,
+    first: usize,
+    trials: &[TrialMetrics],
+    mu: f64,
+) -> RunSummary {
+    if first == 0 {
+        return run_summary(trials, mu);
+    }
+    let earlier = &state.history()[..first];
+    let accurate_earlier = earlier
+        .iter()
+        .position(|t| t.stop_reason().is_completed() && t.max_error_rad() <= mu);
+    let times = || {
+        earlier
+            .iter()
+            .map(|t| t.stop_time_s())
+            .chain(trials.iter().map(|t| t.stop_time))
+    };
+    let first_accurate = accurate_earlier.or_else(|| {
+        trials
+            .iter()
+            .position(|t| t.is_accurate(mu))
+            .map(|i| first + i)
+    });
+    RunSummary {
+        first_accurate_trial: first_accurate,
+        robot_time_s: first_accurate.map(|f| times().take(f + 1).sum()),
+        total_time_s: times().sum(),
+    }
 }
 
 #[cfg(test)]

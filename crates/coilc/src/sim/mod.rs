@@ -28,7 +28,7 @@ mod controller;
 mod experiment;
 
 pub use controller::ComputedTorque;
-pub use experiment::{run_ilc, IlcOutcome, IlcSettings, MAX_TRIALS};
+pub use experiment::{run_ilc, run_ilc_with, IlcOutcome, IlcSettings, RunHooks, MAX_TRIALS};
 
 use crate::data::Data;
 use crate::dynamics::aba_unchecked;
