@@ -45,8 +45,8 @@ pub fn write_trial_csv(path: &Path, r: &TrialRecord) -> Result<()> {
     }
     s.push('\n');
     for k in 0..r.len() {
-        let _ = write!(s, "{}", r.t[k]);
-        for sig in [&r.q, &r.qd, &r.tau, &r.u, &r.e] {
+        let _ = write!(s, "{}", r.t()[k]);
+        for sig in [&r.q(), &r.qd(), &r.tau(), &r.u(), &r.e()] {
             for v in sig.sample(k) {
                 let _ = write!(s, ",{v}");
             }
@@ -366,7 +366,7 @@ fn settings_json(ctx: &RunContext, part: Part) -> Value {
         "learning_law": law_json(law),
         "diagnostic": diagnostic_json(diag),
         "h_s": e.h,
-        "duration_s": ctx.reference.grid.duration(),
+        "duration_s": ctx.reference.grid().duration(),
         "substeps": e.sim.substeps,
         "event_tolerance_s": e.sim.event_tolerance,
         "mu_rad": e.mu,
@@ -374,8 +374,8 @@ fn settings_json(ctx: &RunContext, part: Part) -> Value {
         "eps_rad": e.eps(),
         "trials": e.trials,
         "table1_coordinates": "q_table = q + [0, 0, π, π/2, π/2, 0]",
-        "box_q_min_rad": b.q_min,
-        "box_q_max_rad": b.q_max,
+        "box_q_min_rad": b.q_min(),
+        "box_q_max_rad": b.q_max(),
         "waypoints": { "times_s": e.waypoints.times, "positions_rad": e.waypoints.positions },
     })
 }
@@ -553,8 +553,8 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
     for j in joints {
         let b = e.bounds()?;
         let (bea_lo, bea_hi) = e.table.bea_limits();
-        let yd: Vec<(f64, f64)> = (0..ctx.reference.grid.samples())
-            .map(|k| (ctx.reference.grid.time(k), ctx.reference.q.get(k, j)))
+        let yd: Vec<(f64, f64)> = (0..ctx.reference.grid().samples())
+            .map(|k| (ctx.reference.grid().time(k), ctx.reference.q().get(k, j)))
             .collect();
         let mut panels = Vec::new();
         for r in runs_of(runs, Part::Main) {
@@ -562,11 +562,11 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
                 .band(Band::tube("y_d ± ε", &yd, e.eps()))
                 .series(Series::line("y_d", yd.clone()).color("#000000").dashed())
                 .hline(
-                    HLine::new(b.q_min[j], "link limits")
+                    HLine::new(b.q_min()[j], "link limits")
                         .solid()
                         .color("#CC0000"),
                 )
-                .hline(HLine::new(b.q_max[j], "").solid().color("#CC0000"))
+                .hline(HLine::new(b.q_max()[j], "").solid().color("#CC0000"))
                 .hline(HLine::new(bea_lo[j], "BEA y_d limits").color("#009E73"))
                 .hline(HLine::new(bea_hi[j], "").color("#009E73"));
             // Zoom on the data and the tube, with each limit shown when it
@@ -585,11 +585,11 @@ fn figures(ctx: &RunContext, runs: &[MethodRun]) -> Result<Vec<(String, String, 
                 }
                 c = c.series(Series::line(format!("trial {}", tr.trial), pts));
             }
-            if b.q_max[j] - hi < 0.5 {
-                hi = hi.max(b.q_max[j]);
+            if b.q_max()[j] - hi < 0.5 {
+                hi = hi.max(b.q_max()[j]);
             }
-            if lo - b.q_min[j] < 0.5 {
-                lo = lo.min(b.q_min[j]);
+            if lo - b.q_min()[j] < 0.5 {
+                lo = lo.min(b.q_min()[j]);
             }
             let pad = 0.05 * (hi - lo);
             panels.push(c.y_range(lo - pad, hi + pad));
@@ -696,7 +696,7 @@ fn report_html(
             format!(
                 "h = {} s, T = {} s, RK4 ({} sub-step)",
                 e.h,
-                ctx.reference.grid.duration(),
+                ctx.reference.grid().duration(),
                 e.sim.substeps
             ),
         )

@@ -338,9 +338,9 @@ fn run_one(
                 }
                 traces.push(Trace {
                     trial,
-                    t: record.t[..record.len()].to_vec(),
+                    t: record.t()[..record.len()].to_vec(),
                     q: (0..record.dof())
-                        .map(|j| (0..record.len()).map(|k| record.q.get(k, j)).collect())
+                        .map(|j| (0..record.len()).map(|k| record.q().get(k, j)).collect())
                         .collect(),
                 });
             }

@@ -25,17 +25,17 @@ fn step(c: &mut Criterion) {
         coilc::Signal::from_vec(6, s.as_slice()[..(STEPS + 1) * 6].to_vec()).unwrap()
     };
     let reference =
-        coilc::Reference::new(grid, cut(&full.q), cut(&full.qd), cut(&full.qdd)).unwrap();
+        coilc::Reference::new(grid, cut(full.q()), cut(full.qd()), cut(full.qdd())).unwrap();
     let mut sim = exp.simulator().unwrap();
     let u = coilc::Signal::zeros(STEPS, 6);
-    let mut rec = TrialRecord::new(grid, 6);
+    let mut rec = TrialRecord::new(grid, 6).unwrap();
     let mut g = c.benchmark_group("closed_loop");
     g.throughput(criterion::Throughput::Elements(STEPS as u64));
     g.bench_function("rk4_steps_200", |b| {
         b.iter(|| {
             sim.run_trial(0, &reference, &u, &StopRule::Never, &mut rec)
                 .unwrap();
-            black_box(rec.q.get(STEPS, 1))
+            black_box(rec.q().get(STEPS, 1))
         })
     });
     // The physics of the same 200 steps: 4 ABA (truth) + 1 RNEA (estimate).
@@ -48,9 +48,9 @@ fn step(c: &mut Criterion) {
             let mut acc = 0.0;
             for k in 0..STEPS {
                 let (q, qd, qdd) = (
-                    reference.q.sample(k),
-                    reference.qd.sample(k),
-                    reference.qdd.sample(k),
+                    reference.q().sample(k),
+                    reference.qd().sample(k),
+                    reference.qdd().sample(k),
                 );
                 tau.copy_from_slice(coilc::rnea(&est, &mut de, q, qd, qdd).unwrap());
                 for _ in 0..4 {
@@ -74,7 +74,7 @@ fn step(c: &mut Criterion) {
                 k = (k + 1) % (STEPS + 1);
                 black_box(
                     monitor
-                        .check(k, reference.q.sample(k), reference.qd.sample(k))
+                        .check(k, reference.q().sample(k), reference.qd().sample(k))
                         .unwrap(),
                 )
             })
@@ -88,7 +88,7 @@ fn trial(c: &mut Criterion) {
     let reference = exp.reference().unwrap();
     let mut sim = exp.simulator().unwrap();
     let u = exp.u0().unwrap();
-    let mut rec = TrialRecord::new(reference.grid, 6);
+    let mut rec = TrialRecord::new(reference.grid(), 6).unwrap();
     let mut g = c.benchmark_group("paper");
     g.sample_size(20);
     g.bench_function("full_trial_standard", |b| {

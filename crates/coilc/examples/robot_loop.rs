@@ -40,8 +40,8 @@ fn main() -> coilc::Result<()> {
     law.weighting = Weighting::ModelBased;
     let mut ws = LawWorkspace::with_estimate(&law, &reference, &model)?;
 
-    let mut record = TrialRecord::new(grid, 2);
-    let u0 = Signal::zeros(grid.intervals, 2);
+    let mut record = TrialRecord::new(grid, 2)?;
+    let u0 = Signal::zeros(grid.intervals(), 2);
     let mut u = u0.clone();
     let mut state = LearningState::new(0, &u, &law, grid)?;
     let (mut d_robot, mut d_model) = (Data::new(&robot), Data::new(&model));
@@ -49,24 +49,24 @@ fn main() -> coilc::Result<()> {
         record.clear();
         let mut q = [0.0; 2];
         let mut qd = [0.0; 2];
-        q.copy_from_slice(reference.q.sample(0));
-        qd.copy_from_slice(reference.qd.sample(0));
+        q.copy_from_slice(reference.q().sample(0));
+        qd.copy_from_slice(reference.qd().sample(0));
         // Per-sample buffers live on the stack: the loop below allocates nothing.
         let (mut tau, mut e, mut acc, mut qdd) = ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2]);
         let mut stop = (grid.duration(), StopReason::Completed);
-        for k in 0..=grid.intervals {
+        for k in 0..=grid.intervals() {
             // 1. Read the sample and ask the monitor (allocation-free).
             if let Verdict::Stop(why) = monitor.check(k, &q, &qd)? {
                 stop = (grid.time(k), why);
                 break;
             }
             // 2. Feedback on the estimate plus the learned feedforward.
-            let (qd_des, qdd_des) = (reference.qd.sample(k), reference.qdd.sample(k));
+            let (qd_des, qdd_des) = (reference.qd().sample(k), reference.qdd().sample(k));
             for j in 0..2 {
-                e[j] = reference.q.get(k, j) - q[j];
+                e[j] = reference.q().get(k, j) - q[j];
                 acc[j] = qdd_des[j] + kd * (qd_des[j] - qd[j]) + kp * e[j];
             }
-            let uk = u.sample(k.min(grid.intervals - 1));
+            let uk = u.sample(k.min(grid.intervals() - 1));
             let fb = coilc::rnea(&model, &mut d_model, &q, &qd, &acc)?;
             for j in 0..2 {
                 tau[j] = fb[j] + uk[j];
@@ -75,21 +75,21 @@ fn main() -> coilc::Result<()> {
             qdd.copy_from_slice(coilc::aba(&robot, &mut d_robot, &q, &qd, &tau)?);
             record.push(grid.time(k), true, &q, &qd, &qdd, &tau, uk, &e)?;
             for j in 0..2 {
-                qd[j] += grid.h * qdd[j];
-                q[j] += grid.h * qd[j];
+                qd[j] += grid.h() * qdd[j];
+                q[j] += grid.h() * qd[j];
             }
         }
         record.finish(stop.0, stop.1);
         println!(
             "trial {trial}: S = {:.3} s ({}), max |e| = {:.4} rad",
-            record.stop_time,
-            record.reason,
+            record.stop_time(),
+            record.reason(),
             record.max_error_norm()
         );
         // 4. Between trials: learn from what was executed, then persist.
         law.update(&record, &reference, &u0, &mut u, &mut ws)?;
         state.set_input(trial + 1, &u)?;
-        state.record_trial(record.stop_time, record.reason, record.max_error_norm());
+        state.record_trial(record.stop_time(), record.reason(), record.max_error_norm());
         let saved = state.to_json();
         let restored = LearningState::from_json(&saved)?;
         restored.check_compatible(&law, grid, 2)?;

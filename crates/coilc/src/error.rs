@@ -62,6 +62,26 @@ pub enum Error {
         /// Margin the rule requires.
         required: f64,
     },
+    /// A sample holds NaN or ±∞: the argument, the 0-based sample (row)
+    /// and joint. Built without allocating (per-sample calls return it).
+    NonFiniteSample {
+        /// Name of the argument (`"q"`, `"qd"`, …).
+        argument: &'static str,
+        /// 0-based sample (row) index.
+        sample: usize,
+        /// 0-based joint index.
+        joint: usize,
+    },
+    /// A trial-record row does not fit the record (time off the grid, no
+    /// room left, a row after the stop row). Built without allocating.
+    InvalidRow {
+        /// 0-based index the row would have had.
+        row: usize,
+        /// The row's time, s.
+        t: f64,
+        /// What is wrong.
+        reason: &'static str,
+    },
     /// A caller's hook (e.g. saving the learning state after an update)
     /// reported a failure; the run ended there.
     Hook {
@@ -116,6 +136,18 @@ impl fmt::Display for Error {
                  is {margin:.4} from its nearer bound; {method} requires {required:.4}",
                 output + 1
             ),
+            Error::NonFiniteSample {
+                argument,
+                sample,
+                joint,
+            } => write!(
+                f,
+                "argument `{argument}` is not finite at sample {sample} joint {}",
+                joint + 1
+            ),
+            Error::InvalidRow { row, t, reason } => {
+                write!(f, "trial record row {row} at t = {t} s: {reason}")
+            }
             Error::Hook {
                 hook,
                 trial,

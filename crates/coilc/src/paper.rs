@@ -70,8 +70,8 @@ impl Table1 {
     pub fn full_box(&self) -> Result<ConstraintBox> {
         let p = self.position_box()?;
         ConstraintBox::new(
-            p.q_min,
-            p.q_max,
+            p.q_min().to_vec(),
+            p.q_max().to_vec(),
             Some(self.velocity.iter().map(|v| -v).collect()),
             Some(self.velocity.to_vec()),
         )

@@ -8,21 +8,34 @@
 
 use crate::error::{Error, Result};
 
-/// The trial's sample grid: `t_k = k·h`, `k = 0 … N`, `T = N·h` (SPEC §3).
+/// Largest number of intervals a [`TimeGrid`] accepts: 10⁷ (2.8 h at
+/// 1 kHz), so that every buffer sized from a grid is bounded.
+pub const MAX_INTERVALS: usize = 10_000_000;
+
+/// Largest number of values (`samples · dof`) one preallocated signal of a
+/// trial may hold: 5·10⁷ (400 MB), e.g. a 10⁷-interval grid on 4 joints.
+pub const MAX_SIGNAL_VALUES: usize = 50_000_000;
+
+/// The trial's sample grid: `t_k = k·h`, `k = 0 … N`, `T = N·h`.
 ///
 /// There are `N + 1` samples and `N` input intervals; the input `u[k]` is held
-/// on `[t_k, t_{k+1})`.
+/// on `[t_k, t_{k+1})`. The fields are private so that every grid is a
+/// checked one (`h > 0` finite, `1 ≤ N ≤` [`MAX_INTERVALS`]):
+///
+/// ```compile_fail
+/// // Only TimeGrid::new / from_duration build a grid.
+/// let g = coilc::TimeGrid { h: 1e-3, intervals: 0 };
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TimeGrid {
-    /// Sample step `h`, s.
-    pub h: f64,
-    /// Number of intervals `N` (the grid has `N + 1` samples).
-    pub intervals: usize,
+    pub(crate) h: f64,
+    pub(crate) intervals: usize,
 }
 
 impl TimeGrid {
     /// A grid of `intervals` steps of `h` seconds; refuses `h ≤ 0`, a
-    /// non-finite `h` or zero intervals.
+    /// non-finite `h`, zero intervals, more than [`MAX_INTERVALS`], or a
+    /// duration `N·h` that is not finite.
     pub fn new(h: f64, intervals: usize) -> Result<Self> {
         if !(h.is_finite() && h > 0.0) {
             return Err(Error::InvalidParameter {
@@ -36,12 +49,31 @@ impl TimeGrid {
                 reason: "a trial needs at least one sample interval".into(),
             });
         }
+        if intervals > MAX_INTERVALS {
+            return Err(Error::InvalidParameter {
+                name: "intervals".into(),
+                reason: format!("{intervals} intervals is more than the {MAX_INTERVALS} allowed"),
+            });
+        }
+        if !(intervals as f64 * h).is_finite() {
+            return Err(Error::InvalidParameter {
+                name: "h".into(),
+                reason: format!("{intervals} steps of {h} s do not give a finite duration"),
+            });
+        }
         Ok(Self { h, intervals })
     }
 
     /// The grid that covers `[0, duration]` with step `h`; `duration` must be
-    /// a whole number of steps (to 1e-9 relative).
+    /// a whole number of steps (to 1e-9 relative) and at most
+    /// [`MAX_INTERVALS`] steps.
     pub fn from_duration(h: f64, duration: f64) -> Result<Self> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "h".into(),
+                reason: format!("the sample step must be positive and finite, got {h}"),
+            });
+        }
         let n = (duration / h).round();
         if !(duration.is_finite() && duration > 0.0) || ((n * h - duration).abs() > 1e-9 * duration)
         {
@@ -50,7 +82,26 @@ impl TimeGrid {
                 reason: format!("{duration} s is not a positive whole number of {h} s steps"),
             });
         }
+        // Compared as floats before the cast: `n` may be far beyond usize.
+        if n.is_nan() || n > MAX_INTERVALS as f64 {
+            return Err(Error::InvalidParameter {
+                name: "duration".into(),
+                reason: format!(
+                    "{duration} s is {n:e} steps of {h} s, more than the {MAX_INTERVALS} allowed"
+                ),
+            });
+        }
         Self::new(h, n as usize)
+    }
+
+    /// Sample step `h`, s.
+    pub fn h(&self) -> f64 {
+        self.h
+    }
+
+    /// Number of intervals `N` (the grid has `N + 1` samples).
+    pub fn intervals(&self) -> usize {
+        self.intervals
     }
 
     /// Number of samples, `N + 1`.
@@ -152,24 +203,50 @@ impl Signal {
 }
 
 /// The desired motion on a [`TimeGrid`]: `q_d`, `q̇_d`, `q̈_d` at every
-/// sample (rad, rad/s, rad/s²; m, m/s, m/s² for prismatic joints).
+/// sample (rad, rad/s, rad/s²; m, m/s, m/s² for prismatic joints). Built
+/// by [`Reference::new`]; the fields are private so the signals always fit
+/// the grid.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reference {
-    /// The grid the reference is sampled on.
-    pub grid: TimeGrid,
-    /// Desired positions, `N + 1` samples.
-    pub q: Signal,
-    /// Desired velocities, `N + 1` samples.
-    pub qd: Signal,
-    /// Desired accelerations, `N + 1` samples.
-    pub qdd: Signal,
+    grid: TimeGrid,
+    q: Signal,
+    qd: Signal,
+    qdd: Signal,
 }
 
 impl Reference {
+    /// The grid the reference is sampled on.
+    pub fn grid(&self) -> TimeGrid {
+        self.grid
+    }
+
+    /// Desired positions, `N + 1` samples × `dof`, rad.
+    pub fn q(&self) -> &Signal {
+        &self.q
+    }
+
+    /// Desired velocities, `N + 1` samples × `dof`, rad/s.
+    pub fn qd(&self) -> &Signal {
+        &self.qd
+    }
+
+    /// Desired accelerations, `N + 1` samples × `dof`, rad/s².
+    pub fn qdd(&self) -> &Signal {
+        &self.qdd
+    }
+
     /// Checks shapes and finiteness: every signal has `grid.samples()` rows
-    /// of the same width.
+    /// of the same width (≥ 1 joint); a non-finite value is refused naming
+    /// the signal, sample and joint.
     pub fn new(grid: TimeGrid, q: Signal, qd: Signal, qdd: Signal) -> Result<Self> {
         let n = grid.samples();
+        if q.dof() == 0 {
+            return Err(Error::DimensionMismatch {
+                argument: "reference q joints",
+                expected: 1,
+                found: 0,
+            });
+        }
         for (name, s) in [
             ("reference q", &q),
             ("reference qd", &qd),
@@ -211,7 +288,8 @@ impl Reference {
     /// Desired position and velocity at an arbitrary `t ∈ [0, T]` by cubic
     /// Hermite interpolation between the neighbouring samples (exact for
     /// cubics; error O(h⁴) otherwise). Used to evaluate stop rules inside a
-    /// sample step. Writes len-`dof` outputs; allocation-free.
+    /// sample step. Writes `min(dof, len)` outputs (NaN for a NaN `t`);
+    /// allocation-free.
     pub fn interpolate(&self, t: f64, q_out: &mut [f64], qd_out: &mut [f64]) {
         let h = self.grid.h;
         let n = self.grid.intervals;
@@ -231,7 +309,7 @@ impl Reference {
         let d10 = 3.0 * s2 - 4.0 * s + 1.0;
         let d01 = -6.0 * s2 + 6.0 * s;
         let d11 = 3.0 * s2 - 2.0 * s;
-        for j in 0..self.dof() {
+        for j in 0..self.dof().min(q_out.len()).min(qd_out.len()) {
             q_out[j] = h00 * q0[j] + h10 * h * v0[j] + h01 * q1[j] + h11 * h * v1[j];
             qd_out[j] = (d00 * q0[j] + d01 * q1[j]) / h + d10 * v0[j] + d11 * v1[j];
         }
@@ -264,6 +342,9 @@ mod tests {
         assert!(TimeGrid::new(0.0, 10).is_err());
         assert!(TimeGrid::new(f64::NAN, 10).is_err());
         assert!(TimeGrid::from_duration(0.001, 2.0005).is_err());
-        assert_eq!(TimeGrid::from_duration(0.001, 2.0).unwrap().intervals, 2000);
+        assert_eq!(
+            TimeGrid::from_duration(0.001, 2.0).unwrap().intervals(),
+            2000
+        );
     }
 }

@@ -100,17 +100,19 @@ mod tests {
             positions: vec![vec![0.0], vec![1.0], vec![-0.5]],
         };
         let r = w.sample(grid).unwrap();
-        assert!((r.q.get(700, 0) - 1.0).abs() < 1e-12);
-        assert!(r.qd.get(700, 0).abs() < 1e-9);
+        assert!((r.q().get(700, 0) - 1.0).abs() < 1e-12);
+        assert!(r.qd().get(700, 0).abs() < 1e-9);
         // Central differences of q match qd, of qd match qdd (O(h²)).
         for k in (1..1999).step_by(37) {
-            let fd = (r.q.get(k + 1, 0) - r.q.get(k - 1, 0)) / 2e-3;
-            assert!((fd - r.qd.get(k, 0)).abs() < 1e-4, "qd at {k}");
-            let fdd = (r.qd.get(k + 1, 0) - r.qd.get(k - 1, 0)) / 2e-3;
-            assert!((fdd - r.qdd.get(k, 0)).abs() < 1e-3, "qdd at {k}");
+            let fd = (r.q().get(k + 1, 0) - r.q().get(k - 1, 0)) / 2e-3;
+            assert!((fd - r.qd().get(k, 0)).abs() < 1e-4, "qd at {k}");
+            let fdd = (r.qd().get(k + 1, 0) - r.qd().get(k - 1, 0)) / 2e-3;
+            assert!((fdd - r.qdd().get(k, 0)).abs() < 1e-3, "qdd at {k}");
         }
         // Peak speed of a rest-to-rest quintic is 15/8 of the mean speed.
-        let vmax = (0..=700).map(|k| r.qd.get(k, 0).abs()).fold(0.0, f64::max);
+        let vmax = (0..=700)
+            .map(|k| r.qd().get(k, 0).abs())
+            .fold(0.0, f64::max);
         assert!((vmax - 1.875 / 0.7).abs() < 1e-3);
     }
 }

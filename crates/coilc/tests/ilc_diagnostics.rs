@@ -190,3 +190,50 @@ fn acceleration_rho_with_an_exact_estimate_is_one_minus_gamma_minus_gain() {
     let dl = LearningLaw::new(LearningSignal::D { gd: vec![1.0; 6] });
     assert!(acceleration_diagnostic(&dl, &robot, &robot, &reference).is_err());
 }
+
+/// `‖M^p‖^{1/p}` for `p = 2^squarings` (Gelfand's formula: it is `≥ ρ(M)`
+/// for every `p` and tends to `ρ(M)`), by normalised repeated squaring.
+fn gelfand(m: &DMatrix<f64>, squarings: u32) -> f64 {
+    let mut x = m.clone();
+    let mut log = 0.0; // ln ‖M^p‖ accumulated as Σ 2^(s−i) ln ‖X_i‖
+    for _ in 0..squarings {
+        let nrm = x.norm();
+        log = 2.0 * (log + nrm.ln());
+        x /= nrm;
+        x = &x * &x;
+    }
+    let p = 2f64.powi(squarings as i32);
+    ((log + x.norm().ln()) / p).exp()
+}
+
+#[test]
+fn spectral_radius_bounds_hold_for_any_lead_against_the_lifted_matrix() {
+    let (kp, kd, h, n) = (100.0, 20.0, 1e-3, 20);
+    for (gp, gd, gamma, lead) in [
+        (0.0, 3000.0, 0.0, 2),
+        (0.0, 30.0, 0.0, 2),
+        (0.0, 150.0, 0.05, 3),
+        (400.0, 60.0, 0.0, 2),
+        (0.0, 60.0, 0.0, 1),
+        (0.0, 60.0, 0.1, 0),
+    ] {
+        let f = joint_loop_factor(0, gp, gd, kp, kd, gamma, lead, h).unwrap();
+        let (lo, hi) = f.spectral_radius_bounds;
+        assert!(lo <= hi, "{lo} {hi}");
+        // The library's model and the brute-force simulation agree, so the
+        // lifted matrix is the one the bounds describe.
+        let m = lifted(gp, gd, kp, kd, gamma, lead, h, n);
+        let rho = gelfand(&m, 24);
+        assert!(
+            rho >= lo * (1.0 - 1e-6),
+            "lead {lead} gd {gd}: ρ ≈ {rho} < {lo}"
+        );
+        assert!(rho <= hi * 1.02, "lead {lead} gd {gd}: ρ ≈ {rho} > {hi}");
+        if lead <= 1 {
+            assert_eq!(Some(lo), f.asymptotic);
+        }
+    }
+    // The case diverges, and the diagnostic says so.
+    let f = joint_loop_factor(0, 0.0, 3000.0, kp, kd, 0.0, 2, h).unwrap();
+    assert!(f.spectral_radius_bounds.0 > 1.9);
+}

@@ -45,23 +45,23 @@ fn record(
     ea: impl Fn(usize, usize) -> f64,
 ) -> TrialRecord {
     let dof = r.dof();
-    let mut rec = TrialRecord::new(r.grid, dof);
+    let mut rec = TrialRecord::new(r.grid(), dof).unwrap();
     let z = vec![0.0; dof];
     for k in 0..=last {
-        let q: Vec<f64> = (0..dof).map(|j| r.q.get(k, j) - eq(k, j)).collect();
-        let v: Vec<f64> = (0..dof).map(|j| r.qd.get(k, j) - ev(k, j)).collect();
-        let a: Vec<f64> = (0..dof).map(|j| r.qdd.get(k, j) - ea(k, j)).collect();
+        let q: Vec<f64> = (0..dof).map(|j| r.q().get(k, j) - eq(k, j)).collect();
+        let v: Vec<f64> = (0..dof).map(|j| r.qd().get(k, j) - ev(k, j)).collect();
+        let a: Vec<f64> = (0..dof).map(|j| r.qdd().get(k, j) - ea(k, j)).collect();
         let e: Vec<f64> = (0..dof).map(|j| eq(k, j)).collect();
-        rec.push(r.grid.time(k), true, &q, &v, &a, &z, &z, &e)
+        rec.push(r.grid().time(k), true, &q, &v, &a, &z, &z, &e)
             .unwrap();
     }
     if stop_row {
-        let t = r.grid.time(last) + 0.4 * H;
+        let t = r.grid().time(last) + 0.4 * H;
         let big = vec![1e6; dof];
         rec.push(t, false, &big, &big, &big, &z, &z, &big).unwrap();
         rec.finish(t, StopReason::PositionMax(0));
     } else {
-        rec.finish(r.grid.time(last), StopReason::Completed);
+        rec.finish(r.grid().time(last), StopReason::Completed);
     }
     rec
 }
@@ -192,7 +192,7 @@ fn model_based_weighting_is_the_mass_matrix_at_the_measured_q() {
             assert_eq!(u.sample(k), &[0.0, 0.0]);
             continue;
         }
-        let q2 = rec.q.get(k + 1, 1);
+        let q2 = rec.q().get(k + 1, 1);
         let c2 = q2.cos();
         let m11 = (m1 + m2) * l1 * l1 + m2 * l2 * l2 + 2.0 * m2 * l1 * l2 * c2;
         let m12 = m2 * l2 * l2 + m2 * l1 * l2 * c2;
@@ -216,7 +216,7 @@ fn filtered(u: &Signal, cutoff_hz: f64, last: usize) -> Signal {
         Signal::zeros(s, 1),
     )
     .unwrap();
-    let mut rec = TrialRecord::new(grid, 1);
+    let mut rec = TrialRecord::new(grid, 1).unwrap();
     for k in 0..=last {
         rec.push(
             grid.time(k),
@@ -351,7 +351,7 @@ fn update_refuses_bad_shapes() {
         matches!(e, Error::DimensionMismatch { argument: "u", .. }),
         "{e}"
     );
-    let empty = TrialRecord::new(r.grid, 2);
+    let empty = TrialRecord::new(r.grid(), 2).unwrap();
     let mut u = Signal::zeros(N, 2);
     assert!(law
         .update(&empty, &r, &Signal::zeros(N, 2), &mut u, &mut ws)
@@ -373,10 +373,27 @@ fn update_refuses_bad_shapes() {
         matches!(e, Error::DimensionMismatch { argument: "gd", .. }),
         "{e}"
     );
-    let mut bad = record(&r, 5, false, |_, _| 0.0, |_, _| 0.0, |_, _| 0.0);
-    bad.qd.sample_mut(3)[1] = f64::NAN;
-    let e = law
-        .update(&bad, &r, &Signal::zeros(N, 2), &mut u, &mut ws)
+    // A NaN cannot enter a record: push refuses it, naming sample and joint.
+    let mut bad = TrialRecord::new(r.grid(), 2).unwrap();
+    let z = [0.0; 2];
+    bad.push(0.0, true, &z, &z, &z, &z, &z, &z).unwrap();
+    let e = bad
+        .push(H, true, &z, &[0.0, f64::NAN], &z, &z, &z, &z)
+        .unwrap_err();
+    assert!(e.to_string().contains("sample 1 joint 2"), "{e}");
+    // A finite record whose learning signal overflows is refused the same way.
+    let huge = record(
+        &r,
+        5,
+        false,
+        |_, _| 0.0,
+        |k, j| if k == 3 && j == 1 { f64::MAX } else { 0.0 },
+        |_, _| 0.0,
+    );
+    let mut strong = law.clone();
+    strong.signal = LearningSignal::D { gd: vec![10.0; 2] };
+    let e = strong
+        .update(&huge, &r, &Signal::zeros(N, 2), &mut u, &mut ws)
         .unwrap_err();
     assert!(e.to_string().contains("sample 3 joint 2"), "{e}");
 }

@@ -75,7 +75,7 @@ fn setup(n: usize, gain: f64) -> Setup {
     });
     let ws = LawWorkspace::new(&law, &reference).unwrap();
     Setup {
-        record: TrialRecord::new(grid, 1),
+        record: TrialRecord::new(grid, 1).unwrap(),
         reference,
         law,
         ws,
@@ -86,12 +86,12 @@ fn setup(n: usize, gain: f64) -> Setup {
 
 /// Runs one trial of `plant` under `s.u`, asking `monitor` at every sample.
 fn run_trial(plant: &Plant, s: &mut Setup, monitor: &StopMonitor) {
-    let n = s.reference.grid.intervals;
+    let n = s.reference.grid().intervals();
     s.record.clear();
     let mut x = [0.0f64; 2];
     for k in 0..=n {
         let y = plant.c[0] * x[0] + plant.c[1] * x[1];
-        let e = s.reference.q.get(k, 0) - y;
+        let e = s.reference.q().get(k, 0) - y;
         let uk = if k < n { s.u.get(k, 0) } else { 0.0 };
         s.record
             .push(k as f64, true, &[y], &[0.0], &[0.0], &[uk], &[uk], &[e])
@@ -131,8 +131,8 @@ fn run(plant: &Plant, n: usize, gain: f64, rule: &StopRule, trials: usize) -> Ru
     for _ in 0..trials {
         run_trial(plant, &mut s, &monitor);
         out.sup_error.push(s.record.max_error_norm());
-        out.length.push(s.record.stop_time);
-        let e = s.record.e.component(0);
+        out.length.push(s.record.stop_time());
+        let e = s.record.e().component(0);
         let m = s.record.len();
         out.max_step
             .push((1..m).map(|k| (e[k] - e[k - 1]).abs()).fold(0.0, f64::max));
@@ -229,10 +229,10 @@ fn bea_case(plant: &Plant, n: usize, gain: f64, budget: usize, bound: f64) -> Ru
     let monitor = StopMonitor::new(&rule, &s.reference).unwrap();
     // Row-level check on trial 0: all rows but the last are inside the tube.
     run_trial(plant, &mut s, &monitor);
-    assert_eq!(s.record.reason, StopReason::ErrorBound);
+    assert_eq!(s.record.reason(), StopReason::ErrorBound);
     let m = s.record.len();
-    assert!((0..m - 1).all(|k| s.record.e.get(k, 0).abs() < EPS));
-    assert!(s.record.e.get(m - 1, 0).abs() >= EPS);
+    assert!((0..m - 1).all(|k| s.record.e().get(k, 0).abs() < EPS));
+    assert!(s.record.e().get(m - 1, 0).abs() >= EPS);
 
     let r = run(plant, n, gain, &rule, budget);
     assert_bea_bounded(&r);
@@ -277,17 +277,17 @@ fn coilc_keeps_every_row_but_the_last_inside_the_box() {
             run_trial(&plant, &mut s, &monitor);
             let m = s.record.len();
             assert!(
-                (0..m - 1).all(|k| s.record.q.get(k, 0).abs() < 1.5),
+                (0..m - 1).all(|k| s.record.q().get(k, 0).abs() < 1.5),
                 "trial {l}"
             );
-            if s.record.reason.is_completed() {
+            if s.record.reason().is_completed() {
                 if done.is_none() && s.record.max_error_norm() < 0.01 {
                     done = Some(l);
                 }
             } else {
                 stopped += 1;
                 assert!(matches!(
-                    s.record.reason,
+                    s.record.reason(),
                     StopReason::PositionMin(0) | StopReason::PositionMax(0)
                 ));
             }

@@ -238,7 +238,7 @@ fn trial_loop_and_update_allocate_nothing() {
     };
     let reference = exp.reference().unwrap();
     let mut sim = exp.simulator().unwrap();
-    let mut record = TrialRecord::new(reference.grid, 6);
+    let mut record = TrialRecord::new(reference.grid(), 6).unwrap();
     let u0 = exp.u0().unwrap();
     let full = exp.table.full_box().unwrap();
     let mut rules: Vec<StopRule> = Method::ALL
@@ -291,9 +291,9 @@ fn trial_loop_and_update_allocate_nothing() {
     let monitor = StopMonitor::new(&rule, &reference).unwrap();
     let mut stops = 0;
     let n = allocations(|| {
-        for k in 0..reference.grid.samples() {
+        for k in 0..reference.grid().samples() {
             if let Verdict::Stop(_) = monitor
-                .check(k, reference.q.sample(k), reference.qd.sample(k))
+                .check(k, reference.q().sample(k), reference.qd().sample(k))
                 .unwrap()
             {
                 stops += 1;

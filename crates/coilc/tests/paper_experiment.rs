@@ -56,8 +56,8 @@ fn default_trajectory_is_admissible_with_velocity_margin() {
         v.margin
     );
     // The trajectory passes close to link 2's limits: within 0.15 rad.
-    let near = (0..r.grid.samples())
-        .map(|k| (r.q.get(k, 1) - b.q_min[1]).min(b.q_max[1] - r.q.get(k, 1)))
+    let near = (0..r.grid().samples())
+        .map(|k| (r.q().get(k, 1) - b.q_min()[1]).min(b.q_max()[1] - r.q().get(k, 1)))
         .fold(f64::INFINITY, f64::min);
     assert!(near < 0.15, "joint 2 stays {near} rad from its limits");
 }

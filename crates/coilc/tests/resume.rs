@@ -140,7 +140,7 @@ fn a_state_from_another_arm_grid_or_law_is_refused() {
     let (exp, settings) = setup();
     let reference = exp.reference().unwrap();
     let u0 = exp.u0().unwrap();
-    let grid = reference.grid;
+    let grid = reference.grid();
     let resume = |state: LearningState| {
         run_ilc_with(
             &mut exp.simulator().unwrap(),
@@ -154,12 +154,12 @@ fn a_state_from_another_arm_grid_or_law_is_refused() {
     };
     // Another arm: two joints.
     let two = LearningLaw::new(LearningSignal::D { gd: vec![1.0; 2] });
-    let n = grid.intervals;
+    let n = grid.intervals();
     let s = LearningState::new(1, &Signal::zeros(n, 2), &two, grid).unwrap();
     let e = resume(s);
     assert!(e.contains("dof"), "{e}");
     // Another grid: one interval more.
-    let g2 = TimeGrid::new(grid.h, n + 1).unwrap();
+    let g2 = TimeGrid::new(grid.h(), n + 1).unwrap();
     let s = LearningState::new(1, &Signal::zeros(n + 1, 6), settings.law(), g2).unwrap();
     let e = resume(s);
     assert!(e.contains("grid intervals"), "{e}");

@@ -70,14 +70,15 @@ fn simulate(c: &Case, rule: &StopRule) -> TrialRecord {
     .unwrap();
     let ctl = ComputedTorque::from_bandwidth(&[6.0, 6.0], &[0.7, 0.7]).unwrap();
     let mut sim = Simulator::new(truth, estimate, ctl, SimConfig::default()).unwrap();
-    let u = Signal::from_fn(grid.intervals, 2, |_, r| r.copy_from_slice(&c.u));
-    let mut rec = TrialRecord::new(grid, 2);
+    let u = Signal::from_fn(grid.intervals(), 2, |_, r| r.copy_from_slice(&c.u));
+    let mut rec = TrialRecord::new(grid, 2).unwrap();
     sim.run_trial(0, &reference, &u, rule, &mut rec).unwrap();
     rec
 }
 
 fn inside(rec: &TrialRecord, b: &ConstraintBox) -> bool {
-    (0..rec.len()).all(|k| (0..2).all(|j| (b.q_min[j]..=b.q_max[j]).contains(&rec.q.get(k, j))))
+    (0..rec.len())
+        .all(|k| (0..2).all(|j| (b.q_min()[j]..=b.q_max()[j]).contains(&rec.q().get(k, j))))
 }
 
 proptest! {
@@ -90,13 +91,13 @@ proptest! {
         let coilc = simulate(&c, &StopRule::OutputConstraint { bounds: bounds.clone() });
         prop_assert!(inside(&bea, &bounds), "BEA left the box");
         prop_assert!(inside(&coilc, &bounds), "COILC left the box");
-        prop_assert!(coilc.stop_time >= bea.stop_time,
-            "COILC stopped at {} s before BEA at {} s", coilc.stop_time, bea.stop_time);
+        prop_assert!(coilc.stop_time() >= bea.stop_time(),
+            "COILC stopped at {} s before BEA at {} s", coilc.stop_time(), bea.stop_time());
         // The unconstrained run really does leave the box in some cases;
         // the check is that the stop rules, not luck, keep the others in.
         let free = simulate(&c, &StopRule::Never);
         if !inside(&free, &bounds) {
-            prop_assert!(!coilc.reason.is_completed());
+            prop_assert!(!coilc.reason().is_completed());
         }
     }
 }
@@ -118,8 +119,8 @@ fn the_random_cases_do_reach_the_limits() {
     assert!(!inside(&free, &bounds));
     let coilc = simulate(&c, &StopRule::OutputConstraint { bounds });
     assert!(
-        coilc.reason.joint().is_some(),
+        coilc.reason().joint().is_some(),
         "stopped for {}",
-        coilc.reason
+        coilc.reason()
     );
 }

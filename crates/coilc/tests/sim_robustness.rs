@@ -40,8 +40,8 @@ fn disturbed(seed: u64) -> SimConfig {
 }
 
 fn run(sim: &mut Simulator, r: &Reference, trial: usize) -> TrialRecord {
-    let mut rec = TrialRecord::new(r.grid, 1);
-    let u = Signal::zeros(r.grid.intervals, 1);
+    let mut rec = TrialRecord::new(r.grid(), 1).unwrap();
+    let u = Signal::zeros(r.grid().intervals(), 1);
     sim.run_trial(trial, r, &u, &StopRule::Never, &mut rec)
         .unwrap();
     rec
@@ -54,14 +54,14 @@ fn disturbance_matches_the_closed_form_motion() {
     // m q̈ = A sin(ωt + φ), q(0) = q̇(0) = 0:
     // q(t) = −A/(mω²)·(sin(ωt + φ) − sin φ − ωt cos φ). Recover φ from q̈(0⁺).
     let (a, m, w) = (3.0, 2.0, 2.0 * std::f64::consts::PI * 2.0);
-    let s0 = rec.qdd.get(0, 0) * m / a;
+    let s0 = rec.qdd().get(0, 0) * m / a;
     // Two candidate phases share sin φ; the motion picks the right one.
     let candidates = [s0.asin(), std::f64::consts::PI - s0.asin()];
     let exact =
         |phi: f64, t: f64| -a / (m * w * w) * ((w * t + phi).sin() - phi.sin() - w * t * phi.cos());
     let err = |phi: f64| {
         (0..rec.len())
-            .map(|k| (rec.q.get(k, 0) - exact(phi, rec.t[k])).abs())
+            .map(|k| (rec.q().get(k, 0) - exact(phi, rec.t()[k])).abs())
             .fold(0.0, f64::max)
     };
     let best = candidates
@@ -70,7 +70,7 @@ fn disturbance_matches_the_closed_form_motion() {
         .fold(f64::INFINITY, f64::min);
     assert!(best < 1e-10, "max deviation from the closed form {best:e}");
     // And the disturbance really acted (the slider moved).
-    assert!(rec.q.get(500, 0).abs() > 1e-3);
+    assert!(rec.q().get(500, 0).abs() > 1e-3);
 }
 
 #[test]
@@ -79,11 +79,11 @@ fn disturbance_is_reproducible_and_varies_between_trials() {
     let (mut b, _) = slider_sim(disturbed(11));
     let ra = run(&mut a, &r, 2);
     let rb = run(&mut b, &r, 2);
-    assert_eq!(ra.q.as_slice()[..ra.len()], rb.q.as_slice()[..rb.len()]);
+    assert_eq!(ra.q().as_slice()[..ra.len()], rb.q().as_slice()[..rb.len()]);
     let rc = run(&mut a, &r, 3);
-    assert_ne!(ra.q.get(400, 0), rc.q.get(400, 0));
+    assert_ne!(ra.q().get(400, 0), rc.q().get(400, 0));
     // Bounded by A: |q̈| ≤ A/m everywhere.
-    assert!((0..ra.len()).all(|k| ra.qdd.get(k, 0).abs() <= 3.0 / 2.0 + 1e-12));
+    assert!((0..ra.len()).all(|k| ra.qdd().get(k, 0).abs() <= 3.0 / 2.0 + 1e-12));
 }
 
 #[test]
@@ -95,8 +95,8 @@ fn initial_state_error_is_applied_every_trial() {
     let (mut sim, r) = slider_sim(config);
     for trial in 0..2 {
         let rec = run(&mut sim, &r, trial);
-        assert_eq!((rec.q.get(0, 0), rec.qd.get(0, 0)), (0.01, -0.2));
+        assert_eq!((rec.q().get(0, 0), rec.qd().get(0, 0)), (0.01, -0.2));
         // Free motion with q̇(0) = −0.2: q(t) = 0.01 − 0.2 t.
-        assert!((rec.q.get(500, 0) - (0.01 - 0.2 * 0.5)).abs() < 1e-12);
+        assert!((rec.q().get(500, 0) - (0.01 - 0.2 * 0.5)).abs() < 1e-12);
     }
 }

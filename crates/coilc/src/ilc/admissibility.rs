@@ -50,7 +50,7 @@ fn worst(reference: &Reference, x: &Signal, lo: &[f64], hi: &[f64]) -> WorstMarg
                 w = WorstMargin {
                     output: j,
                     sample: k,
-                    time: reference.grid.time(k),
+                    time: reference.grid().time(k),
                     margin: m,
                 };
             }
@@ -65,7 +65,12 @@ fn worst(reference: &Reference, x: &Signal, lo: &[f64], hi: &[f64]) -> WorstMarg
 /// reference's `dof`.
 pub fn position_margin(reference: &Reference, bounds: &ConstraintBox) -> Result<WorstMargin> {
     check_dof(reference, bounds)?;
-    Ok(worst(reference, &reference.q, &bounds.q_min, &bounds.q_max))
+    Ok(worst(
+        reference,
+        reference.q(),
+        bounds.q_min(),
+        bounds.q_max(),
+    ))
 }
 
 /// The smallest distance of `q̇_d = reference.qd` to the box's velocity
@@ -75,8 +80,8 @@ pub fn velocity_margin(
     bounds: &ConstraintBox,
 ) -> Result<Option<WorstMargin>> {
     check_dof(reference, bounds)?;
-    Ok(match (&bounds.qd_min, &bounds.qd_max) {
-        (Some(lo), Some(hi)) => Some(worst(reference, &reference.qd, lo, hi)),
+    Ok(match (&bounds.qd_min(), &bounds.qd_max()) {
+        (Some(lo), Some(hi)) => Some(worst(reference, reference.qd(), lo, hi)),
         _ => None,
     })
 }
@@ -247,15 +252,15 @@ mod tests {
             e => panic!("{e}"),
         }
         let slow = ConstraintBox::new(
-            b.q_min.clone(),
-            b.q_max.clone(),
+            b.q_min().to_vec(),
+            b.q_max().to_vec(),
             Some(vec![-2.0; 2]),
             Some(vec![2.0; 2]),
         )
         .unwrap();
         let w = check_velocity(&r, &slow, 0.1).unwrap().unwrap();
         assert!((w.margin - (2.0 - 0.5 * std::f64::consts::PI)).abs() < 1e-9);
-        let none = ConstraintBox::positions(b.q_min.clone(), b.q_max.clone()).unwrap();
+        let none = ConstraintBox::positions(b.q_min().to_vec(), b.q_max().to_vec()).unwrap();
         assert_eq!(check_velocity(&r, &none, 0.1).unwrap(), None);
     }
 }

@@ -1,12 +1,14 @@
-//! Convergence diagnostics (SPEC §2): which learning gains converge, and
-//! which converge without transient growth.
+//! Convergence diagnostics: which learning gains converge, and which
+//! converge without transient growth.
 //!
 //! - Acceleration signal: paper eq. (3) with `L g_x B = W Γ_a M⁻¹`,
 //!   `ρ = max_t ‖(1 − γ)I − W(q_d) Γ_a M⁻¹(q_d)‖₂`, `W = M̂` (model-based) or
 //!   `I` (constant), from the estimate and the true model.
 //! - D/PD signals on joint angles: eq. (3) is vacuous (relative degree
 //!   two); instead the linearised closed loop per joint under
-//!   computed-torque PD feedback with zero-order hold ([`discrete_error_model`]).
+//!   computed-torque PD feedback with zero-order hold ([`discrete_error_model`]),
+//!   for any lead: exact spectral radius for lead 0 and 1 (the lifted
+//!   matrix is triangular), two-sided bounds for lead ≥ 2.
 //!
 //! A diagnostic is advice: it never makes a run fail. Divergence and
 //! non-monotone convergence are reported through the flags and
@@ -48,6 +50,16 @@ pub struct JointFactor {
     /// eigenvalue on the diagonal; see [`discrete_error_model`]). `None`
     /// for lead ≥ 2, where the lifted matrix is not triangular.
     pub asymptotic: Option<f64>,
+    /// `(lower, upper)` bounds on the lifted matrix's spectral radius, for
+    /// any lead and trial length: both equal `asymptotic` for lead 0 and 1.
+    /// For lead `L ≥ 2` the lifted matrix is Toeplitz with `L − 1`
+    /// super-diagonals; `lower = |1 − γ + C_L A_d^{L−1} B_d|`, its diagonal
+    /// (`ρ ≥ |trace|/N`), and `upper = min_s sup_ω |1 − γ + z^L C_L (zI −
+    /// A_d)⁻¹ B_d|` at `z = s·e^{jωh}`, `s > ρ(A_d)`: the norm of the
+    /// lifted matrix after the similarity `diag(s^{−k})`, which leaves the
+    /// eigenvalues alone (up to the tail beyond `N` samples, which decays
+    /// like `(ρ(A_d)/s)^N`).
+    pub spectral_radius_bounds: (f64, f64),
     /// `sup_ω |1 − γ + e^{jωh·lead} P(e^{jωh})|` over the sweep of
     /// `(0, π/h]`, the discrete loop's monotone-convergence factor (bounds
     /// the lifted matrix's 2-norm for every `N`).
@@ -66,17 +78,27 @@ pub struct JointFactor {
 pub struct Diagnostic {
     /// Which diagnostic this is.
     pub kind: DiagnosticKind,
-    /// Headline number: `ρ` (acceleration), or the largest per-joint
-    /// asymptotic factor (linearised loop; the largest monotone factor when
-    /// the lead is ≥ 2).
+    /// Headline number: `ρ` (acceleration), or, for the linearised loop,
+    /// the largest per-joint upper spectral-radius bound (the largest lower
+    /// bound when divergence is predicted); for lead 0 and 1 both are the
+    /// exact asymptotic factor.
     pub value: f64,
     /// Acceleration: time of the worst sample, s.
     pub worst_time: Option<f64>,
     /// Linearised loop: one entry per joint (empty for acceleration).
     pub joints: Vec<JointFactor>,
-    /// The learning is predicted to diverge: `ρ ≥ 1` (acceleration) or an
-    /// asymptotic factor `> 1` (linearised loop).
+    /// The learning is predicted to diverge: `ρ ≥ 1` with lead 0
+    /// (acceleration), or a lower spectral-radius bound `> 1` (linearised
+    /// loop).
     pub predicts_divergence: bool,
+    /// The learning is predicted to converge: `ρ < 1` with lead 0
+    /// (acceleration), or every joint's upper spectral-radius bound `< 1`
+    /// (linearised loop). Neither prediction holds when the bounds
+    /// straddle 1.
+    pub predicts_convergence: bool,
+    /// Why the diagnostic's assumptions do not hold for this law, if so
+    /// (e.g. eq. 3 with a lead other than 0); no prediction is made then.
+    pub caveat: Option<String>,
     /// The contraction holds in the diagnostic's norm: `ρ < 1`
     /// (acceleration, the λ-norm of Theorem 1), or every joint's factor is
     /// below 1 at every frequency of the sweep (linearised loop). A
@@ -88,12 +110,36 @@ impl Diagnostic {
     /// A warning line for a report, or `None` when the diagnostic predicts
     /// monotone convergence.
     pub fn warning(&self) -> Option<String> {
+        if let Some(c) = &self.caveat {
+            return Some(format!("{}: {c}", self.kind.as_str()));
+        }
         if self.predicts_divergence {
             Some(format!(
                 "{}: the learning is predicted to diverge (factor {:.4} > 1)",
                 self.kind.as_str(),
                 self.value
             ))
+        } else if !self.predicts_convergence {
+            let worst = self.joints.iter().rev().max_by(|a, b| {
+                a.spectral_radius_bounds
+                    .1
+                    .total_cmp(&b.spectral_radius_bounds.1)
+            });
+            Some(match worst {
+                Some(j) => format!(
+                    "{}: convergence is not guaranteed: joint {}'s lifted learning matrix has a \
+                     spectral radius between {:.4} and {:.4}",
+                    self.kind.as_str(),
+                    j.joint + 1,
+                    j.spectral_radius_bounds.0,
+                    j.spectral_radius_bounds.1
+                ),
+                None => format!(
+                    "{}: convergence is not guaranteed (factor {:.4})",
+                    self.kind.as_str(),
+                    self.value
+                ),
+            })
         } else if !self.monotone {
             let worst = self
                 .joints
@@ -194,8 +240,18 @@ pub fn acceleration_diagnostic(
     }
     let (mut de, mut dt) = (Data::new(estimate), Data::new(truth));
     let (mut rho, mut worst) = (f64::NEG_INFINITY, 0);
-    for k in 0..reference.grid.samples() {
-        let q = reference.q.sample(k);
+    // Eq. 3 relates u[k] to the acceleration it drives at t_k⁺ (lead 0);
+    // with another lead the learning reads an acceleration that u[k] does
+    // not drive directly, and eq. 3 says nothing.
+    let caveat = (law.lead != 0).then(|| {
+        format!(
+            "paper eq. 3 assumes lead 0 (u[k] drives q̈(t_k⁺)); with lead {} it does not \
+             apply and no contraction is guaranteed",
+            law.lead
+        )
+    });
+    for k in 0..reference.grid().samples() {
+        let q = reference.q().sample(k);
         let m_hat = crba(estimate, &mut de, q)?.clone();
         let m = crba(truth, &mut dt, q)?;
         let r = acceleration_factor(&m_hat, m, ga, law.gamma, law.weighting)?;
@@ -207,10 +263,12 @@ pub fn acceleration_diagnostic(
     Ok(Diagnostic {
         kind: DiagnosticKind::Acceleration,
         value: rho,
-        worst_time: Some(reference.grid.time(worst)),
+        worst_time: Some(reference.grid().time(worst)),
         joints: Vec::new(),
-        predicts_divergence: rho >= 1.0,
-        monotone: rho < 1.0,
+        predicts_divergence: caveat.is_none() && rho >= 1.0,
+        predicts_convergence: caveat.is_none() && rho < 1.0,
+        monotone: caveat.is_none() && rho < 1.0,
+        caveat,
     })
 }
 
@@ -260,13 +318,87 @@ fn discrete_factor(
     w: f64,
     h: f64,
 ) -> f64 {
-    let z = Complex::new(0.0, w * h).exp();
+    symbol(a, b, c, gamma, lead, Complex::new(0.0, w * h).exp())
+}
+
+/// `|1 − γ + z^lead C_L (zI − A_d)⁻¹ B_d|` at a complex `z`.
+fn symbol(
+    a: &[[f64; 2]; 2],
+    b: &[f64; 2],
+    c: [f64; 2],
+    gamma: f64,
+    lead: usize,
+    z: Complex<f64>,
+) -> f64 {
     let det = (z - a[0][0]) * (z - a[1][1]) - a[0][1] * a[1][0];
     // adj(zI − A) B
     let x0 = (z - a[1][1]) * b[0] + a[0][1] * b[1];
     let x1 = a[1][0] * b[0] + (z - a[0][0]) * b[1];
     let p = (x0 * c[0] + x1 * c[1]) / det;
     (Complex::new(1.0 - gamma, 0.0) + z.powu(lead as u32) * p).norm()
+}
+
+/// Spectral radius of the 2×2 matrix `a`.
+fn spectral_radius_2x2(a: &[[f64; 2]; 2]) -> f64 {
+    let tr = a[0][0] + a[1][1];
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    let disc = Complex::new(tr * tr - 4.0 * det, 0.0).sqrt();
+    let l1 = (Complex::new(tr, 0.0) + disc) * 0.5;
+    let l2 = (Complex::new(tr, 0.0) - disc) * 0.5;
+    l1.norm().max(l2.norm())
+}
+
+/// `(lower, upper)` bounds on the spectral radius of the lifted learning
+/// matrix for lead `lead` (see [`JointFactor::spectral_radius_bounds`]).
+fn lifted_spectral_bounds(
+    a: &[[f64; 2]; 2],
+    b: &[f64; 2],
+    c: [f64; 2],
+    gamma: f64,
+    lead: usize,
+) -> (f64, f64) {
+    // Markov parameter C_L A^m B.
+    let markov = |m: usize| {
+        let mut x = *b;
+        for _ in 0..m {
+            x = [
+                a[0][0] * x[0] + a[0][1] * x[1],
+                a[1][0] * x[0] + a[1][1] * x[1],
+            ];
+        }
+        c[0] * x[0] + c[1] * x[1]
+    };
+    match lead {
+        0 => ((1.0 - gamma).abs(), (1.0 - gamma).abs()),
+        1 => {
+            let d = (1.0 - gamma + markov(0)).abs();
+            (d, d)
+        }
+        _ => {
+            let lower = (1.0 - gamma + markov(lead - 1)).abs();
+            // s ranges over (ρ(A), 10⁴·max(ρ(A), 1)], log-spaced: close to
+            // ρ(A) the poles dominate, far out the super-diagonals (∝ s^{L−1}).
+            let rho_a = spectral_radius_2x2(a).max(1e-12);
+            let (s_lo, s_hi) = (rho_a * (1.0 + 1e-6), 1e4 * rho_a.max(1.0));
+            let mut upper = f64::INFINITY;
+            let n_s = 120;
+            let n_w = 1500;
+            for i in 0..=n_s {
+                let s = s_lo * (s_hi / s_lo).powf(i as f64 / n_s as f64);
+                let mut sup = 0.0f64;
+                for k in 0..=n_w {
+                    let theta = std::f64::consts::PI * k as f64 / n_w as f64;
+                    let z = Complex::from_polar(s, theta);
+                    sup = sup.max(symbol(a, b, c, gamma, lead, z));
+                    if sup >= upper {
+                        break;
+                    }
+                }
+                upper = upper.min(sup);
+            }
+            (lower, upper.max(lower))
+        }
+    }
 }
 
 /// The continuous factor `|1 − γ − (Γ_p + jωΓ_d)/(K_p − ω² + jωK_d)|`.
@@ -311,6 +443,7 @@ pub fn joint_loop_factor(
         1 => Some((1.0 - gamma + cb).abs()),
         _ => None,
     };
+    let spectral_radius_bounds = lifted_spectral_bounds(&a, &b, c, gamma, lead);
     let (mut md, mut wd, mut mc, mut wc) = (0.0f64, 0.0, 0.0f64, 0.0);
     for w in sweep(h) {
         let f = discrete_factor(&a, &b, c, gamma, lead, w, h);
@@ -325,6 +458,7 @@ pub fn joint_loop_factor(
     Ok(JointFactor {
         joint,
         asymptotic,
+        spectral_radius_bounds,
         monotone_factor: md,
         monotone_omega: wd,
         continuous_factor: mc,
@@ -363,17 +497,24 @@ pub fn linearised_loop_diagnostic(
     let joints = (0..dof)
         .map(|j| joint_loop_factor(j, gp[j], gd[j], kp[j], kd[j], law.gamma, law.lead, h))
         .collect::<Result<Vec<_>>>()?;
-    let asym = joints
+    let lower = joints
         .iter()
-        .filter_map(|j| j.asymptotic)
-        .fold(None, |m: Option<f64>, a| Some(m.map_or(a, |m| m.max(a))));
+        .map(|j| j.spectral_radius_bounds.0)
+        .fold(0.0, f64::max);
+    let upper = joints
+        .iter()
+        .map(|j| j.spectral_radius_bounds.1)
+        .fold(0.0, f64::max);
     let mono = joints.iter().map(|j| j.monotone_factor).fold(0.0, f64::max);
+    let predicts_divergence = lower > 1.0 + 1e-12;
     Ok(Diagnostic {
         kind: DiagnosticKind::LinearisedLoop,
-        value: asym.unwrap_or(mono),
+        value: if predicts_divergence { lower } else { upper },
         worst_time: None,
-        predicts_divergence: asym.is_some_and(|a| a > 1.0 + 1e-12),
+        predicts_divergence,
+        predicts_convergence: upper < 1.0,
         monotone: mono < 1.0,
+        caveat: None,
         joints,
     })
 }

@@ -104,7 +104,8 @@ pub struct LearningLaw {
     pub weighting: Weighting,
     /// Forgetting/bias factor `γ ∈ [0, 1)`.
     pub gamma: f64,
-    /// The signal at sample `k + lead` drives `u[k]` (default 1).
+    /// The signal at sample `k + lead` drives `u[k]` (default 1 for D/PD,
+    /// 0 for the acceleration signal; see [`LearningLaw::new`]).
     pub lead: usize,
     /// Optional zero-phase low-pass on the updated input.
     pub q_filter: Option<QFilter>,
@@ -119,14 +120,22 @@ pub struct LearningLaw {
 pub const MAX_LEAD: usize = 1000;
 
 impl LearningLaw {
-    /// `signal` with the defaults: constant weighting, `γ = 0`, lead 1, no
-    /// Q-filter, no clamp, [`AfterStop::Keep`].
+    /// `signal` with the defaults: constant weighting, `γ = 0`, no
+    /// Q-filter, no clamp, [`AfterStop::Keep`], and the lead that matches
+    /// the signal's relative degree: 1 for D and PD (a torque held on
+    /// `[t_k, t_{k+1})` first shows in `q̇` at `t_{k+1}`), 0 for the
+    /// acceleration signal (`q̈(t_k⁺)` responds to `u[k]` at once — the
+    /// relation paper eq. 3 and its diagnostic assume).
     pub fn new(signal: LearningSignal) -> Self {
+        let lead = match signal {
+            LearningSignal::Acceleration { .. } => 0,
+            LearningSignal::D { .. } | LearningSignal::Pd { .. } => 1,
+        };
         Self {
             signal,
             weighting: Weighting::Constant,
             gamma: 0.0,
-            lead: 1,
+            lead,
             q_filter: None,
             torque_limit: None,
             after_stop: AfterStop::Keep,
@@ -135,7 +144,7 @@ impl LearningLaw {
 
     /// Checks the fields for a system with `dof` joints; the error names the
     /// field (`gd`, `gp`, `ga`, `gamma`, `q_filter.cutoff_hz`,
-    /// `torque_limit`). The Q-filter's Nyquist limit is checked by
+    /// `torque_limit`). The Q-filter's limits (1/T, Nyquist) are checked by
     /// [`LawWorkspace::new`], which knows the step.
     pub fn validate(&self, dof: usize) -> Result<()> {
         match &self.signal {
@@ -214,9 +223,9 @@ impl LearningLaw {
         ws: &mut LawWorkspace,
     ) -> Result<()> {
         let dof = reference.dof();
-        let n = reference.grid.intervals;
+        let n = reference.grid().intervals;
         self.validate(dof)?;
-        if ws.cutoff_hz != self.q_filter.map(|f| f.cutoff_hz) || ws.h != reference.grid.h {
+        if ws.cutoff_hz != self.q_filter.map(|f| f.cutoff_hz) || ws.h != reference.grid().h {
             return Err(Error::InvalidParameter {
                 name: "workspace".into(),
                 reason: "built for a different Q-filter or step; rebuild it for this law".into(),
@@ -238,7 +247,7 @@ impl LearningLaw {
                 found: record.dof(),
             });
         }
-        if record.grid() != reference.grid {
+        if record.grid() != reference.grid() {
             return Err(Error::InvalidParameter {
                 name: "record".into(),
                 reason: "the record's grid differs from the reference's".into(),
@@ -266,7 +275,8 @@ impl LearningLaw {
                 reason: "the trial recorded no grid sample".into(),
             });
         }
-        let last = record.grid_rows() - 1; // K
+        // K ≤ N: `TrialRecord::push` keeps grid rows within the grid.
+        let last = (record.grid_rows() - 1).min(n);
         let g = self.gamma;
 
         for k in 0..n {
@@ -277,7 +287,7 @@ impl LearningLaw {
                 match (&self.weighting, ws.estimate.as_mut()) {
                     (Weighting::Constant, _) => ws.ustar.copy_from_slice(&ws.s),
                     (Weighting::ModelBased, Some(est)) => {
-                        est.weigh(record.q.sample(i), &ws.s, &mut ws.ustar)?
+                        est.weigh(record.q().sample(i), &ws.s, &mut ws.ustar)?
                     }
                     (Weighting::ModelBased, None) => {
                         return Err(Error::InvalidParameter {
@@ -288,13 +298,11 @@ impl LearningLaw {
                         })
                     }
                 }
-                if let Some(j) = ws.ustar.iter().position(|v| !v.is_finite()) {
-                    return Err(Error::InvalidParameter {
-                        name: "record".into(),
-                        reason: format!(
-                            "the learning signal is not finite at sample {i} joint {}",
-                            j + 1
-                        ),
+                if let Some(joint) = ws.ustar.iter().position(|v| !v.is_finite()) {
+                    return Err(Error::NonFiniteSample {
+                        argument: "learning signal",
+                        sample: i,
+                        joint,
                     });
                 }
             }
@@ -333,20 +341,20 @@ impl LearningLaw {
     fn signal_at(&self, r: &TrialRecord, d: &Reference, i: usize, out: &mut [f64]) {
         match &self.signal {
             LearningSignal::D { gd } => {
-                let (vd, v) = (d.qd.sample(i), r.qd.sample(i));
+                let (vd, v) = (d.qd().sample(i), r.qd().sample(i));
                 for j in 0..out.len() {
                     out[j] = gd[j] * (vd[j] - v[j]);
                 }
             }
             LearningSignal::Pd { gp, gd } => {
-                let (qd, q) = (d.q.sample(i), r.q.sample(i));
-                let (vd, v) = (d.qd.sample(i), r.qd.sample(i));
+                let (qd, q) = (d.q().sample(i), r.q().sample(i));
+                let (vd, v) = (d.qd().sample(i), r.qd().sample(i));
                 for j in 0..out.len() {
                     out[j] = gp[j] * (qd[j] - q[j]) + gd[j] * (vd[j] - v[j]);
                 }
             }
             LearningSignal::Acceleration { ga } => {
-                let (ad, a) = (d.qdd.sample(i), r.qdd.sample(i));
+                let (ad, a) = (d.qdd().sample(i), r.qdd().sample(i));
                 for j in 0..out.len() {
                     out[j] = ga[j] * (ad[j] - a[j]);
                 }
@@ -458,8 +466,9 @@ pub struct LawWorkspace {
 
 impl LawWorkspace {
     /// Scratch for `law` on `reference`'s grid and joints. Validates the law
-    /// (including the Q-filter cutoff below the Nyquist frequency
-    /// `1/(2h)`). Refuses [`Weighting::ModelBased`], which needs
+    /// (including the Q-filter cutoff between `1/T` — one period within
+    /// the trial, which bounds the padding by `N` samples each side — and
+    /// the Nyquist frequency `1/(2h)`). Refuses [`Weighting::ModelBased`], which needs
     /// [`LawWorkspace::with_estimate`].
     pub fn new(law: &LearningLaw, reference: &Reference) -> Result<Self> {
         if law.weighting == Weighting::ModelBased {
@@ -499,13 +508,29 @@ impl LawWorkspace {
     fn build(law: &LearningLaw, reference: &Reference) -> Result<Self> {
         let dof = reference.dof();
         law.validate(dof)?;
-        let grid = reference.grid;
+        let grid = reference.grid();
         let (filter, pad) = match law.q_filter {
             Some(f) => {
                 check_nyquist(f, grid)?;
                 // Pad by about one period of the cutoff (at least 9 samples,
                 // the usual 3·(order + 1)), so the reflected start-up settles.
-                let pad = ((1.0 / (f.cutoff_hz * grid.h)).ceil() as usize).max(9);
+                // The period must fit in the trial: a longer one would ask
+                // for padding beyond the signal (filtfilt reflects at most
+                // N − 1 samples anyway) and is a filter that passes only DC.
+                let period = 1.0 / (f.cutoff_hz * grid.h);
+                if period.is_nan() || period > grid.intervals as f64 {
+                    return Err(Error::InvalidParameter {
+                        name: "q_filter.cutoff_hz".into(),
+                        reason: format!(
+                            "{} Hz has a period of {:.3e} s, longer than the {} s trial;                              the cutoff must be at least 1/T = {} Hz",
+                            f.cutoff_hz,
+                            1.0 / f.cutoff_hz,
+                            grid.duration(),
+                            1.0 / grid.duration()
+                        ),
+                    });
+                }
+                let pad = (period.ceil() as usize).max(9);
                 (Some(Biquad::butterworth(f.cutoff_hz, grid.h)), pad)
             }
             None => (None, 0),

@@ -1,7 +1,9 @@
-//! Per-trial numbers every run reports (SPEC §4).
+//! Per-trial numbers every run reports. A NaN in a record is never
+//! dropped by a maximum: it makes the statistic NaN, and a NaN trial is
+//! never accurate.
 
 use crate::error::{Error, Result};
-use crate::ilc::record::{StopReason, TrialRecord};
+use crate::ilc::record::{nan_max, StopReason, TrialRecord};
 use crate::ilc::stop::ConstraintBox;
 
 /// SPEC §4 numbers of one trial. Error statistics run over every recorded
@@ -61,8 +63,8 @@ pub fn trial_metrics(record: &TrialRecord, bounds: &ConstraintBox) -> Result<Tri
         });
     }
     let mut m = TrialMetrics {
-        stop_time: record.stop_time,
-        reason: record.reason,
+        stop_time: record.stop_time(),
+        reason: record.reason(),
         max_error_norm: record.max_error_norm(),
         max_error: vec![0.0; dof],
         rms_error: vec![0.0; dof],
@@ -70,22 +72,27 @@ pub fn trial_metrics(record: &TrialRecord, bounds: &ConstraintBox) -> Result<Tri
         min_bound_output: 0,
         samples_outside: 0,
         velocity_violations: 0,
-        saturated_samples: record.saturated_samples,
+        saturated_samples: record.saturated_samples(),
     };
     for k in 0..rows {
-        let (e, q, v) = (record.e.sample(k), record.q.sample(k), record.qd.sample(k));
+        let (e, q, v) = (
+            record.e().sample(k),
+            record.q().sample(k),
+            record.qd().sample(k),
+        );
         let mut outside = false;
         let mut too_fast = false;
         for j in 0..dof {
-            m.max_error[j] = m.max_error[j].max(e[j].abs());
+            m.max_error[j] = nan_max(m.max_error[j], e[j].abs());
             m.rms_error[j] += e[j] * e[j];
             let (d, _) = bounds.position_distance(j, q[j]);
-            if d < m.min_bound_distance {
+            // A NaN distance is taken too, so it cannot hide.
+            if d < m.min_bound_distance || d.is_nan() {
                 m.min_bound_distance = d;
                 m.min_bound_output = j;
             }
             outside |= d < 0.0;
-            if let (Some(lo), Some(hi)) = (&bounds.qd_min, &bounds.qd_max) {
+            if let (Some(lo), Some(hi)) = (&bounds.qd_min(), &bounds.qd_max()) {
                 too_fast |= v[j] < lo[j] || v[j] > hi[j];
             }
         }
@@ -128,7 +135,7 @@ mod tests {
     #[test]
     fn metrics_closed_form() {
         let grid = TimeGrid::new(0.1, 3).unwrap();
-        let mut r = TrialRecord::new(grid, 2);
+        let mut r = TrialRecord::new(grid, 2).unwrap();
         let z = [0.0, 0.0];
         // Box: joint 1 in [-1, 1], joint 2 in [0, 2]; velocity ±1.
         let b = ConstraintBox::new(
@@ -154,7 +161,7 @@ mod tests {
         r.push(0.15, false, &[0.9, 1.0], &z, &z, &z, &z, &[0.0, 0.8])
             .unwrap();
         r.finish(0.15, StopReason::PositionMax(1));
-        r.saturated_samples = 1;
+        r.count_saturated();
         let m = trial_metrics(&r, &b).unwrap();
         assert_eq!(m.stop_time, 0.15);
         assert!((m.max_error_norm - 0.8).abs() < 1e-15);

@@ -65,8 +65,8 @@ impl fmt::Display for StopReason {
 ///
 /// Rows `0 … K` are the grid samples `t_k = k·h` with `t_K ≤ S_l`. A trial
 /// that stopped strictly between two samples has one more row, the state at
-/// the stop time `S_l` (SPEC §3); `grid_rows()` tells how many rows are on
-/// the grid. Per row:
+/// the stop time `S_l`; `grid_rows()` tells how many rows are on the grid.
+/// Per row:
 /// - `t` (s), `q` (rad), `qd` (rad/s): the measured state at that time;
 /// - `qdd` (rad/s²): the acceleration just after the row's torque is
 ///   applied (`t⁺`), from the plant's forward dynamics in simulation;
@@ -74,40 +74,57 @@ impl fmt::Display for StopReason {
 /// - `u` (N·m): the learned feedforward in force on that interval;
 /// - `e` (rad): `y_d − y` at that time.
 ///
-/// [`TrialRecord::push`] never allocates, so a robot driver can fill a
-/// record inside its 1 kHz loop.
+/// The fields are private: rows enter only through [`TrialRecord::push`],
+/// which checks them, so [`crate::ilc::LearningLaw::update`] can trust the
+/// record. [`TrialRecord::push`] never allocates, so a robot driver can
+/// fill a record inside its 1 kHz loop.
 #[derive(Debug, Clone)]
 pub struct TrialRecord {
     grid: TimeGrid,
     len: usize,
     grid_rows: usize,
-    /// Time of each row, s (len `capacity`; rows `len..` are stale).
-    pub t: Vec<f64>,
-    /// Joint positions, rad.
-    pub q: Signal,
-    /// Joint velocities, rad/s.
-    pub qd: Signal,
-    /// Joint accelerations at `t⁺`, rad/s².
-    pub qdd: Signal,
-    /// Applied (saturated) torque, N·m.
-    pub tau: Signal,
-    /// Feedforward in force, N·m.
-    pub u: Signal,
-    /// Tracking error `y_d − y`, rad.
-    pub e: Signal,
-    /// `S_l`: when the trial ended, s (`T` for a completed trial).
-    pub stop_time: f64,
-    /// Why the trial ended.
-    pub reason: StopReason,
-    /// Number of rows whose torque was clipped at a limit on some joint.
-    pub saturated_samples: usize,
+    t: Vec<f64>,
+    q: Signal,
+    qd: Signal,
+    qdd: Signal,
+    tau: Signal,
+    u: Signal,
+    e: Signal,
+    stop_time: f64,
+    reason: StopReason,
+    saturated_samples: usize,
 }
 
+/// Relative tolerance on a grid row's time: `|t − k·h| ≤ 1e-6·h` (a
+/// driver that accumulates `t += h` stays far inside it).
+const GRID_TIME_TOLERANCE: f64 = 1e-6;
+
 impl TrialRecord {
-    /// A record with room for every sample of `grid` plus the stop row.
-    pub fn new(grid: TimeGrid, dof: usize) -> Self {
+    /// A record with room for every sample of `grid` plus the stop row,
+    /// for `dof ≥ 1` joints; refuses a size beyond
+    /// [`crate::signal::MAX_SIGNAL_VALUES`] values per signal.
+    pub fn new(grid: TimeGrid, dof: usize) -> Result<Self> {
         let cap = grid.samples() + 1;
-        Self {
+        if dof == 0 {
+            return Err(Error::DimensionMismatch {
+                argument: "trial record joints",
+                expected: 1,
+                found: 0,
+            });
+        }
+        if cap
+            .checked_mul(dof)
+            .map_or(true, |v| v > crate::signal::MAX_SIGNAL_VALUES)
+        {
+            return Err(Error::InvalidParameter {
+                name: "trial record".into(),
+                reason: format!(
+                    "{cap} rows × {dof} joints is more than the {} values allowed per signal",
+                    crate::signal::MAX_SIGNAL_VALUES
+                ),
+            });
+        }
+        Ok(Self {
             grid,
             len: 0,
             grid_rows: 0,
@@ -121,7 +138,7 @@ impl TrialRecord {
             stop_time: 0.0,
             reason: StopReason::Completed,
             saturated_samples: 0,
-        }
+        })
     }
 
     /// The grid this record was sized for.
@@ -150,6 +167,62 @@ impl TrialRecord {
         self.grid_rows
     }
 
+    /// Time of each recorded row, s (len `len()`).
+    pub fn t(&self) -> &[f64] {
+        &self.t[..self.len]
+    }
+
+    /// Joint positions, rad (rows `0 … len() − 1` are recorded; the rest of
+    /// the preallocated rows are stale).
+    pub fn q(&self) -> &Signal {
+        &self.q
+    }
+
+    /// Joint velocities, rad/s (rows as [`TrialRecord::q`]).
+    pub fn qd(&self) -> &Signal {
+        &self.qd
+    }
+
+    /// Joint accelerations at `t⁺`, rad/s² (rows as [`TrialRecord::q`]).
+    pub fn qdd(&self) -> &Signal {
+        &self.qdd
+    }
+
+    /// Applied (saturated) torque, N·m (rows as [`TrialRecord::q`]).
+    pub fn tau(&self) -> &Signal {
+        &self.tau
+    }
+
+    /// Feedforward in force, N·m (rows as [`TrialRecord::q`]).
+    pub fn u(&self) -> &Signal {
+        &self.u
+    }
+
+    /// Tracking error `y_d − y`, rad (rows as [`TrialRecord::q`]).
+    pub fn e(&self) -> &Signal {
+        &self.e
+    }
+
+    /// `S_l`: when the trial ended, s (`T` for a completed trial).
+    pub fn stop_time(&self) -> f64 {
+        self.stop_time
+    }
+
+    /// Why the trial ended.
+    pub fn reason(&self) -> StopReason {
+        self.reason
+    }
+
+    /// Number of rows whose torque was clipped at a limit on some joint.
+    pub fn saturated_samples(&self) -> usize {
+        self.saturated_samples
+    }
+
+    /// Counts one more row in torque saturation.
+    pub fn count_saturated(&mut self) {
+        self.saturated_samples = self.saturated_samples.saturating_add(1);
+    }
+
     /// Forgets all rows (keeps the memory).
     pub fn clear(&mut self) {
         self.len = 0;
@@ -159,11 +232,14 @@ impl TrialRecord {
         self.saturated_samples = 0;
     }
 
-    /// Appends one row; `on_grid` says whether `t` is a grid sample (all grid
-    /// rows must come first). All slices have len `dof`. Allocation-free,
-    /// also on the error path. Refuses a slice of another length, a row past
-    /// the capacity or a grid row after the stop row.
-    #[allow(clippy::too_many_arguments)]
+    /// Appends one row; `on_grid` says whether `t` is a grid sample. Grid
+    /// row `k` must be at `t = k·h` (to `1e-6·h`), `k ≤ N`; at most one
+    /// non-grid row (the stop row) may follow, strictly after the last
+    /// grid row and at most one step after it. All slices have len `dof`
+    /// and finite values. Allocation-free, also on the error path
+    /// ([`Error::DimensionMismatch`], [`Error::NonFiniteSample`] naming the
+    /// argument, sample and joint, [`Error::InvalidRow`]); a refused row is
+    /// not recorded.
     pub fn push(
         &mut self,
         t: f64,
@@ -175,14 +251,32 @@ impl TrialRecord {
         u: &[f64],
         e: &[f64],
     ) -> Result<()> {
-        if self.len == self.t.len() || (on_grid && self.grid_rows != self.len) {
-            return Err(Error::InvalidParameter {
-                name: "trial record".into(),
-                reason: format!(
-                    "row {} at t = {t} s does not fit: {} rows, {} on the grid",
-                    self.len, self.len, self.grid_rows
-                ),
-            });
+        let row = self.len;
+        let bad = |reason: &'static str| Error::InvalidRow { row, t, reason };
+        if !t.is_finite() {
+            return Err(bad("the time is not finite"));
+        }
+        if self.grid_rows != self.len {
+            return Err(bad("the stop row was already recorded"));
+        }
+        let h = self.grid.h;
+        if on_grid {
+            if self.grid_rows == self.grid.samples() {
+                return Err(bad("the grid has no sample left"));
+            }
+            if (t - self.grid.time(row)).abs() > GRID_TIME_TOLERANCE * h {
+                return Err(bad("a grid row must be at t = k·h for its index k"));
+            }
+        } else {
+            let Some(last) = self.grid_rows.checked_sub(1) else {
+                return Err(bad("a stop row needs a grid row before it"));
+            };
+            let dt = t - self.grid.time(last);
+            if !(dt > 0.0 && dt <= h * (1.0 + GRID_TIME_TOLERANCE)) {
+                return Err(bad(
+                    "a stop row lies after the last grid row and within one step of it",
+                ));
+            }
         }
         let dof = self.dof();
         for (argument, x) in [
@@ -200,15 +294,21 @@ impl TrialRecord {
                     found: x.len(),
                 });
             }
+            if let Some(joint) = x.iter().position(|v| !v.is_finite()) {
+                return Err(Error::NonFiniteSample {
+                    argument,
+                    sample: row,
+                    joint,
+                });
+            }
         }
-        let k = self.len;
-        self.t[k] = t;
-        self.q.sample_mut(k).copy_from_slice(q);
-        self.qd.sample_mut(k).copy_from_slice(qd);
-        self.qdd.sample_mut(k).copy_from_slice(qdd);
-        self.tau.sample_mut(k).copy_from_slice(tau);
-        self.u.sample_mut(k).copy_from_slice(u);
-        self.e.sample_mut(k).copy_from_slice(e);
+        self.t[row] = t;
+        self.q.sample_mut(row).copy_from_slice(q);
+        self.qd.sample_mut(row).copy_from_slice(qd);
+        self.qdd.sample_mut(row).copy_from_slice(qdd);
+        self.tau.sample_mut(row).copy_from_slice(tau);
+        self.u.sample_mut(row).copy_from_slice(u);
+        self.e.sample_mut(row).copy_from_slice(e);
         self.len += 1;
         if on_grid {
             self.grid_rows += 1;
@@ -222,11 +322,22 @@ impl TrialRecord {
         self.reason = reason;
     }
 
-    /// `sup_t ‖e(t)‖₂` over every recorded row (including the stop row), rad.
+    /// `sup_t ‖e(t)‖₂` over every recorded row (including the stop row),
+    /// rad; NaN if any row's norm is NaN (a NaN never hides in a maximum).
     pub fn max_error_norm(&self) -> f64 {
         (0..self.len)
             .map(|k| self.e.sample(k).iter().map(|v| v * v).sum::<f64>().sqrt())
-            .fold(0.0, f64::max)
+            .fold(0.0, nan_max)
+    }
+}
+
+/// `max(a, b)`, but NaN if either is NaN (`f64::max` drops a NaN).
+#[inline]
+pub(crate) fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
     }
 }
 
@@ -290,7 +401,7 @@ mod tests {
     #[test]
     fn push_keeps_grid_rows_first() {
         let g = TimeGrid::new(0.1, 2).unwrap();
-        let mut r = TrialRecord::new(g, 1);
+        let mut r = TrialRecord::new(g, 1).unwrap();
         let z = [0.0];
         r.push(0.0, true, &z, &z, &z, &z, &z, &[0.3]).unwrap();
         r.push(0.05, false, &z, &z, &z, &z, &z, &[0.4]).unwrap();

@@ -17,22 +17,49 @@ use crate::signal::{Reference, Signal};
 /// The output box of paper eq. (10), `Y_j^min ≤ y_j ≤ Y_j^max` (rad), with
 /// optional joint-velocity bounds (rad/s).
 ///
-/// Velocity bounds are a stop condition for COILC only (SPEC §7); for the
-/// other methods they are a reported check. All vectors have one entry per
-/// joint, 0-based.
+/// Velocity bounds are a stop condition for COILC only; for the other
+/// methods they are a reported check. All vectors have one entry per
+/// joint, 0-based. The fields are private: every box is a checked one
+/// ([`ConstraintBox::new`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConstraintBox {
-    /// Lower position bounds `Y^min`, rad (len `dof`).
-    pub q_min: Vec<f64>,
-    /// Upper position bounds `Y^max`, rad (len `dof`).
-    pub q_max: Vec<f64>,
-    /// Lower velocity bounds, rad/s (len `dof`), if any.
-    pub qd_min: Option<Vec<f64>>,
-    /// Upper velocity bounds, rad/s (len `dof`), if any.
-    pub qd_max: Option<Vec<f64>>,
+    q_min: Vec<f64>,
+    q_max: Vec<f64>,
+    qd_min: Option<Vec<f64>>,
+    qd_max: Option<Vec<f64>>,
 }
 
 impl ConstraintBox {
+    /// Lower position bounds `Y^min`, rad (len `dof`).
+    pub fn q_min(&self) -> &[f64] {
+        &self.q_min
+    }
+
+    /// Upper position bounds `Y^max`, rad (len `dof`).
+    pub fn q_max(&self) -> &[f64] {
+        &self.q_max
+    }
+
+    /// Lower velocity bounds, rad/s (len `dof`), if any.
+    pub fn qd_min(&self) -> Option<&[f64]> {
+        self.qd_min.as_deref()
+    }
+
+    /// Upper velocity bounds, rad/s (len `dof`), if any.
+    pub fn qd_max(&self) -> Option<&[f64]> {
+        self.qd_max.as_deref()
+    }
+
+    /// The same position bounds without velocity bounds.
+    pub fn without_velocity_bounds(&self) -> Self {
+        Self {
+            q_min: self.q_min.clone(),
+            q_max: self.q_max.clone(),
+            qd_min: None,
+            qd_max: None,
+        }
+    }
+
     /// A validated box: equal lengths (≥ 1), finite entries, `min < max` per
     /// joint; velocity bounds must come as a pair.
     pub fn new(
@@ -66,8 +93,8 @@ impl ConstraintBox {
         self.qd_min.is_some()
     }
 
-    /// Re-checks the invariants of [`ConstraintBox::new`] (the fields are
-    /// public, so a caller may have changed them).
+    /// Checks the invariants of [`ConstraintBox::new`] (always `Ok` for a
+    /// built box; kept for callers that validate everything they get).
     pub fn validate(&self) -> Result<()> {
         let n = self.q_min.len();
         if n == 0 {
@@ -99,7 +126,8 @@ impl ConstraintBox {
 
     /// Signed distance of `y_j` to its nearer position bound,
     /// `min(y_j − Y_j^min, Y_j^max − y_j)` (rad; negative outside), and
-    /// whether the nearer bound is the upper one.
+    /// whether the nearer bound is the upper one. `j < dof` (panics
+    /// otherwise, like slice indexing).
     #[inline]
     pub fn position_distance(&self, j: usize, y: f64) -> (f64, bool) {
         let lo = y - self.q_min[j];
@@ -368,7 +396,7 @@ impl StopMonitor {
         rule.validate(reference.dof())?;
         Ok(Self {
             rule: rule.clone(),
-            yd: reference.q.clone(),
+            yd: reference.q().clone(),
         })
     }
 

@@ -51,14 +51,12 @@ impl IlcSettings {
         rule.validate(dof)?;
         law.validate(dof)?;
         if let Some(b) = rule.bounds() {
-            let velocity_ok = match (&b.qd_min, &b.qd_max) {
+            let velocity_ok = match (b.qd_min(), b.qd_max()) {
                 (None, None) => true,
-                (Some(lo), Some(hi)) => {
-                    bounds.qd_min.as_ref() == Some(lo) && bounds.qd_max.as_ref() == Some(hi)
-                }
+                (Some(lo), Some(hi)) => bounds.qd_min() == Some(lo) && bounds.qd_max() == Some(hi),
                 _ => false,
             };
-            if b.q_min != bounds.q_min || b.q_max != bounds.q_max || !velocity_ok {
+            if b.q_min() != bounds.q_min() || b.q_max() != bounds.q_max() || !velocity_ok {
                 return Err(Error::InvalidParameter {
                     name: "rule".into(),
                     reason: format!(
@@ -270,7 +268,7 @@ pub fn run_ilc_with(
     u0: &Signal,
     mut hooks: RunHooks<'_>,
 ) -> Result<IlcOutcome> {
-    let grid = reference.grid;
+    let grid = reference.grid();
     let dof = reference.dof();
     if settings.bounds().dof() != dof {
         return Err(Error::DimensionMismatch {
@@ -342,7 +340,7 @@ pub fn run_ilc_with(
     };
     let first = state.trial();
     let mut u = state.input()?;
-    let mut record = TrialRecord::new(grid, dof);
+    let mut record = TrialRecord::new(grid, dof)?;
     // Metrics are small; a budget far beyond what runs is not preallocated.
     let mut trials = Vec::with_capacity((settings.trials() - first).min(1024));
     for l in first..settings.trials() {
@@ -422,8 +420,8 @@ mod tests {
     fn boxes() -> (ConstraintBox, ConstraintBox) {
         let pos = ConstraintBox::positions(vec![-1.0, -1.0], vec![1.0, 1.0]).unwrap();
         let full = ConstraintBox::new(
-            pos.q_min.clone(),
-            pos.q_max.clone(),
+            pos.q_min().to_vec(),
+            pos.q_max().to_vec(),
             Some(vec![-2.0; 2]),
             Some(vec![2.0; 2]),
         )

@@ -58,13 +58,19 @@ pub enum Disturbance {
     },
 }
 
+/// Largest number of halvings of one stop-time bisection: 1100 covers the
+/// whole `f64` exponent range, so the bracket reaches the float spacing of
+/// any step first.
+pub const MAX_BISECTIONS: usize = 1100;
+
 /// Integration and robustness settings of the simulator; every field has a
 /// documented default.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimConfig {
     /// RK4 sub-steps per sample (default 1: one RK4 step per 1 ms sample).
     pub substeps: usize,
-    /// Bracket width at which stop-time bisection ends, s (default 1e-10).
+    /// Bracket width at which stop-time bisection ends, s (default 1e-10);
+    /// a width below the float spacing of the step ends at that spacing.
     pub event_tolerance: f64,
     /// Initial-state error `x_l(0) − x_d(0)`: `(q, q̇)` offsets in rad and
     /// rad/s, the same every trial (default none).
@@ -257,21 +263,21 @@ impl Simulator {
         record: &mut TrialRecord,
     ) -> Result<()> {
         let n = self.truth.dof();
-        let grid = reference.grid;
+        let grid = reference.grid();
         self.check_shapes(reference, u, rule, record)?;
         record.clear();
         self.draw_phases(trial);
 
         // x_l(0) = x_d(0) (+ the configured initial-state error).
-        self.q.copy_from_slice(reference.q.sample(0));
-        self.v.copy_from_slice(reference.qd.sample(0));
+        self.q.copy_from_slice(reference.q().sample(0));
+        self.v.copy_from_slice(reference.qd().sample(0));
         if let Some((dq, dv)) = &self.config.initial_error {
             for j in 0..n {
                 self.q[j] += dq[j];
                 self.v[j] += dv[j];
             }
         }
-        let (m0, why) = rule.margin(&self.q, reference.q.sample(0), &self.v);
+        let (m0, why) = rule.margin(&self.q, reference.q().sample(0), &self.v);
         if m0 <= 0.0 {
             return Err(Error::InvalidParameter {
                 name: "initial state".into(),
@@ -287,22 +293,22 @@ impl Simulator {
             // Torque for [t_k, t_{k+1}); at t_N the last input stays in force.
             let uk = u.sample(k.min(grid.intervals - 1));
             self.feedback(
-                reference.q.sample(k),
-                reference.qd.sample(k),
-                reference.qdd.sample(k),
+                reference.q().sample(k),
+                reference.qd().sample(k),
+                reference.qdd().sample(k),
                 uk,
             );
             let saturated = self.saturate();
             self.acceleration_at(t);
             for j in 0..n {
-                self.e[j] = reference.q.get(k, j) - self.q[j];
+                self.e[j] = reference.q().get(k, j) - self.q[j];
             }
             record.push(
                 t, true, &self.q, &self.v, &self.acc0, &self.tau, uk, &self.e,
             )?;
             // The last row's torque is never applied (the trial ends at T).
             if saturated && k < grid.intervals {
-                record.saturated_samples += 1;
+                record.count_saturated();
             }
             if k == grid.intervals {
                 break;
@@ -323,13 +329,13 @@ impl Simulator {
                 }
                 let on_grid = s + 1 == sub;
                 if on_grid {
-                    self.yd.copy_from_slice(reference.q.sample(k + 1));
+                    self.yd.copy_from_slice(reference.q().sample(k + 1));
                 } else {
                     reference.interpolate(t1, &mut self.yd, &mut self.yd_dot);
                 }
                 let (m, reason) = rule.margin(&self.q, &self.yd, &self.v);
                 if m <= 0.0 {
-                    let ts = self.locate(rule, reference, t0, dt);
+                    let (ts, reason) = self.locate(rule, reference, t0, dt, reason);
                     return self.finish_stopped(reference, uk, ts, reason, record);
                 }
             }
@@ -353,17 +359,17 @@ impl Simulator {
                 found: reference.dof(),
             });
         }
-        if u.dof() != n || u.samples() != reference.grid.intervals {
+        if u.dof() != n || u.samples() != reference.grid().intervals {
             return Err(Error::DimensionMismatch {
                 argument: "feedforward samples",
-                expected: reference.grid.intervals,
+                expected: reference.grid().intervals,
                 found: u.samples(),
             });
         }
-        if record.dof() != n || record.grid() != reference.grid {
+        if record.dof() != n || record.grid() != reference.grid() {
             return Err(Error::DimensionMismatch {
                 argument: "trial record",
-                expected: reference.grid.samples(),
+                expected: reference.grid().samples(),
                 found: record.grid().samples(),
             });
         }
@@ -464,26 +470,47 @@ impl Simulator {
     }
 
     /// Bisects the step length in `(0, dt]` from `(q_start, v_start)` at
-    /// `t0` until the bracket is below the tolerance; leaves the allowed-side
-    /// state in `(q, v)` and returns its time.
-    fn locate(&mut self, rule: &StopRule, reference: &Reference, t0: f64, dt: f64) -> f64 {
+    /// `t0` until the bracket is below the tolerance — or no longer shrinks
+    /// in floating point, so any tolerance ends (at most
+    /// [`MAX_BISECTIONS`] halvings); leaves the allowed-side state in
+    /// `(q, v)` and returns its time and the reason of the crossing: the
+    /// constraint attaining the margin at the bracket's far end, the first
+    /// crossing inside the step (not whichever term is smallest at the
+    /// step's end). `reason` is the step end's.
+    fn locate(
+        &mut self,
+        rule: &StopRule,
+        reference: &Reference,
+        t0: f64,
+        dt: f64,
+        mut reason: StopReason,
+    ) -> (f64, StopReason) {
         let (mut lo, mut hi) = (0.0, dt);
         self.q.copy_from_slice(&self.q_start);
         self.v.copy_from_slice(&self.v_start);
-        while hi - lo > self.config.event_tolerance {
+        for _ in 0..MAX_BISECTIONS {
+            if hi - lo <= self.config.event_tolerance {
+                break;
+            }
             let mid = 0.5 * (lo + hi);
+            // The times t0 + lo < t0 + mid < t0 + hi must differ, or the
+            // bracket cannot shrink any more.
+            if !(t0 + lo < t0 + mid && t0 + mid < t0 + hi) {
+                break;
+            }
             self.rk4(t0, mid);
             reference.interpolate(t0 + mid, &mut self.yd, &mut self.yd_dot);
-            let (m, _) = rule.margin(&self.q_try, &self.yd, &self.v_try);
+            let (m, why) = rule.margin(&self.q_try, &self.yd, &self.v_try);
             if m > 0.0 {
                 lo = mid;
                 self.q.copy_from_slice(&self.q_try);
                 self.v.copy_from_slice(&self.v_try);
             } else {
                 hi = mid;
+                reason = why;
             }
         }
-        t0 + lo
+        (t0 + lo, reason)
     }
 
     /// Records the stop row at `ts` (the state left by [`Self::locate`]) and
@@ -503,7 +530,7 @@ impl Simulator {
         }
         // A stop found at the very start of a sample's first sub-step is that
         // sample's row, already recorded.
-        if ts != record.t[record.len() - 1] {
+        if record.t().last() != Some(&ts) {
             record.push(
                 ts, false, &self.q, &self.v, &self.acc0, &self.tau, uk, &self.e,
             )?;
