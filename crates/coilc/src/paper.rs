@@ -168,6 +168,12 @@ pub struct PaperExperiment {
     pub sim: SimConfig,
 }
 
+/// Distance the braking-safe rule ([`Method::CoilcBraking`]) keeps from
+/// every bound beyond the braking distance, rad: 5 mrad covers a real
+/// controller's reaction delay of one 1 ms sample at up to 5 rad/s (Table
+/// 1's fastest joints) on top of the braking distance.
+pub const BRAKING_MARGIN: f64 = 0.005;
+
 /// The main law's D-type gain as a multiple of `K_d` (see
 /// [`PaperExperiment::law`]).
 pub const MAIN_GAIN_RATIO: f64 = 1.5;
@@ -328,9 +334,18 @@ impl PaperExperiment {
     /// condition); BEA stops on `ε` only, so its guarantee covers the
     /// position box, and velocity limits are a reported check for it and
     /// for standard ILC. Every trial is measured against the full box.
+    /// [`Method::CoilcBraking`] stops on the full box with
+    /// [`StopRule::braking_for`] (the simulated arm, [`BRAKING_MARGIN`]).
     pub fn settings(&self, method: Method, aggressive: bool) -> Result<IlcSettings> {
         let bounds = self.table.full_box()?;
-        let rule: StopRule = method.stop_rule(&bounds, self.eps())?;
+        let rule: StopRule = match method {
+            // The deceleration bound comes from the simulated arm's Table 1
+            // torque limits and its model over the full box.
+            Method::CoilcBraking => {
+                StopRule::braking_for(&self.truth()?, &bounds, BRAKING_MARGIN, None)?
+            }
+            _ => method.stop_rule(&bounds, self.eps())?,
+        };
         let law = if aggressive {
             self.aggressive_law.clone()
         } else {

@@ -218,7 +218,8 @@ fn error_path_does_not_allocate() {
 /// workspace and input exist — for every stop rule (never, error bound,
 /// output constraint with velocity bounds, braking) and every law variant
 /// (D, PD, acceleration signals; constant and model weighting; Q-filter;
-/// clamp), on the paper experiment.
+/// clamp), on the paper experiment; so do the braking controller and the
+/// trial record's refusals of a bad row.
 #[test]
 fn trial_loop_and_update_allocate_nothing() {
     use coilc::ilc::{
@@ -284,6 +285,22 @@ fn trial_loop_and_update_allocate_nothing() {
             );
         }
     }
+    // The braking controller from a braking stop's state, and the record's
+    // refusals (a NaN sample, a row off the grid) — errors built without
+    // allocating.
+    let braking = rules.last().unwrap().clone();
+    sim.run_trial(0, &reference, &u0, &braking, &mut record)
+        .unwrap();
+    let (q, qd) = (sim.state().0.to_vec(), sim.state().1.to_vec());
+    let bounds = exp.bounds().unwrap();
+    let mut fresh = TrialRecord::new(reference.grid(), 6).unwrap();
+    let (nan, z) = ([f64::NAN; 6], [0.0; 6]);
+    let n = allocations(|| {
+        black_box(sim.brake(&q, &qd, &[20.0; 6], &bounds, exp.h, 0.5).unwrap());
+        black_box(fresh.push(0.0, true, &nan, &z, &z, &z, &z, &z).unwrap_err());
+        black_box(fresh.push(0.5, true, &z, &z, &z, &z, &z, &z).unwrap_err());
+    });
+    assert_eq!(n, 0, "braking or a refused row allocated {n} times");
     // The hardware-side monitor, sample by sample, on the position box.
     let rule = StopRule::OutputConstraint {
         bounds: exp.bounds().unwrap(),

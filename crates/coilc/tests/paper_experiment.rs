@@ -129,3 +129,38 @@ fn aggressive_gain_grows_for_standard_ilc_and_the_stop_rules_contain_it() {
         assert_eq!(outside, 0, "{m} left the box with the aggressive gain");
     }
 }
+
+#[test]
+fn coilc_braking_stops_earlier_and_stays_in_the_box() {
+    let exp = PaperExperiment::default();
+    let coilc = run(&exp, Method::Coilc, false);
+    let brake = run(&exp, Method::CoilcBraking, false);
+    let outside: usize = brake.trials.iter().map(|m| m.samples_outside).sum();
+    assert_eq!(outside, 0, "coilc_braking left the box");
+    // Same input in trial 0: the braking rule fires while the arm can still
+    // stop, before COILC's rule fires at the bound itself.
+    assert!(matches!(
+        brake.trials[0].reason,
+        coilc::ilc::StopReason::Braking(_)
+    ));
+    assert!(brake.trials[0].stop_time < coilc.trials[0].stop_time);
+    assert!(brake.trials[0].min_bound_distance > 0.0);
+    let fa = first_accurate(&brake.trials, exp.mu);
+    assert_eq!(brake.summary.first_accurate_trial, fa);
+}
+
+/// Regression check (pinned figures, not a property): the default
+/// experiment's braking-safe COILC is first accurate at trial 14 after
+/// 32.191 s of robot time (COILC: 12, 29.506 s). Changes to the simulator,
+/// the law or the deceleration bound move these numbers; update them
+/// deliberately, with the lead.
+#[test]
+fn regression_check_coilc_braking_on_the_paper_experiment() {
+    let exp = PaperExperiment::default();
+    let coilc = run(&exp, Method::Coilc, false);
+    let brake = run(&exp, Method::CoilcBraking, false);
+    assert_eq!(coilc.summary.first_accurate_trial, Some(12));
+    assert!((coilc.summary.robot_time_s.unwrap() - 29.506).abs() < 5e-4);
+    assert_eq!(brake.summary.first_accurate_trial, Some(14));
+    assert!((brake.summary.robot_time_s.unwrap() - 32.191).abs() < 5e-4);
+}

@@ -8,12 +8,14 @@
 //! [`LearningLaw::update`] between trials.
 
 pub mod admissibility;
+mod braking;
 pub mod diagnostics;
 mod law;
 pub mod metrics;
 mod record;
 mod stop;
 
+pub use braking::{deceleration_bound, BURDEN_FACTOR};
 pub use law::{
     AfterStop, LawWorkspace, LearningLaw, LearningSignal, LearningState, QFilter, TrialStop,
     Weighting, LEARNING_STATE_VERSION, MAX_STATE_VALUES,

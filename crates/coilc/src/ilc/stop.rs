@@ -501,8 +501,8 @@ impl Method {
     /// `OutputConstraint { bounds }` (velocity bounds included when the box
     /// has them). Validates what the method uses (`eps` for BEA, the box for
     /// COILC). The braking rule needs a deceleration bound per joint, so
-    /// [`Method::CoilcBraking`] is refused here: build
-    /// [`StopRule::Braking`] directly.
+    /// [`Method::CoilcBraking`] is refused here: build it with
+    /// [`StopRule::braking_for`].
     pub fn stop_rule(&self, bounds: &ConstraintBox, eps: f64) -> Result<StopRule> {
         let rule = match self {
             Method::Standard => StopRule::Never,

@@ -24,9 +24,11 @@
 //! The per-sample loop allocates nothing and calls no trait objects: every
 //! buffer lives in [`Simulator`], the stop rule is an enum.
 
+mod braking;
 mod controller;
 mod experiment;
 
+pub use braking::{BrakingOutcome, REST_SPEED};
 pub use controller::ComputedTorque;
 pub use experiment::{run_ilc, run_ilc_with, IlcOutcome, IlcSettings, RunHooks, MAX_TRIALS};
 
