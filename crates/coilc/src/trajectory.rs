@@ -2,7 +2,7 @@
 //! through waypoints.
 
 use crate::error::{Error, Result};
-use crate::signal::{Reference, Signal, TimeGrid};
+use crate::signal::{Reference, Signal, TimeGrid, MAX_SIGNAL_VALUES};
 
 /// A desired joint trajectory through waypoints `(t_i, q_i)`, each segment a
 /// quintic `q(s) = q_a + (q_b − q_a)(10s³ − 15s⁴ + 6s⁵)`, `s = (t − t_a)/(t_b − t_a)`,
@@ -59,6 +59,14 @@ impl Waypoints {
             });
         }
         let n = grid.samples();
+        if dof == 0 || n.checked_mul(dof).map_or(true, |v| v > MAX_SIGNAL_VALUES) {
+            return Err(Error::InvalidParameter {
+                name: "waypoints.positions".into(),
+                reason: format!(
+                    "{dof} joints on {n} samples: need 1 … {MAX_SIGNAL_VALUES} values per signal"
+                ),
+            });
+        }
         let (mut q, mut qd, mut qdd) = (
             Signal::zeros(n, dof),
             Signal::zeros(n, dof),

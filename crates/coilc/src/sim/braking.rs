@@ -11,6 +11,10 @@ use crate::ilc::ConstraintBox;
 /// Below this speed on every joint (rad/s or m/s) the arm is at rest.
 pub const REST_SPEED: f64 = 1e-6;
 
+/// Largest number of controller steps one [`Simulator::brake`] call may
+/// take (`max_time / h`): a bound on its work.
+pub const MAX_BRAKE_STEPS: usize = 10_000_000;
+
 /// What one braking manoeuvre did ([`Simulator::brake`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BrakingOutcome {
@@ -31,7 +35,8 @@ pub struct BrakingOutcome {
 
 impl Simulator {
     /// Brakes the simulated arm from `(q, qd)` (rad, rad/s; len `dof`)
-    /// until it rests or `max_time` (s) has passed, with the controller
+    /// until it rests or `max_time` (s, ≤ 1e6 and ≤ [`MAX_BRAKE_STEPS`]
+    /// steps) has passed, with the controller
     /// running every `h` s (torque held over each step, integrated with the
     /// configured RK4 sub-steps):
     ///
@@ -91,8 +96,16 @@ impl Simulator {
         };
         let sub = self.config.substeps;
         let dt = h / sub as f64;
-        // Bounded: at most 1e9 steps however small `h` is.
-        let steps = (max_time / h).ceil().min(1e9) as usize;
+        let steps = (max_time / h).ceil();
+        if steps > MAX_BRAKE_STEPS as f64 {
+            return Err(Error::InvalidParameter {
+                name: "max_time".into(),
+                reason: format!(
+                    "{max_time} s at {h} s per step is more than {MAX_BRAKE_STEPS} steps"
+                ),
+            });
+        }
+        let steps = steps as usize;
         for step in 0..=steps {
             let t = step as f64 * h;
             for j in 0..n {

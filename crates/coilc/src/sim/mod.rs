@@ -28,7 +28,7 @@ mod braking;
 mod controller;
 mod experiment;
 
-pub use braking::{BrakingOutcome, REST_SPEED};
+pub use braking::{BrakingOutcome, MAX_BRAKE_STEPS, REST_SPEED};
 pub use controller::ComputedTorque;
 pub use experiment::{run_ilc, run_ilc_with, IlcOutcome, IlcSettings, RunHooks, MAX_TRIALS};
 
@@ -60,6 +60,10 @@ pub enum Disturbance {
     },
 }
 
+/// Largest number of RK4 sub-steps per sample [`Simulator::new`] accepts
+/// (a bound on the work per sample).
+pub const MAX_SUBSTEPS: usize = 1000;
+
 /// Largest number of halvings of one stop-time bisection: 1100 covers the
 /// whole `f64` exponent range, so the bracket reaches the float spacing of
 /// any step first.
@@ -69,7 +73,8 @@ pub const MAX_BISECTIONS: usize = 1100;
 /// documented default.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimConfig {
-    /// RK4 sub-steps per sample (default 1: one RK4 step per 1 ms sample).
+    /// RK4 sub-steps per sample, 1 … [`MAX_SUBSTEPS`] (default 1: one RK4
+    /// step per 1 ms sample).
     pub substeps: usize,
     /// Bracket width at which stop-time bisection ends, s (default 1e-10);
     /// a width below the float spacing of the step ends at that spacing.
@@ -163,10 +168,13 @@ impl Simulator {
                     .into(),
             });
         }
-        if config.substeps == 0 {
+        if !(1..=MAX_SUBSTEPS).contains(&config.substeps) {
             return Err(Error::InvalidParameter {
                 name: "substeps".into(),
-                reason: "at least one RK4 step per sample".into(),
+                reason: format!(
+                    "1 … {MAX_SUBSTEPS} RK4 steps per sample, got {}",
+                    config.substeps
+                ),
             });
         }
         if !(config.event_tolerance.is_finite() && config.event_tolerance > 0.0) {
