@@ -315,15 +315,16 @@ impl LearningLaw {
 
         if let Some(c) = ws.filter {
             let m = last.min(n - 1) + 1; // executed input samples 0 … min(K, N−1)
-            for j in 0..dof {
-                for k in 0..m {
-                    ws.column[k] = u.get(k, j);
-                }
-                c.filtfilt(&mut ws.column[..m], &mut ws.padded, ws.pad);
-                for k in 0..m {
-                    u.sample_mut(k)[j] = ws.column[k];
-                }
-            }
+                                         // All joints at once, row by row: the joints' recursions are
+                                         // independent, so interleaving them hides the latency of each
+                                         // one's chain (the arithmetic per joint is the column-wise one).
+            c.filtfilt_rows(
+                &mut u.as_mut_slice()[..m * dof],
+                dof,
+                &mut ws.padded,
+                ws.pad,
+                &mut ws.column,
+            );
         }
 
         if let Some(lim) = &self.torque_limit {
@@ -386,7 +387,9 @@ impl Biquad {
     }
 
     /// One pass over `x` in place, starting from the steady state for
-    /// input `x[0]` (DC gain 1, so the output starts at `x[0]`).
+    /// input `x[0]` (DC gain 1, so the output starts at `x[0]`). The
+    /// single-column reference for [`Biquad::pass_rows`].
+    #[cfg(test)]
     fn pass<'a>(&self, x: impl Iterator<Item = &'a mut f64>) {
         let [b0, b1, b2] = self.b;
         let [a1, a2] = self.a;
@@ -403,8 +406,79 @@ impl Biquad {
         }
     }
 
+    /// [`Biquad::filtfilt`] of every column of the sample-major `x`
+    /// (`m × dof`) at once; `buf` has room for `(m + 2·pad)·dof` values,
+    /// `state` for `2·dof`. Per column the same operations in the same
+    /// order as `filtfilt`, so the results are identical.
+    fn filtfilt_rows(
+        &self,
+        x: &mut [f64],
+        dof: usize,
+        buf: &mut [f64],
+        pad: usize,
+        state: &mut [f64],
+    ) {
+        let n = x.len() / dof;
+        if n < 2 {
+            return;
+        }
+        let p = pad.min(n - 1);
+        let ext = &mut buf[..(n + 2 * p) * dof];
+        for i in 0..p {
+            for j in 0..dof {
+                ext[i * dof + j] = 2.0 * x[j] - x[(p - i) * dof + j];
+                ext[(p + n + i) * dof + j] = 2.0 * x[(n - 1) * dof + j] - x[(n - 2 - i) * dof + j];
+            }
+        }
+        ext[p * dof..(p + n) * dof].copy_from_slice(x);
+        let rows = n + 2 * p;
+        let (z1, z2) = state[..2 * dof].split_at_mut(dof);
+        self.pass_rows(ext, dof, z1, z2, 0..rows);
+        self.pass_rows(ext, dof, z1, z2, (0..rows).rev());
+        x.copy_from_slice(&ext[p * dof..(p + n) * dof]);
+    }
+
+    /// One pass over the rows of `ext` in the order `order`, every column
+    /// started from the steady state for its first value (as `pass`).
+    #[inline]
+    fn pass_rows(
+        &self,
+        ext: &mut [f64],
+        dof: usize,
+        z1: &mut [f64],
+        z2: &mut [f64],
+        mut order: impl Iterator<Item = usize>,
+    ) {
+        let [b0, b1, b2] = self.b;
+        let [a1, a2] = self.a;
+        let Some(first) = order.next() else {
+            return;
+        };
+        let row = &mut ext[first * dof..(first + 1) * dof];
+        for j in 0..dof {
+            let xin = row[j];
+            let s2 = (b2 - a2) * xin;
+            let s1 = (b1 - a1) * xin + s2;
+            let y = b0 * xin + s1;
+            z1[j] = b1 * xin - a1 * y + s2;
+            z2[j] = b2 * xin - a2 * y;
+            row[j] = y;
+        }
+        for r in order {
+            let row = &mut ext[r * dof..(r + 1) * dof];
+            for j in 0..dof {
+                let xin = row[j];
+                let y = b0 * xin + z1[j];
+                z1[j] = b1 * xin - a1 * y + z2[j];
+                z2[j] = b2 * xin - a2 * y;
+                row[j] = y;
+            }
+        }
+    }
+
     /// Forward–backward filtering of `x` with odd-reflection padding of up
     /// to `pad` samples each side; `buf` has room for `x.len() + 2·pad`.
+    #[cfg(test)]
     fn filtfilt(&self, x: &mut [f64], buf: &mut [f64], pad: usize) {
         let n = x.len();
         if n < 2 {
@@ -447,7 +521,7 @@ impl Estimate {
 }
 
 /// Preallocated scratch for [`LearningLaw::update`]: the learning signal
-/// and `u*` of one sample, the Q-filter's column and padded buffers, and —
+/// and `u*` of one sample, the Q-filter's state and padded buffer, and —
 /// for model-based weighting — the estimate model and its `Data`.
 #[derive(Debug, Clone)]
 pub struct LawWorkspace {
@@ -545,8 +619,15 @@ impl LawWorkspace {
             ustar: vec![0.0; dof],
             filter,
             pad,
-            column: vec![0.0; if filter.is_some() { n } else { 0 }],
-            padded: vec![0.0; if filter.is_some() { n + 2 * pad } else { 0 }],
+            column: vec![0.0; if filter.is_some() { 2 * dof } else { 0 }],
+            padded: vec![
+                0.0;
+                if filter.is_some() {
+                    (n + 2 * pad) * dof
+                } else {
+                    0
+                }
+            ],
             estimate: None,
         })
     }
@@ -931,6 +1012,27 @@ mod tests {
             (mag - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-9,
             "{mag}"
         );
+    }
+
+    #[test]
+    fn filtering_all_columns_at_once_equals_column_by_column() {
+        let c = Biquad::butterworth(7.0, 1e-3);
+        let (n, dof, pad) = (300, 3, 143);
+        let x: Vec<f64> = (0..n * dof)
+            .map(|i| ((i * 7919) % 1000) as f64 * 1e-3 - 0.5 + (i / dof) as f64 * 1e-3)
+            .collect();
+        let mut rows = x.clone();
+        let mut buf = vec![0.0; (n + 2 * pad) * dof];
+        let mut state = vec![0.0; 2 * dof];
+        c.filtfilt_rows(&mut rows, dof, &mut buf, pad, &mut state);
+        for j in 0..dof {
+            let mut col: Vec<f64> = (0..n).map(|k| x[k * dof + j]).collect();
+            let mut b = vec![0.0; n + 2 * pad];
+            c.filtfilt(&mut col, &mut b, pad);
+            for k in 0..n {
+                assert_eq!(col[k].to_bits(), rows[k * dof + j].to_bits(), "k {k} j {j}");
+            }
+        }
     }
 
     #[test]
