@@ -79,7 +79,7 @@ fn main() -> coilc::Result<()> {
                 q[j] += grid.h() * qd[j];
             }
         }
-        record.finish(stop.0, stop.1);
+        record.finish(stop.0, stop.1)?;
         println!(
             "trial {trial}: S = {:.3} s ({}), max |e| = {:.4} rad",
             record.stop_time(),

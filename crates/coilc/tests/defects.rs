@@ -225,7 +225,7 @@ fn a_nan_error_row_never_counts_as_accurate() {
             .push(0.1 * k as f64, true, &z, &z, &z, &z, &z, &e)
             .is_err();
     }
-    r.finish(0.4, StopReason::Completed);
+    r.finish(0.4, StopReason::Completed).unwrap();
     // Either the NaN never enters the record, or the metrics refuse it or
     // carry it; a NaN trial never counts as accurate.
     if !refused {
@@ -266,4 +266,18 @@ fn acceleration_law_default_lead_is_the_one_its_diagnostic_assumes() {
     let d = acceleration_diagnostic(&led, &robot, &robot, &reference).unwrap();
     assert!(!d.monotone, "{d:?}");
     assert!(d.warning().unwrap().contains("lead"), "{:?}", d.warning());
+}
+
+#[test]
+fn trial_record_finish_refuses_a_stop_time_outside_the_trial() {
+    let mut r = TrialRecord::new(grid4(), 1).unwrap();
+    let z = [0.0];
+    r.push(0.0, true, &z, &z, &z, &z, &z, &z).unwrap();
+    r.push(0.1, true, &z, &z, &z, &z, &z, &z).unwrap();
+    for t in [f64::NAN, f64::INFINITY, 0.05, 0.5] {
+        assert!(r.finish(t, StopReason::Completed).is_err(), "S = {t}");
+    }
+    assert_eq!(r.stop_time(), 0.0, "a refused stop is not recorded");
+    r.finish(0.1, StopReason::ErrorBound).unwrap();
+    assert_eq!((r.stop_time(), r.reason()), (0.1, StopReason::ErrorBound));
 }

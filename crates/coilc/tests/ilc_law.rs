@@ -59,9 +59,10 @@ fn record(
         let t = r.grid().time(last) + 0.4 * H;
         let big = vec![1e6; dof];
         rec.push(t, false, &big, &big, &big, &z, &z, &big).unwrap();
-        rec.finish(t, StopReason::PositionMax(0));
+        rec.finish(t, StopReason::PositionMax(0)).unwrap();
     } else {
-        rec.finish(r.grid().time(last), StopReason::Completed);
+        rec.finish(r.grid().time(last), StopReason::Completed)
+            .unwrap();
     }
     rec
 }

@@ -97,7 +97,7 @@ fn run_trial(plant: &Plant, s: &mut Setup, monitor: &StopMonitor) {
             .push(k as f64, true, &[y], &[0.0], &[0.0], &[uk], &[uk], &[e])
             .unwrap();
         if let Verdict::Stop(reason) = monitor.check(k, &[y], &[0.0]).unwrap() {
-            s.record.finish(k as f64, reason);
+            s.record.finish(k as f64, reason).unwrap();
             return;
         }
         if k < n {
@@ -108,7 +108,7 @@ fn run_trial(plant: &Plant, s: &mut Setup, monitor: &StopMonitor) {
             ];
         }
     }
-    s.record.finish(n as f64, StopReason::Completed);
+    s.record.finish(n as f64, StopReason::Completed).unwrap();
 }
 
 struct Run {

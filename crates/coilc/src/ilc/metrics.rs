@@ -160,7 +160,7 @@ mod tests {
         .unwrap();
         r.push(0.15, false, &[0.9, 1.0], &z, &z, &z, &z, &[0.0, 0.8])
             .unwrap();
-        r.finish(0.15, StopReason::PositionMax(1));
+        r.finish(0.15, StopReason::PositionMax(1)).unwrap();
         r.count_saturated();
         let m = trial_metrics(&r, &b).unwrap();
         assert_eq!(m.stop_time, 0.15);

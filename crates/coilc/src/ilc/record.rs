@@ -316,10 +316,28 @@ impl TrialRecord {
         Ok(())
     }
 
-    /// Marks the end of the trial at `stop_time` (s) for `reason`.
-    pub fn finish(&mut self, stop_time: f64, reason: StopReason) {
+    /// Marks the end of the trial at `stop_time` (s) for `reason`. Refuses
+    /// (recording nothing) a stop time that is not finite, lies before the
+    /// last recorded row or after `T` (to `1e-6·h`); allocation-free.
+    pub fn finish(&mut self, stop_time: f64, reason: StopReason) -> Result<()> {
+        let row = self.len;
+        let bad = |reason: &'static str| Error::InvalidRow {
+            row,
+            t: stop_time,
+            reason,
+        };
+        if !stop_time.is_finite() {
+            return Err(bad("the stop time is not finite"));
+        }
+        if self.t().last().is_some_and(|t| stop_time < *t) {
+            return Err(bad("the stop time lies before the last recorded row"));
+        }
+        if stop_time > self.grid.duration() + GRID_TIME_TOLERANCE * self.grid.h {
+            return Err(bad("the stop time lies after the end of the trial"));
+        }
         self.stop_time = stop_time;
         self.reason = reason;
+        Ok(())
     }
 
     /// `sup_t ‖e(t)‖₂` over every recorded row (including the stop row),

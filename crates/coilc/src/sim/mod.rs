@@ -350,7 +350,7 @@ impl Simulator {
                 }
             }
         }
-        record.finish(grid.duration(), StopReason::Completed);
+        record.finish(grid.duration(), StopReason::Completed)?;
         Ok(())
     }
 
@@ -545,7 +545,7 @@ impl Simulator {
                 ts, false, &self.q, &self.v, &self.acc0, &self.tau, uk, &self.e,
             )?;
         }
-        record.finish(ts, reason);
+        record.finish(ts, reason)?;
         Ok(())
     }
 }
