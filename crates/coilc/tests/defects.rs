@@ -281,3 +281,26 @@ fn trial_record_finish_refuses_a_stop_time_outside_the_trial() {
     r.finish(0.1, StopReason::ErrorBound).unwrap();
     assert_eq!((r.stop_time(), r.reason()), (0.1, StopReason::ErrorBound));
 }
+
+#[test]
+fn update_refuses_a_nan_input_naming_sample_and_joint() {
+    let grid = grid4();
+    let z = Signal::zeros(5, 2);
+    let reference = Reference::new(grid, z.clone(), z.clone(), z).unwrap();
+    let law = LearningLaw::new(LearningSignal::D { gd: vec![1.0; 2] });
+    let mut ws = LawWorkspace::new(&law, &reference).unwrap();
+    let mut rec = TrialRecord::new(grid, 2).unwrap();
+    let v = [0.0; 2];
+    rec.push(0.0, true, &v, &v, &v, &v, &v, &v).unwrap();
+    let mut u0 = Signal::zeros(4, 2);
+    u0.sample_mut(3)[1] = f64::NAN;
+    let mut u = Signal::zeros(4, 2);
+    let e = law
+        .update(&rec, &reference, &u0, &mut u, &mut ws)
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("`u0`") && e.to_string().contains("sample 3 joint 2"),
+        "{e}"
+    );
+    assert!(u.as_slice().iter().all(|x| *x == 0.0), "nothing changed");
+}

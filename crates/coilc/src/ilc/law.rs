@@ -212,8 +212,10 @@ impl LearningLaw {
     ///   `N × dof` (N·m with model-based weighting).
     /// - `ws`: built by [`LawWorkspace::new`] for this law and grid.
     ///
-    /// Allocation-free except on the error path. On error `u` may be
-    /// partly updated.
+    /// A non-finite value in `u0` or `u` is refused before anything
+    /// changes ([`Error::NonFiniteSample`] names it), as is a learning
+    /// signal that overflows. Allocation-free except on the error path. On
+    /// error `u` may be partly updated.
     pub fn update(
         &self,
         record: &TrialRecord,
@@ -266,6 +268,15 @@ impl LearningLaw {
                     argument: name,
                     expected: n,
                     found: s.samples(),
+                });
+            }
+        }
+        for (argument, s) in [("u0", u0), ("u", &*u)] {
+            if let Some(i) = s.as_slice().iter().position(|v| !v.is_finite()) {
+                return Err(Error::NonFiniteSample {
+                    argument,
+                    sample: i / dof,
+                    joint: i % dof,
                 });
             }
         }
