@@ -443,7 +443,7 @@ pub fn joint_loop_factor(
         1 => Some((1.0 - gamma + cb).abs()),
         _ => None,
     };
-    let spectral_radius_bounds = lifted_spectral_bounds(&a, &b, c, gamma, lead);
+    let mut spectral_radius_bounds = lifted_spectral_bounds(&a, &b, c, gamma, lead);
     let (mut md, mut wd, mut mc, mut wc) = (0.0f64, 0.0, 0.0f64, 0.0);
     for w in sweep(h) {
         let f = discrete_factor(&a, &b, c, gamma, lead, w, h);
@@ -454,6 +454,12 @@ pub fn joint_loop_factor(
         if f > mc {
             (mc, wc) = (f, w);
         }
+    }
+    // With a stable loop, s = 1 is one of the admissible scalings: the
+    // finer unit-circle sweep's factor bounds the spectral radius too.
+    if lead >= 2 && spectral_radius_2x2(&a) < 1.0 {
+        let (lo, hi) = spectral_radius_bounds;
+        spectral_radius_bounds = (lo, hi.min(md).max(lo));
     }
     Ok(JointFactor {
         joint,
