@@ -128,7 +128,10 @@ pub struct Signal {
 }
 
 impl Signal {
-    /// `samples × dof` zeros.
+    /// `samples × dof` zeros. Like `vec!`, panics if `samples · dof`
+    /// overflows or cannot be allocated: the library sizes its own signals
+    /// from checked grids (`≤` [`MAX_SIGNAL_VALUES`] values), so only a
+    /// caller's own huge request can get there.
     pub fn zeros(samples: usize, dof: usize) -> Self {
         Self {
             dof,
