@@ -135,7 +135,13 @@ impl Signal {
     pub fn zeros(samples: usize, dof: usize) -> Self {
         Self {
             dof,
-            data: vec![0.0; samples * dof],
+            // Checked in release builds too: a wrapped size would index out of bounds later.
+            data: vec![
+                0.0;
+                samples
+                    .checked_mul(dof)
+                    .expect("signal size overflows usize")
+            ],
         }
     }
 
