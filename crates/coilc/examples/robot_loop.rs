@@ -6,9 +6,9 @@
 //! [`StopMonitor`] whether to go on, computes its torque, and appends the
 //! sample to a preallocated [`TrialRecord`]; between trials the
 //! [`LearningLaw`] turns the record into the next feedforward, and the
-//! driver persists the learned input as a [`LearningState`] (here: checks
-//! that its JSON reads back; a driver writes it atomically — temporary
-//! name, fsync, rename — and resumes from it after a restart). Run:
+//! driver persists the learned input as a [`LearningState`], written
+//! atomically (temporary name, fsync, rename) after every update; after
+//! trial 3 the example "restarts" from that file alone. Run:
 //! `cargo run --release -p coilc --example robot_loop`.
 
 use coilc::ilc::{
@@ -44,6 +44,8 @@ fn main() -> coilc::Result<()> {
     let u0 = Signal::zeros(grid.intervals(), 2);
     let mut u = u0.clone();
     let mut state = LearningState::new(0, &u, &law, grid)?;
+    let state_file =
+        std::env::temp_dir().join(format!("coilc-robot-loop-{}.json", std::process::id()));
     let (mut d_robot, mut d_model) = (Data::new(&robot), Data::new(&model));
     for trial in 0..8 {
         record.clear();
@@ -86,14 +88,49 @@ fn main() -> coilc::Result<()> {
             record.reason(),
             record.max_error_norm()
         );
-        // 4. Between trials: learn from what was executed, then persist.
+        // 4. Between trials: learn from what was executed, then persist
+        //    atomically (a crash leaves the previous file or the new one).
         law.update(&record, &reference, &u0, &mut u, &mut ws)?;
         state.set_input(trial + 1, &u)?;
         state.record_trial(record.stop_time(), record.reason(), record.max_error_norm());
-        let saved = state.to_json();
-        let restored = LearningState::from_json(&saved)?;
-        restored.check_compatible(&law, grid, 2)?;
-        assert_eq!(restored.input()?, u);
+        save_atomically(&state_file, &state.to_json()).map_err(io_error)?;
+        // 5. A restart after trial 3: the controller process comes back
+        //    with nothing but the file, refuses a state that is not its
+        //    own, and continues with the saved input.
+        if trial == 3 {
+            let text = std::fs::read_to_string(&state_file).map_err(io_error)?;
+            let restored = LearningState::from_json(&text)?;
+            restored.check_compatible(&law, grid, 2)?;
+            assert_eq!(restored.trial(), trial + 1);
+            u = restored.input()?;
+            state = restored;
+            println!(
+                "restarted from {} at trial {}",
+                state_file.display(),
+                state.trial()
+            );
+        }
     }
+    let _ = std::fs::remove_file(&state_file);
     Ok(())
+}
+
+/// Writes `text` to `path` through a temporary file in the same directory,
+/// flushed to disk, then renamed over `path` (atomic on POSIX file systems).
+fn save_atomically(path: &std::path::Path, text: &str) -> std::io::Result<()> {
+    use std::io::Write;
+    let tmp = path.with_extension(format!("tmp-{}", std::process::id()));
+    let mut f = std::fs::File::create(&tmp)?;
+    f.write_all(text.as_bytes())?;
+    f.sync_all()?;
+    std::fs::rename(&tmp, path)
+}
+
+/// The example's I/O failures as the library's error type.
+fn io_error(e: std::io::Error) -> coilc::Error {
+    coilc::Error::Hook {
+        hook: "state file",
+        trial: 0,
+        message: e.to_string(),
+    }
 }
