@@ -169,10 +169,13 @@ pub struct PaperExperiment {
 }
 
 /// Distance the braking-safe rule ([`Method::CoilcBraking`]) keeps from
-/// every bound beyond the braking distance, rad: 5 mrad covers a real
+/// every bound beyond the braking distance, rad: 10 mrad covers a real
 /// controller's reaction delay of one 1 ms sample at up to 5 rad/s (Table
-/// 1's fastest joints) on top of the braking distance.
-pub const BRAKING_MARGIN: f64 = 0.005;
+/// 1's fastest joints), and the braking controller's deviation under this
+/// experiment's model error (braked on the estimate, which lacks the
+/// payload, the wrist comes up to ≈ 6 mrad closer to its bound than the
+/// braking distance; example `braking_vs_coilc`).
+pub const BRAKING_MARGIN: f64 = 0.01;
 
 /// The main law's D-type gain as a multiple of `K_d` (see
 /// [`PaperExperiment::law`]).

@@ -150,8 +150,8 @@ fn coilc_braking_stops_earlier_and_stays_in_the_box() {
 }
 
 /// Regression check (pinned figures, not a property): the default
-/// experiment's braking-safe COILC is first accurate at trial 14 after
-/// 32.191 s of robot time (COILC: 12, 29.506 s). Changes to the simulator,
+/// experiment's braking-safe COILC is first accurate at trial 15 after
+/// 33.909 s of robot time (COILC: 12, 29.506 s). Changes to the simulator,
 /// the law or the deceleration bound move these numbers; update them
 /// deliberately, with the lead.
 #[test]
@@ -161,6 +161,30 @@ fn regression_check_coilc_braking_on_the_paper_experiment() {
     let brake = run(&exp, Method::CoilcBraking, false);
     assert_eq!(coilc.summary.first_accurate_trial, Some(12));
     assert!((coilc.summary.robot_time_s.unwrap() - 29.506).abs() < 5e-4);
-    assert_eq!(brake.summary.first_accurate_trial, Some(14));
-    assert!((brake.summary.robot_time_s.unwrap() - 32.191).abs() < 5e-4);
+    assert_eq!(brake.summary.first_accurate_trial, Some(15));
+    assert!((brake.summary.robot_time_s.unwrap() - 33.909).abs() < 5e-4);
+}
+
+/// After trial 0's braking stop, the arm braked by the simulator's braking
+/// controller running on the controller's estimate (which lacks the 2.5 kg
+/// payload) comes to rest inside the box: the margin covers this
+/// experiment's model error.
+#[test]
+fn braking_on_the_estimate_after_a_braking_stop_rests_inside_the_box() {
+    let exp = PaperExperiment::default();
+    let reference = exp.reference().unwrap();
+    let s = exp.settings(Method::CoilcBraking, false).unwrap();
+    let coilc::ilc::StopRule::Braking { a_max, .. } = s.rule() else {
+        panic!("not a braking rule")
+    };
+    let mut sim = exp.simulator().unwrap();
+    let mut rec = coilc::ilc::TrialRecord::new(reference.grid(), 6).unwrap();
+    sim.run_trial(0, &reference, &exp.u0().unwrap(), s.rule(), &mut rec)
+        .unwrap();
+    assert!(matches!(rec.reason(), coilc::ilc::StopReason::Braking(_)));
+    let (q, qd) = (sim.state().0.to_vec(), sim.state().1.to_vec());
+    assert!(qd.iter().any(|v| v.abs() > 0.5), "the arm was moving");
+    let out = sim.brake(&q, &qd, a_max, s.bounds(), exp.h, 5.0).unwrap();
+    assert!(out.at_rest, "{out:?}");
+    assert!(out.min_bound_distance > 0.0, "{out:?}");
 }

@@ -27,7 +27,9 @@
 //! [`BURDEN_FACTOR`] to cover the values between samples: a conservative
 //! estimate rather than a certified interval bound. Model error, the
 //! reaction delay of a real controller (up to one sample at speed `v`,
-//! `v·h`) and disturbances are what the margin is for.
+//! `v·h`) and disturbances are what the margin is for (the controller's
+//! disturbance observer takes a slowly varying model error out one step
+//! after it shows, but not the step before).
 
 use crate::error::{check_vec, Error, Result};
 use crate::ilc::stop::{ConstraintBox, StopRule};

@@ -15,6 +15,12 @@ pub const REST_SPEED: f64 = 1e-6;
 /// take (`max_time / h`): a bound on its work.
 pub const MAX_BRAKE_STEPS: usize = 10_000_000;
 
+/// Gain of the braking controller's one-step disturbance observer, in
+/// `(0, 1]`: `d̂ ← d̂ + β (d_measured − d̂)`. Below 1 it damps the
+/// step-to-step alternation a mass-matrix error would otherwise sustain
+/// with the dead-beat speed law.
+pub const OBSERVER_GAIN: f64 = 0.5;
+
 /// What one braking manoeuvre did ([`Simulator::brake`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BrakingOutcome {
@@ -41,7 +47,9 @@ impl Simulator {
     /// configured RK4 sub-steps):
     ///
     /// `q̈_des,j = −clamp(q̇_j/h, −a_max,j, a_max,j)`,
-    /// `τ = sat(M̂(q̄) q̈_des + ĉ(q̄, v̄) + ĝ(q̄) + τ̂_f(v̄))` (one RNEA of the
+    /// `τ = sat(M̂(q̄) (q̈_des − d̂) + ĉ(q̄, v̄) + ĝ(q̄) + τ̂_f(v̄))`, `d̂` the
+    /// last step's acceleration error (measured `Δq̇/h` minus commanded,
+    /// 0 at the start: a one-step disturbance observer for model error) (one RNEA of the
     /// estimate at the predicted mid-step state `q̄ = q + q̇h/2 + q̈_des h²/8`,
     /// `v̄ = q̇ + q̈_des h/2`), saturated at the arm's torque limits — full deceleration
     /// until a joint's speed is below `a_max,j·h`, then the speed is taken
@@ -87,6 +95,8 @@ impl Simulator {
         }
         self.q.copy_from_slice(q);
         self.v.copy_from_slice(qd);
+        // The acceleration error of the last step, d̂ (rad/s²).
+        self.e.fill(0.0);
         let mut out = BrakingOutcome {
             time_to_rest: max_time,
             at_rest: false,
@@ -126,10 +136,14 @@ impl Simulator {
             // The torque is held over the step; evaluating the model at the
             // predicted mid-step state (q + v h/2 + q̈ h²/8, v + q̈ h/2)
             // makes the held torque's deceleration error O(h²) instead of
-            // O(h), which would otherwise add up over a long braking.
+            // O(h), which would otherwise add up over a long braking. The
+            // command subtracts the last step's acceleration error d̂
+            // (measured `(q̇_{k+1} − q̇_k)/h` minus commanded), so a model
+            // error that changes slowly — an unmodelled payload — is taken
+            // out one step after it shows.
             for j in 0..n {
                 let a = -(self.v[j] / h).clamp(-a_max[j], a_max[j]);
-                self.qdd_ref[j] = a;
+                self.qdd_ref[j] = a - self.e[j];
                 self.q_try[j] = self.q[j] + 0.5 * h * self.v[j] + 0.125 * h * h * a;
                 self.v_try[j] = self.v[j] + 0.5 * h * a;
             }
@@ -144,6 +158,7 @@ impl Simulator {
             if self.saturate() {
                 out.saturated_steps += 1;
             }
+            self.yd.copy_from_slice(&self.v);
             for s in 0..sub {
                 let t0 = t + s as f64 * dt;
                 self.q_start.copy_from_slice(&self.q);
@@ -152,6 +167,10 @@ impl Simulator {
                 self.rk4(t0, dt);
                 std::mem::swap(&mut self.q, &mut self.q_try);
                 std::mem::swap(&mut self.v, &mut self.v_try);
+            }
+            for j in 0..n {
+                let measured = (self.v[j] - self.yd[j]) / h - self.qdd_ref[j];
+                self.e[j] += OBSERVER_GAIN * (measured - self.e[j]);
             }
             if self.q.iter().chain(&self.v).any(|x| !x.is_finite()) {
                 return Err(Error::NonFiniteState {
