@@ -92,13 +92,13 @@ pub fn trial_csv(r: &TrialRecord) -> String {
     }
     s.push('\n');
     for k in 0..r.len() {
-        s.push_str(&num(r.t[k]));
-        for sig in [&r.q, &r.qd, &r.tau, &r.u, &r.e] {
+        s.push_str(&num(r.t()[k]));
+        for sig in [&r.q(), &r.qd(), &r.tau(), &r.u(), &r.e()] {
             for v in sig.sample(k) {
                 let _ = write!(s, ",{}", num(*v));
             }
         }
-        for (q, e) in r.q.sample(k).iter().zip(r.e.sample(k)) {
+        for (q, e) in r.q().sample(k).iter().zip(r.e().sample(k)) {
             let _ = write!(s, ",{}", num(q + e));
         }
         s.push('\n');
@@ -404,7 +404,7 @@ fn settings_json(ctx: &Ctx, part: &PlanPart) -> Value {
     let p = ctx.plan;
     let e = &p.resolved;
     let l = &e.limits;
-    let velocity = p.bounds.qd_max.clone();
+    let velocity = p.bounds.qd_max();
     json!({
         "arm": {
             "model": source_name(&e.arm.model, &e.arm.urdf, e.arm.table.is_some()),
@@ -425,8 +425,8 @@ fn settings_json(ctx: &Ctx, part: &PlanPart) -> Value {
         },
         "learning_law": law_json(&part.law),
         "diagnostic": diagnostic_json(&part.diagnostic),
-        "h_s": p.reference.grid.h,
-        "duration_s": p.reference.grid.duration(),
+        "h_s": p.reference.grid().h(),
+        "duration_s": p.reference.grid().duration(),
         "substeps": p.sim.substeps,
         "event_tolerance_s": p.sim.event_tolerance,
         "mu_rad": p.mu,
@@ -444,8 +444,8 @@ fn settings_json(ctx: &Ctx, part: &PlanPart) -> Value {
             "desired_max_rad": l.desired_max_rad,
             "coilc_stops_on_velocity": l.coilc_stops_on_velocity,
         },
-        "box_q_min_rad": p.bounds.q_min,
-        "box_q_max_rad": p.bounds.q_max,
+        "box_q_min_rad": p.bounds.q_min(),
+        "box_q_max_rad": p.bounds.q_max(),
         "box_qd_max_rad_s": velocity,
         "trajectory": serde_json::to_value(&e.trajectory).unwrap_or(Value::Null),
     })
@@ -545,7 +545,7 @@ pub fn write_all(dir: &Path, ctx: &Ctx) -> Result<()> {
         )?;
         write_atomic(
             &d.join("learned_input.csv"),
-            input_csv(&r.outcome.u, p.reference.grid.h).as_bytes(),
+            input_csv(&r.outcome.u, p.reference.grid().h()).as_bytes(),
         )?;
         for k in &r.kept {
             write_atomic(
@@ -679,8 +679,8 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
     let eps = p.eps();
     let b = &p.bounds;
     for j in joints {
-        let yd: Vec<(f64, f64)> = (0..p.reference.grid.samples())
-            .map(|k| (p.reference.grid.time(k), p.reference.q.get(k, j)))
+        let yd: Vec<(f64, f64)> = (0..p.reference.grid().samples())
+            .map(|k| (p.reference.grid().time(k), p.reference.q().get(k, j)))
             .collect();
         let mut panels = Vec::new();
         for r in &main {
@@ -692,11 +692,11 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
             .band(Band::tube("y_d ± ε", &yd, eps))
             .series(Series::line("y_d", yd.clone()).color("#000000").dashed())
             .hline(
-                HLine::new(b.q_min[j], "link limits")
+                HLine::new(b.q_min()[j], "link limits")
                     .solid()
                     .color("#CC0000"),
             )
-            .hline(HLine::new(b.q_max[j], "").solid().color("#CC0000"));
+            .hline(HLine::new(b.q_max()[j], "").solid().color("#CC0000"));
             if let Some((lo, hi)) = &p.desired_limits {
                 c = c
                     .hline(HLine::new(lo[j], "y_d limits").color("#009E73"))
@@ -716,7 +716,7 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
             {
                 let rec = &k.record;
                 let pts: Vec<(f64, f64)> = (0..rec.len())
-                    .map(|i| (rec.t[i], rec.q.get(i, j)))
+                    .map(|i| (rec.t()[i], rec.q().get(i, j)))
                     .collect();
                 for pt in &pts {
                     lo = lo.min(pt.1);
@@ -724,11 +724,11 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
                 }
                 c = c.series(Series::line(format!("trial {}", k.trial), pts));
             }
-            if b.q_max[j] - hi < 0.5 {
-                hi = hi.max(b.q_max[j]);
+            if b.q_max()[j] - hi < 0.5 {
+                hi = hi.max(b.q_max()[j]);
             }
-            if lo - b.q_min[j] < 0.5 {
-                lo = lo.min(b.q_min[j]);
+            if lo - b.q_min()[j] < 0.5 {
+                lo = lo.min(b.q_min()[j]);
             }
             let pad = 0.05 * (hi - lo);
             panels.push(c.y_range(lo - pad, hi + pad));
@@ -873,8 +873,8 @@ fn report_html(ctx: &Ctx, figures: &[(String, String, String)]) -> String {
             "grid",
             format!(
                 "h = {} s, T = {} s, RK4 ({} sub-step(s) per sample)",
-                p.reference.grid.h,
-                p.reference.grid.duration(),
+                p.reference.grid().h(),
+                p.reference.grid().duration(),
                 p.sim.substeps
             ),
         )

@@ -70,8 +70,8 @@ impl Table1 {
     pub fn full_box(&self) -> Result<ConstraintBox> {
         let p = self.position_box()?;
         ConstraintBox::new(
-            p.q_min,
-            p.q_max,
+            p.q_min().to_vec(),
+            p.q_max().to_vec(),
             Some(self.velocity.iter().map(|v| -v).collect()),
             Some(self.velocity.to_vec()),
         )
@@ -167,6 +167,15 @@ pub struct PaperExperiment {
     /// Simulator settings (sub-steps, event tolerance, robustness terms).
     pub sim: SimConfig,
 }
+
+/// Distance the braking-safe rule ([`Method::CoilcBraking`]) keeps from
+/// every bound beyond the braking distance, rad: 10 mrad covers a real
+/// controller's reaction delay of one 1 ms sample at up to 5 rad/s (Table
+/// 1's fastest joints), and the braking controller's deviation under this
+/// experiment's model error (braked on the estimate, which lacks the
+/// payload, the wrist comes up to ≈ 6 mrad closer to its bound than the
+/// braking distance; example `braking_vs_coilc`).
+pub const BRAKING_MARGIN: f64 = 0.01;
 
 /// The main law's D-type gain as a multiple of `K_d` (see
 /// [`PaperExperiment::law`]).
@@ -328,9 +337,18 @@ impl PaperExperiment {
     /// condition); BEA stops on `ε` only, so its guarantee covers the
     /// position box, and velocity limits are a reported check for it and
     /// for standard ILC. Every trial is measured against the full box.
+    /// [`Method::CoilcBraking`] stops on the full box with
+    /// [`StopRule::braking_for`] (the simulated arm, [`BRAKING_MARGIN`]).
     pub fn settings(&self, method: Method, aggressive: bool) -> Result<IlcSettings> {
         let bounds = self.table.full_box()?;
-        let rule: StopRule = method.stop_rule(&bounds, self.eps())?;
+        let rule: StopRule = match method {
+            // The deceleration bound comes from the simulated arm's Table 1
+            // torque limits and its model over the full box.
+            Method::CoilcBraking => {
+                StopRule::braking_for(&self.truth()?, &bounds, BRAKING_MARGIN, None)?
+            }
+            _ => method.stop_rule(&bounds, self.eps())?,
+        };
         let law = if aggressive {
             self.aggressive_law.clone()
         } else {

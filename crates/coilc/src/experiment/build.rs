@@ -602,10 +602,10 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
 
     // The initial feedforward (every part's law shares it).
     let u0 = match &exp.law.u0.constant_nm {
-        None => Signal::zeros(reference.grid.intervals, dof),
+        None => Signal::zeros(reference.grid().intervals, dof),
         Some(c) => {
             let c = ck.per_joint(kp!("law", "u0", "constant_nm"), c, dof)?;
-            Signal::from_fn(reference.grid.intervals, dof, |_, row| {
+            Signal::from_fn(reference.grid().intervals, dof, |_, row| {
                 row.copy_from_slice(&c)
             })
         }
@@ -1299,20 +1299,20 @@ fn trajectory(
             match read_trajectory_csv(&name, &bytes, h, dof) {
                 Ok(r) => {
                     // Shift positions into model coordinates.
-                    let mut q = r.q.clone();
+                    let mut q = r.q().clone();
                     for k in 0..q.samples() {
                         for (x, o) in q.sample_mut(k).iter_mut().zip(&shift) {
                             *x -= o;
                         }
                     }
-                    match Reference::new(r.grid, q, r.qd.clone(), r.qdd.clone()) {
-                        Ok(r) if r.grid.intervals <= MAX_INTERVALS => Some(r),
+                    match Reference::new(r.grid(), q, r.qd().clone(), r.qdd().clone()) {
+                        Ok(r) if r.grid().intervals <= MAX_INTERVALS => Some(r),
                         Ok(r) => {
                             ck.err(
                                 key.key("csv"),
                                 format!(
                                     "has {} intervals of h; at most {MAX_INTERVALS}",
-                                    r.grid.intervals
+                                    r.grid().intervals
                                 ),
                             );
                             None

@@ -305,12 +305,12 @@ mod tests {
         // a straight line exactly; samples on the grid always.
         let text = csv_of(|t| 0.5 + 2.0 * t, 0.01, 100, None);
         let r = read_trajectory_csv("x.csv", text.as_bytes(), 1e-3, 1).unwrap();
-        assert_eq!(r.grid.intervals, 1000);
+        assert_eq!(r.grid().intervals, 1000);
         for k in (0..=1000).step_by(37) {
             let t = k as f64 * 1e-3;
-            assert!((r.q.get(k, 0) - (0.5 + 2.0 * t)).abs() < 1e-12);
-            assert!((r.qd.get(k, 0) - 2.0).abs() < 1e-9);
-            assert!(r.qdd.get(k, 0).abs() < 1e-6);
+            assert!((r.q().get(k, 0) - (0.5 + 2.0 * t)).abs() < 1e-12);
+            assert!((r.qd().get(k, 0) - 2.0).abs() < 1e-9);
+            assert!(r.qdd().get(k, 0).abs() < 1e-6);
         }
         // A sine sampled at 10 ms, resampled at 1 ms: the spline's
         // derivatives converge to the true ones (O(Δ²) away from the ends).
@@ -318,18 +318,18 @@ mod tests {
         let r = read_trajectory_csv("s.csv", text.as_bytes(), 1e-3, 1).unwrap();
         for k in (200..1800).step_by(53) {
             let t = k as f64 * 1e-3;
-            assert!((r.q.get(k, 0) - (3.0 * t).sin()).abs() < 1e-5, "q at {t}");
+            assert!((r.q().get(k, 0) - (3.0 * t).sin()).abs() < 1e-5, "q at {t}");
             assert!(
-                (r.qd.get(k, 0) - 3.0 * (3.0 * t).cos()).abs() < 1e-3,
+                (r.qd().get(k, 0) - 3.0 * (3.0 * t).cos()).abs() < 1e-3,
                 "qd at {t}"
             );
             assert!(
-                (r.qdd.get(k, 0) + 9.0 * (3.0 * t).sin()).abs() < 2e-2,
+                (r.qdd().get(k, 0) + 9.0 * (3.0 * t).sin()).abs() < 2e-2,
                 "qdd at {t}"
             );
         }
         // On-grid samples are kept exactly.
-        assert_eq!(r.q.get(100, 0), (3.0f64 * 0.1).sin());
+        assert_eq!(r.q().get(100, 0), (3.0f64 * 0.1).sin());
     }
 
     #[test]
@@ -341,9 +341,9 @@ mod tests {
         // A cubic Hermite reproduces a cubic exactly.
         for k in 0..=100 {
             let t = k as f64 * 1e-2;
-            assert!((r.q.get(k, 0) - f(t)).abs() < 1e-12, "{t}");
-            assert!((r.qd.get(k, 0) - g(t)).abs() < 1e-10, "{t}");
-            assert!((r.qdd.get(k, 0) - 6.0 * t).abs() < 1e-8, "{t}");
+            assert!((r.q().get(k, 0) - f(t)).abs() < 1e-12, "{t}");
+            assert!((r.qd().get(k, 0) - g(t)).abs() < 1e-10, "{t}");
+            assert!((r.qdd().get(k, 0) - 6.0 * t).abs() < 1e-8, "{t}");
         }
     }
 
