@@ -1,0 +1,2 @@
+//! Per-sample cost of the C ABI (filled in below).
+fn main() {}

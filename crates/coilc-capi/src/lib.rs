@@ -1,0 +1,39 @@
+//! # coilc-capi — the robot side of coilc behind a C ABI
+//!
+//! A real robot controller (C or C++, 1 kHz, must never block or unwind)
+//! drives one [`Session`] per arm through the functions in
+//! `include/coilc.h`:
+//!
+//! 1. `coilc_session_new` with the desired trajectory `q_d`, `q̇_d`, `q̈_d`
+//!    (`(N + 1)·dof` values each, rad, rad/s, rad/s²) and the step `h` (s);
+//! 2. `coilc_session_set_monitor` (standard ILC, BEA with `ε`, or COILC with
+//!    the box) and `coilc_session_set_law` (D/PD signal, gains, lead, `γ`,
+//!    constant or model-based weighting `W = M̂(q)`, torque clamp);
+//! 3. optionally `coilc_session_load` to continue a saved session;
+//! 4. per trial: `coilc_session_begin_trial`; per sample `k`:
+//!    `coilc_session_check` (stop?), `coilc_session_input_at` (the learned
+//!    feedforward `u[k]`, N·m), `coilc_session_push` (the measured sample);
+//!    then `coilc_session_update` (the learning law, paper eqs. 2, 8, 14)
+//!    and `coilc_session_save` (atomic).
+//!
+//! The per-sample calls allocate nothing (also on their error paths) and
+//! dispatch by `match` only. Every entry point catches panics and returns
+//! an integer status (`COILC_OK = 0`, negative errors) with a thread-local
+//! message (`coilc_last_error_message`).
+//!
+//! Rust callers may use [`Session`] directly; the `extern "C"` functions
+//! are in [`ffi`].
+
+// FFI needs `unsafe`: raw pointers from C become slices and handles, and
+// `#[no_mangle]` exports are unsafe attributes. Each unsafe block is
+// commented with the contract (stated in `coilc.h`) that makes it sound.
+#![allow(unsafe_code)]
+
+pub mod ffi;
+pub mod session;
+mod state;
+pub mod status;
+
+pub use ffi::{CoilcTrialInfo, CoilcVerdict};
+pub use session::{Session, TrialSummary, MAX_VALUES};
+pub use status::{last_error, Fail};
