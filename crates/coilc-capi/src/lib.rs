@@ -31,7 +31,6 @@
 
 pub mod ffi;
 pub mod session;
-mod state;
 pub mod status;
 
 pub use ffi::{CoilcTrialInfo, CoilcVerdict};

@@ -13,12 +13,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use coilc::ilc::{
-    ConstraintBox, LawWorkspace, LearningLaw, LearningSignal, Method, StopMonitor, StopReason,
-    TrialRecord, Verdict, Weighting,
+    ConstraintBox, LawWorkspace, LearningLaw, LearningSignal, LearningState, Method, StopMonitor,
+    StopReason, TrialRecord, Verdict, Weighting,
 };
 use coilc::{Reference, Signal, TimeGrid};
 
-use crate::state::LearningState;
 use crate::status::{
     fail, from_error, Fail, COILC_ERR_INCOMPATIBLE, COILC_ERR_INVALID, COILC_ERR_IO,
     COILC_ERR_LENGTH, COILC_ERR_NON_FINITE, COILC_ERR_STATE,
