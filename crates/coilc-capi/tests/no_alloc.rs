@@ -115,7 +115,12 @@ fn puma_session() -> *mut coilc_session {
 #[test]
 fn the_counter_counts() {
     assert_eq!(allocations(|| drop(black_box(vec![1u8; 16]))), 1);
-    assert_eq!(allocations(|| drop(black_box([1u8; 16]))), 0);
+    assert_eq!(
+        allocations(|| {
+            black_box([1u8; 16]);
+        }),
+        0
+    );
 }
 
 #[test]
