@@ -59,13 +59,13 @@ fn session(
             ),
             COILC_OK
         );
-        let (vlo, vhi) = (b.qd_min.unwrap(), b.qd_max.unwrap());
+        let (vlo, vhi) = (b.qd_min().unwrap(), b.qd_max().unwrap());
         assert_eq!(
             coilc_session_set_monitor(
                 s,
                 COILC_METHOD_COILC,
-                b.q_min.as_ptr(),
-                b.q_max.as_ptr(),
+                b.q_min().as_ptr(),
+                b.q_max().as_ptr(),
                 vlo.as_ptr(),
                 vhi.as_ptr(),
                 DOF,
@@ -94,13 +94,13 @@ fn session(
 fn per_sample(c: &mut Criterion) {
     let exp = PaperExperiment::default();
     let r = exp.reference().unwrap();
-    let n = r.grid.intervals;
+    let n = r.grid().intervals();
     let s = session(
         n,
-        r.grid.h,
-        r.q.as_slice(),
-        r.qd.as_slice(),
-        r.qdd.as_slice(),
+        r.grid().h(),
+        r.q().as_slice(),
+        r.qd().as_slice(),
+        r.qdd().as_slice(),
         &exp,
     );
     let (tau, qdd) = ([1.0; DOF], [0.5; DOF]);
@@ -138,7 +138,7 @@ fn per_sample(c: &mut Criterion) {
             }
             k = 0;
         }
-        let (q, qd) = (r.q.sample(k), r.qd.sample(k));
+        let (q, qd) = (r.q().sample(k), r.qd().sample(k));
         let mut v = CoilcVerdict::default();
         unsafe {
             let rc = check(s, k, q.as_ptr(), qd.as_ptr(), DOF, &mut v);
@@ -175,7 +175,7 @@ fn between_trials(c: &mut Criterion) {
     // A 5 s trajectory well inside Table 1's box: the start pose of the
     // paper trajectory plus slow sinusoids.
     let r = exp.reference().unwrap();
-    let start = r.q.sample(0).to_vec();
+    let start = r.q().sample(0).to_vec();
     let (mut q, mut qd, mut qdd) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..=n {
         let t = k as f64 * h;

@@ -32,15 +32,6 @@ pub const MAX_VALUES: usize = 10_000_000;
 /// Largest state file read, bytes, beyond 64 bytes per input value.
 const STATE_FILE_SLACK: u64 = 16 << 20;
 
-// The grid's step and interval count, read in one place (the library is
-// turning these fields into accessors).
-fn grid_h(g: &TimeGrid) -> f64 {
-    g.h
-}
-fn grid_n(g: &TimeGrid) -> usize {
-    g.intervals
-}
-
 /// Method code: standard ILC, never stops early.
 pub const COILC_METHOD_STANDARD: c_int = 0;
 /// Method code: BEA, stops when `‖q − q_d‖₂ ≥ ε`.
@@ -174,7 +165,7 @@ impl Session {
             finite_all(name, x, dof)?;
         }
         let grid = TimeGrid::new(h, intervals).map_err(|e| from_error(&e))?;
-        if !(grid.duration().is_finite() && grid_h(&grid) * (intervals as f64) > 0.0) {
+        if !(grid.duration().is_finite() && grid.h() * (intervals as f64) > 0.0) {
             bail!(
                 COILC_ERR_INVALID,
                 "h·intervals = T is not a finite duration"
@@ -186,7 +177,7 @@ impl Session {
         let u0 = Signal::zeros(intervals, dof);
         Ok(Self {
             dof,
-            record: TrialRecord::new(grid, dof),
+            record: TrialRecord::new(grid, dof).map_err(|e| from_error(&e))?,
             reference,
             monitor: None,
             law: None,
@@ -232,7 +223,7 @@ impl Session {
 
     /// Number of sample intervals `N`.
     pub fn intervals(&self) -> usize {
-        grid_n(&self.reference.grid)
+        self.reference.grid().intervals()
     }
 
     /// Refuses a call that changes the setup while a trial runs.
@@ -490,11 +481,11 @@ impl Session {
         finite("qd", k, qd)?;
         finite("qdd", k, qdd)?;
         finite("tau", k, tau)?;
-        for ((e, yd), y) in self.e.iter_mut().zip(self.reference.q.sample(k)).zip(q) {
+        for ((e, yd), y) in self.e.iter_mut().zip(self.reference.q().sample(k)).zip(q) {
             *e = yd - y;
         }
         let uk = self.u.sample(k.min(n - 1));
-        let t = self.reference.grid.time(k);
+        let t = self.reference.grid().time(k);
         match self.record.push(t, true, q, qd, qdd, tau, uk, &self.e) {
             Ok(()) => Ok(()),
             Err(_) => bail!(COILC_ERR_STATE, "sample {k} does not fit the record"),
@@ -548,7 +539,7 @@ impl Session {
                 "no trial to learn from: call coilc_session_begin_trial and push its samples"
             );
         }
-        let grid = self.reference.grid;
+        let grid = self.reference.grid();
         let rows = self.record.len();
         let (stop_time, reason) = match self.stop {
             Some((ks, why)) => (grid.time(ks), why),
@@ -634,7 +625,7 @@ impl Session {
     /// flushed to disk, then renamed over `path`.
     pub fn save(&self, path: &Path) -> Result<(), Fail> {
         let law = self.law()?;
-        let mut st = LearningState::new(self.trial, &self.u, law, self.reference.grid)
+        let mut st = LearningState::new(self.trial, &self.u, law, self.reference.grid())
             .map_err(|e| from_error(&e))?;
         for t in &self.history {
             st.record_trial(t.stop_time_s, t.reason, t.max_error_rad);
@@ -667,7 +658,7 @@ impl Session {
             )
         };
         let st = LearningState::from_json(&text).map_err(incompatible)?;
-        st.check_compatible(law, self.reference.grid, self.dof)
+        st.check_compatible(law, self.reference.grid(), self.dof)
             .map_err(incompatible)?;
         let u = st.input().map_err(incompatible)?;
         let history = st

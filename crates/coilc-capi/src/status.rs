@@ -142,9 +142,9 @@ static EMPTY: [u8; 1] = [0];
 pub(crate) fn from_error(e: &coilc::Error) -> Fail {
     let code = match e {
         coilc::Error::DimensionMismatch { .. } => COILC_ERR_LENGTH,
-        coilc::Error::NonFinite { .. } | coilc::Error::NonFiniteState { .. } => {
-            COILC_ERR_NON_FINITE
-        }
+        coilc::Error::NonFinite { .. }
+        | coilc::Error::NonFiniteSample { .. }
+        | coilc::Error::NonFiniteState { .. } => COILC_ERR_NON_FINITE,
         _ => COILC_ERR_INVALID,
     };
     fail(code, format_args!("{e}"))

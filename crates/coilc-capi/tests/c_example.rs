@@ -112,7 +112,7 @@ fn build_example(cc: &str, dir: &Path) -> PathBuf {
 
 fn job_text(exp: &PaperExperiment, bounds: &ConstraintBox) -> String {
     let reference = exp.reference().unwrap();
-    let grid = reference.grid;
+    let grid = reference.grid();
     let mut s = String::new();
     let vec = |s: &mut String, name: &str, x: &[f64]| {
         write!(s, "{name}").unwrap();
@@ -124,13 +124,15 @@ fn job_text(exp: &PaperExperiment, bounds: &ConstraintBox) -> String {
     writeln!(
         s,
         "dof 6\nintervals {}\nh {:e}\nmu {:e}",
-        grid.intervals, grid.h, exp.mu
+        grid.intervals(),
+        grid.h(),
+        exp.mu
     )
     .unwrap();
-    vec(&mut s, "q_min", &bounds.q_min);
-    vec(&mut s, "q_max", &bounds.q_max);
-    vec(&mut s, "qd_min", bounds.qd_min.as_ref().unwrap());
-    vec(&mut s, "qd_max", bounds.qd_max.as_ref().unwrap());
+    vec(&mut s, "q_min", bounds.q_min());
+    vec(&mut s, "q_max", bounds.q_max());
+    vec(&mut s, "qd_min", bounds.qd_min().unwrap());
+    vec(&mut s, "qd_max", bounds.qd_max().unwrap());
     let LearningSignal::D { gd } = &exp.law.signal else {
         panic!("the paper's law is D-type")
     };
@@ -142,7 +144,7 @@ fn job_text(exp: &PaperExperiment, bounds: &ConstraintBox) -> String {
     );
     s.push_str("model puma560-akb-mapped\ntrajectory\n");
     for k in 0..grid.samples() {
-        let row: Vec<f64> = [&reference.q, &reference.qd, &reference.qdd]
+        let row: Vec<f64> = [reference.q(), reference.qd(), reference.qdd()]
             .iter()
             .flat_map(|sig| sig.sample(k).to_vec())
             .collect();
@@ -173,9 +175,10 @@ struct Plant {
 impl Plant {
     fn outside(&self, q: &[f64], v: &[f64]) -> bool {
         let b = &self.bounds;
-        let (lo, hi) = (b.qd_min.as_ref().unwrap(), b.qd_max.as_ref().unwrap());
-        (0..q.len())
-            .any(|j| !(q[j] >= b.q_min[j] && q[j] <= b.q_max[j] && v[j] >= lo[j] && v[j] <= hi[j]))
+        let (lo, hi) = (b.qd_min().unwrap(), b.qd_max().unwrap());
+        (0..q.len()).any(|j| {
+            !(q[j] >= b.q_min()[j] && q[j] <= b.q_max()[j] && v[j] >= lo[j] && v[j] <= hi[j])
+        })
     }
 
     /// Serves one controller connection until it closes.

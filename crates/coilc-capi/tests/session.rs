@@ -56,7 +56,7 @@ fn library_trials(trials: usize) -> (Vec<f64>, Vec<Option<usize>>) {
     let mut ws = LawWorkspace::new(&law, &reference).unwrap();
     let u0 = Signal::zeros(N, DOF);
     let mut u = u0.clone();
-    let mut record = TrialRecord::new(grid, DOF);
+    let mut record = TrialRecord::new(grid, DOF).unwrap();
     let mut stops = Vec::new();
     let (mut qm, mut qdm, zero, tau) = ([0.0; DOF], [0.0; DOF], [0.0; DOF], [1.0; DOF]);
     for _ in 0..trials {
@@ -71,7 +71,7 @@ fn library_trials(trials: usize) -> (Vec<f64>, Vec<Option<usize>>) {
                 stop = Some(k);
                 break;
             }
-            let e: Vec<f64> = (0..DOF).map(|j| reference.q.get(k, j) - qm[j]).collect();
+            let e: Vec<f64> = (0..DOF).map(|j| reference.q().get(k, j) - qm[j]).collect();
             record
                 .push(grid.time(k), true, &qm, &qdm, &zero, &tau, &uk, &e)
                 .unwrap();
