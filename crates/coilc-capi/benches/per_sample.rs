@@ -4,6 +4,8 @@
 //!   for one sample (target ≤ 100 ns), and `check_input_push` with the
 //!   `coilc_session_input_at` read a controller also makes — COILC on
 //!   Table 1's position and velocity box, along the paper trajectory;
+//! - `per_sample/library_check_push`: the same two steps through the
+//!   library's Rust API, the baseline the ABI layer adds to;
 //! - `between_trials/update_5s`: `coilc_session_update` after a completed
 //!   5 s trial (5001 samples), D-type law weighted by the PUMA 560 mass
 //!   matrix (one CRBA per sample), torque clamp.
@@ -162,6 +164,33 @@ fn per_sample(c: &mut Criterion) {
     };
     g.bench_function("check_push", |b| b.iter(|| next_sample(false)));
     g.bench_function("check_input_push", |b| b.iter(|| next_sample(true)));
+    // The same work through the library's Rust API (no ABI layer), for the
+    // ABI's share of the figure above.
+    let bounds = exp.table.full_box().unwrap();
+    let rule = coilc::ilc::Method::Coilc
+        .stop_rule(&bounds, exp.eps())
+        .unwrap();
+    let monitor = coilc::ilc::StopMonitor::new(&rule, &r).unwrap();
+    let mut record = coilc::ilc::TrialRecord::new(r.grid(), DOF).unwrap();
+    let (uk, mut e) = ([0.0; DOF], [0.0; DOF]);
+    let mut j = 0usize;
+    g.bench_function("library_check_push", |b| {
+        b.iter(|| {
+            if j > n {
+                record.clear();
+                j = 0;
+            }
+            let (q, qd) = (r.q().sample(j), r.qd().sample(j));
+            let v = monitor.check(j, q, qd).unwrap();
+            for ((e, yd), y) in e.iter_mut().zip(r.q().sample(j)).zip(q) {
+                *e = yd - y;
+            }
+            let t = r.grid().time(j);
+            record.push(t, true, q, qd, &qdd, &tau, &uk, &e).unwrap();
+            j += 1;
+            black_box(v)
+        })
+    });
     g.finish();
     black_box(u);
     let mut s = s;

@@ -16,7 +16,8 @@
  * Return codes: every function that can fail returns COILC_OK (0) or a
  * negative COILC_ERR_* code; coilc_last_error_message() then describes the
  * failure (naming the argument, sample and joint). No function panics,
- * unwinds into C, aborts, blocks or prints.
+ * unwinds into C, aborts or prints; the per-sample calls never block (the
+ * others may wait briefly on the library's handle registry lock).
  *
  * Ownership: a session is created by coilc_session_new and freed by
  * coilc_session_free, which sets the caller's pointer to NULL. Every array

@@ -113,20 +113,6 @@ macro_rules! bail {
     };
 }
 
-/// Refuses a non-finite entry, naming the argument, sample and joint.
-#[inline]
-fn finite(name: &str, k: usize, x: &[f64]) -> Result<(), Fail> {
-    match x.iter().position(|v| !v.is_finite()) {
-        Some(j) => bail!(
-            COILC_ERR_NON_FINITE,
-            "{name} is not finite at sample {k} joint {}: {}",
-            j + 1,
-            x[j]
-        ),
-        None => Ok(()),
-    }
-}
-
 fn finite_all(name: &str, x: &[f64], dof: usize) -> Result<(), Fail> {
     match x.iter().position(|v| !v.is_finite()) {
         Some(i) => bail!(
@@ -477,17 +463,38 @@ impl Session {
             );
         }
         let qdd = qdd.unwrap_or(&self.zeros);
-        finite("q", k, q)?;
-        finite("qd", k, qd)?;
-        finite("qdd", k, qdd)?;
-        finite("tau", k, tau)?;
         for ((e, yd), y) in self.e.iter_mut().zip(self.reference.q().sample(k)).zip(q) {
             *e = yd - y;
         }
         let uk = self.u.sample(k.min(n - 1));
         let t = self.reference.grid().time(k);
+        // The record checks finiteness (and the row's time) itself, without
+        // allocating; its error is turned into this call's message.
         match self.record.push(t, true, q, qd, qdd, tau, uk, &self.e) {
             Ok(()) => Ok(()),
+            Err(coilc::Error::NonFiniteSample {
+                argument,
+                sample,
+                joint,
+            }) => {
+                let value = match argument {
+                    "q" => q.get(joint),
+                    "qd" => qd.get(joint),
+                    "qdd" => qdd.get(joint),
+                    "tau" => tau.get(joint),
+                    "e" => self.e.get(joint),
+                    _ => None,
+                };
+                bail!(
+                    COILC_ERR_NON_FINITE,
+                    "{argument} is not finite at sample {sample} joint {}: {}",
+                    joint + 1,
+                    value.copied().unwrap_or(f64::NAN)
+                )
+            }
+            Err(coilc::Error::InvalidRow { row, reason, .. }) => {
+                bail!(COILC_ERR_STATE, "sample {row}: {reason}")
+            }
             Err(_) => bail!(COILC_ERR_STATE, "sample {k} does not fit the record"),
         }
     }

@@ -467,3 +467,38 @@ fn model_based_weighting_by_built_in_name() {
     }
     free(s);
 }
+
+#[test]
+fn sessions_move_between_threads_and_run_in_parallel() {
+    // The reference: two sessions run one after the other on this thread.
+    let (a, b) = (new_session(DOF, N, H), new_session(DOF, N, H));
+    for _ in 0..3 {
+        run_trial(a, DOF, N, H);
+    }
+    let expected = input(a, DOF, N);
+    free(a);
+    // A session created here, used on another thread (handed over by
+    // `join`), and freed here; meanwhile a second one runs on a third thread.
+    let addr = b as usize;
+    let other = new_session(DOF, N, H) as usize;
+    let t1 = std::thread::spawn(move || {
+        let s = addr as *mut coilc_session;
+        for _ in 0..3 {
+            run_trial(s, DOF, N, H);
+        }
+        input(s, DOF, N)
+    });
+    let t2 = std::thread::spawn(move || {
+        let s = other as *mut coilc_session;
+        for _ in 0..3 {
+            run_trial(s, DOF, N, H);
+        }
+        let u = input(s, DOF, N);
+        free(s);
+        u
+    });
+    let (u1, u2) = (t1.join().unwrap(), t2.join().unwrap());
+    assert_eq!(u1, expected);
+    assert_eq!(u2, expected);
+    free(addr as *mut coilc_session);
+}
