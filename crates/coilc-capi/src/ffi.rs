@@ -287,8 +287,14 @@ pub unsafe extern "C" fn coilc_session_new(
 #[no_mangle]
 pub unsafe extern "C" fn coilc_session_free(session: *mut *mut Session) -> c_int {
     guard("coilc_session_free", || {
-        if session.is_null() || !session.is_aligned() {
+        if session.is_null() {
             return Ok(());
+        }
+        if !session.is_aligned() {
+            return Err(fail(
+                COILC_ERR_INVALID,
+                format_args!("the coilc_session ** is not aligned"),
+            ));
         }
         // SAFETY: non-NULL, aligned, readable (contract).
         let s = unsafe { session.read() };

@@ -649,9 +649,9 @@ impl Session {
         let limit = STATE_FILE_SLACK + 64 * self.u.as_slice().len() as u64;
         let io = |e: std::io::Error| fail(COILC_ERR_IO, format_args!("{}: {e}", path.display()));
         let file = fs::File::open(path).map_err(io)?;
-        let mut text = String::new();
-        file.take(limit + 1).read_to_string(&mut text).map_err(io)?;
-        if text.len() as u64 > limit {
+        let mut bytes = Vec::new();
+        file.take(limit + 1).read_to_end(&mut bytes).map_err(io)?;
+        if bytes.len() as u64 > limit {
             bail!(
                 COILC_ERR_INCOMPATIBLE,
                 "{}: larger than {limit} bytes, too large for this session's state",
@@ -663,6 +663,13 @@ impl Session {
                 COILC_ERR_INCOMPATIBLE,
                 format_args!("{}: {e}", path.display()),
             )
+        };
+        let Ok(text) = String::from_utf8(bytes) else {
+            bail!(
+                COILC_ERR_INCOMPATIBLE,
+                "{}: not a learning state (not UTF-8 text)",
+                path.display()
+            );
         };
         let st = LearningState::from_json(&text).map_err(incompatible)?;
         st.check_compatible(law, self.reference.grid(), self.dof)

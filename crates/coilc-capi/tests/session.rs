@@ -260,6 +260,13 @@ fn a_state_of_another_law_or_grid_or_garbage_is_refused() {
         unsafe { coilc_session_load(s, cpath(&cut).as_ptr()) },
         COILC_ERR_INCOMPATIBLE
     );
+    let binary = dir.join("binary.json");
+    std::fs::write(&binary, [0xff, 0xfe, 0x00, 0x7b]).unwrap();
+    assert_eq!(
+        unsafe { coilc_session_load(s, cpath(&binary).as_ptr()) },
+        COILC_ERR_INCOMPATIBLE
+    );
+    assert!(last().contains("not UTF-8"), "{}", last());
     let missing = dir.join("missing.json");
     assert_eq!(
         unsafe { coilc_session_load(s, cpath(&missing).as_ptr()) },
