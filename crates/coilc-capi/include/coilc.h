@@ -80,7 +80,8 @@ extern "C" {
 /** BEA: stop when ||q_d - q||_2 >= eps (paper eq. 7). */
 #define COILC_METHOD_BEA 1
 /** COILC: stop when a joint reaches its position (or velocity) bound
- *  (paper eqs. 10, 14). */
+ *  (paper eqs. 10, 14). The braking-safe form has its own call,
+ *  coilc_session_set_braking. */
 #define COILC_METHOD_COILC 2
 
 /* ---- learning signals ------------------------------------------------- */
@@ -187,6 +188,31 @@ int coilc_session_set_monitor(coilc_session *s, int method,
                               const double *q_min, const double *q_max,
                               const double *qd_min, const double *qd_max,
                               size_t dof, double eps);
+
+/** Sets the braking-safe COILC stop rule (not while a trial runs): a real
+ *  arm cannot stop *at* a limit, it stops when commanded and then brakes.
+ *  The trial stops at the first sample where, for some joint j, the
+ *  distance d to a position bound satisfies
+ *
+ *      d <= v^2 / (2 a_max[j]) + margin,
+ *
+ *  v the joint's speed toward that bound (0 when moving away), so braking
+ *  at a_max from the stop ends inside the box (up to one sample's motion).
+ *  Velocity bounds, if given, also stop (reason COILC_REASON_VELOCITY_*);
+ *  a braking stop has reason COILC_REASON_BRAKING.
+ *
+ *  q_min, q_max    position box, rad, dof values each, q_min < q_max.
+ *  qd_min, qd_max  optional velocity bounds, rad/s (both or neither NULL).
+ *  a_max   deceleration each joint can produce, rad/s^2, > 0, dof values.
+ *  dof     the session's joint count.
+ *  margin  distance kept from every bound, rad, >= 0.
+ *
+ *  Returns COILC_OK, COILC_ERR_NULL, COILC_ERR_LENGTH,
+ *  COILC_ERR_NON_FINITE, COILC_ERR_INVALID or COILC_ERR_STATE. */
+int coilc_session_set_braking(coilc_session *s,
+                              const double *q_min, const double *q_max,
+                              const double *qd_min, const double *qd_max,
+                              const double *a_max, size_t dof, double margin);
 
 /** Sets the learning law (not while a trial runs); the input learned so far
  *  is kept. Between trials, for k = 0..N-1 (paper eqs. 2, 8, 14):

@@ -349,6 +349,40 @@ pub unsafe extern "C" fn coilc_session_set_monitor(
     })
 }
 
+/// Sets the braking-safe COILC rule; see `coilc.h`.
+///
+/// # Safety
+/// `s` as in [`coilc_session_free`]; `q_min`, `q_max`, `a_max` and
+/// non-NULL `qd_min`, `qd_max` point to `dof` doubles.
+#[no_mangle]
+pub unsafe extern "C" fn coilc_session_set_braking(
+    s: *mut Session,
+    q_min: *const f64,
+    q_max: *const f64,
+    qd_min: *const f64,
+    qd_max: *const f64,
+    a_max: *const f64,
+    dof: usize,
+    margin: f64,
+) -> c_int {
+    guard("coilc_session_set_braking", || {
+        // SAFETY: checked handle (contract).
+        let s = unsafe { session(s, true)? };
+        same_dof(s, dof)?;
+        // SAFETY: arrays hold `dof` values (contract).
+        let (a, b, c, d, e) = unsafe {
+            (
+                slice(q_min, dof, "q_min")?,
+                slice(q_max, dof, "q_max")?,
+                opt_slice(qd_min, dof, "qd_min")?,
+                opt_slice(qd_max, dof, "qd_max")?,
+                slice(a_max, dof, "a_max")?,
+            )
+        };
+        s.set_braking(a, b, c, d, e, margin)
+    })
+}
+
 /// Sets the learning law; see `coilc.h`.
 ///
 /// # Safety

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use coilc::ilc::{
     ConstraintBox, LawWorkspace, LearningLaw, LearningSignal, LearningState, Method, StopMonitor,
-    StopReason, TrialRecord, Verdict, Weighting,
+    StopReason, StopRule, TrialRecord, Verdict, Weighting,
 };
 use coilc::{Reference, Signal, TimeGrid};
 
@@ -258,7 +258,8 @@ impl Session {
             COILC_METHOD_COILC => Method::Coilc,
             m => bail!(
                 COILC_ERR_INVALID,
-                "method {m} is not COILC_METHOD_STANDARD (0), _BEA (1) or _COILC (2)"
+                "method {m} is not COILC_METHOD_STANDARD (0), _BEA (1) or _COILC (2) \
+                 (braking-safe COILC: coilc_session_set_braking)"
             ),
         };
         let bounds = if method == Method::Coilc {
@@ -292,6 +293,53 @@ impl Session {
             bail!(COILC_ERR_INVALID, "BEA needs eps > 0 (rad), got {eps}");
         }
         let rule = method.stop_rule(&bounds, eps).map_err(|e| from_error(&e))?;
+        let monitor = StopMonitor::new(&rule, &self.reference).map_err(|e| from_error(&e))?;
+        self.monitor = Some(monitor);
+        Ok(())
+    }
+
+    /// Sets the braking-safe COILC rule: stop when some joint's distance
+    /// `d` (rad) to a position bound satisfies `d ≤ v²/(2·a_max,j) +
+    /// margin`, `v` its speed toward that bound (rad/s), so that braking at
+    /// `a_max` (rad/s², > 0 per joint) from the stop ends inside the box;
+    /// velocity bounds, if given, also stop. `margin` ≥ 0 (rad).
+    pub fn set_braking(
+        &mut self,
+        q_min: &[f64],
+        q_max: &[f64],
+        qd_min: Option<&[f64]>,
+        qd_max: Option<&[f64]>,
+        a_max: &[f64],
+        margin: f64,
+    ) -> Result<(), Fail> {
+        self.not_in_trial("change the stop rule")?;
+        for (name, x) in [("q_min", q_min), ("q_max", q_max), ("a_max", a_max)] {
+            self.check_len(name, x)?;
+        }
+        for (name, x) in [("qd_min", qd_min), ("qd_max", qd_max)] {
+            if let Some(x) = x {
+                self.check_len(name, x)?;
+            }
+        }
+        if !(margin.is_finite() && margin >= 0.0) {
+            bail!(
+                COILC_ERR_INVALID,
+                "margin must be finite and >= 0 (rad), got {margin}"
+            );
+        }
+        let bounds = ConstraintBox::new(
+            q_min.to_vec(),
+            q_max.to_vec(),
+            qd_min.map(<[f64]>::to_vec),
+            qd_max.map(<[f64]>::to_vec),
+        )
+        .map_err(|e| from_error(&e))?;
+        let rule = StopRule::Braking {
+            bounds,
+            a_max: a_max.to_vec(),
+            margin,
+        };
+        rule.validate(self.dof).map_err(|e| from_error(&e))?;
         let monitor = StopMonitor::new(&rule, &self.reference).map_err(|e| from_error(&e))?;
         self.monitor = Some(monitor);
         Ok(())

@@ -90,6 +90,11 @@ enum Op {
         dof: Claim,
         eps: f64,
     },
+    SetBraking {
+        vals: [Vals; 5],
+        dof: Claim,
+        margin: f64,
+    },
     SetLaw {
         signal: c_int,
         gp: Vals,
@@ -201,6 +206,8 @@ fn op() -> impl Strategy<Value = Op> {
             .prop_map(|(dof, n, h, len, vals)| Op::New { dof, n, h, len, vals }),
         2 => (prop_oneof![4 => 0 as c_int..3, 1 => any::<c_int>()], [vals(), vals(), vals(), vals()], claim(), float())
             .prop_map(|(method, vals, dof, eps)| Op::SetMonitor { method, vals, dof, eps }),
+        1 => ([vals(), vals(), vals(), vals(), vals()], claim(), prop_oneof![3 => Just(0.01), 1 => float()])
+            .prop_map(|(vals, dof, margin)| Op::SetBraking { vals, dof, margin }),
         2 => (
             prop_oneof![4 => 0 as c_int..2, 1 => any::<c_int>()],
             vals(), vals(), claim(),
@@ -397,6 +404,30 @@ impl Case {
                         *eps,
                     );
                     ok_status("coilc_session_set_monitor", rc)?;
+                }
+                Op::SetBraking {
+                    vals,
+                    dof: c,
+                    margin,
+                } => {
+                    let a = [
+                        self.array(vals[0], -0.6),
+                        self.array(vals[1], 0.6),
+                        self.array(vals[2], -5.0),
+                        self.array(vals[3], 5.0),
+                        self.array(vals[4], 3.0),
+                    ];
+                    let rc = coilc_session_set_braking(
+                        s,
+                        a[0],
+                        a[1],
+                        a[2],
+                        a[3],
+                        a[4],
+                        self.claim(*c, dof),
+                        *margin,
+                    );
+                    ok_status("coilc_session_set_braking", rc)?;
                 }
                 Op::SetLaw {
                     signal,
@@ -668,6 +699,19 @@ impl Case {
                             0.0,
                             ptr::null(),
                             ptr::null()
+                        )
+                    );
+                    null!(
+                        "coilc_session_set_braking",
+                        coilc_session_set_braking(
+                            n,
+                            x.as_ptr(),
+                            x.as_ptr(),
+                            ptr::null(),
+                            ptr::null(),
+                            x.as_ptr(),
+                            1,
+                            0.0
                         )
                     );
                     null!("coilc_session_save", coilc_session_save(n, p));

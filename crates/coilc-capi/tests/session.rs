@@ -509,3 +509,94 @@ fn sessions_move_between_threads_and_run_in_parallel() {
     assert_eq!(u2, expected);
     free(addr as *mut coilc_session);
 }
+
+#[test]
+fn the_braking_rule_stops_where_braking_still_ends_inside_the_box() {
+    let (a_max, margin) = (2.0, 0.005);
+    let coilc = new_session(DOF, N, H);
+    let braking = new_session(DOF, N, H);
+    let (lo, hi, a) = ([-BOX; DOF], [BOX; DOF], [a_max; DOF]);
+    // SAFETY: live session; DOF-long arrays.
+    let rc = unsafe {
+        coilc_session_set_braking(
+            braking,
+            lo.as_ptr(),
+            hi.as_ptr(),
+            ptr::null(),
+            ptr::null(),
+            a.as_ptr(),
+            DOF,
+            margin,
+        )
+    };
+    assert_eq!(rc, COILC_OK, "{}", last());
+    let (kc, kb) = (
+        run_trial(coilc, DOF, N, H).unwrap(),
+        run_trial(braking, DOF, N, H).unwrap(),
+    );
+    assert!(kb < kc, "braking stops before the bound: {kb} vs {kc}");
+    let mut info = CoilcTrialInfo::default();
+    // SAFETY: live session, writable out.
+    assert_eq!(
+        unsafe { coilc_session_trial_info(braking, 0, &mut info) },
+        COILC_OK
+    );
+    assert_eq!((info.reason, info.joint), (COILC_REASON_BRAKING, 1));
+    // The rule's closed form on the stand-in arm (trial 0, u = 0): joint 1
+    // moves toward q_max, d = BOX − q, braking distance v²/(2a) + margin.
+    let need = |k: usize| {
+        let (mut q, mut qd, mut p) = ([0.0; DOF], [0.0; DOF], [0.0; DOF]);
+        for i in 0..=k {
+            arm(i, N, H, &[0.0; DOF], &mut p, &mut q, &mut qd);
+        }
+        (BOX - q[0]) - qd[0].max(0.0).powi(2) / (2.0 * a_max) - margin
+    };
+    assert!(
+        need(kb) <= 0.0 && need(kb - 1) > 0.0,
+        "{} {}",
+        need(kb),
+        need(kb - 1)
+    );
+    // Refused: a_max ≤ 0, negative margin, and method code 3 in set_monitor.
+    let bad = [0.0; DOF];
+    // SAFETY: as above.
+    unsafe {
+        let rc = coilc_session_set_braking(
+            braking,
+            lo.as_ptr(),
+            hi.as_ptr(),
+            ptr::null(),
+            ptr::null(),
+            bad.as_ptr(),
+            DOF,
+            margin,
+        );
+        assert_eq!(rc, COILC_ERR_INVALID);
+        assert!(last().contains("a_max"), "{}", last());
+        let rc = coilc_session_set_braking(
+            braking,
+            lo.as_ptr(),
+            hi.as_ptr(),
+            ptr::null(),
+            ptr::null(),
+            a.as_ptr(),
+            DOF,
+            -1.0,
+        );
+        assert_eq!(rc, COILC_ERR_INVALID);
+        let rc = coilc_session_set_monitor(
+            braking,
+            3,
+            lo.as_ptr(),
+            hi.as_ptr(),
+            ptr::null(),
+            ptr::null(),
+            DOF,
+            0.0,
+        );
+        assert_eq!(rc, COILC_ERR_INVALID);
+        assert!(last().contains("coilc_session_set_braking"), "{}", last());
+    }
+    free(coilc);
+    free(braking);
+}
