@@ -618,7 +618,9 @@ impl Session {
         let Some((law, ws)) = self.law.as_mut() else {
             bail!(COILC_ERR_STATE, "no law");
         };
-        self.record.finish(stop_time, reason);
+        self.record
+            .finish(stop_time, reason)
+            .map_err(|e| from_error(&e))?;
         self.u_backup
             .as_mut_slice()
             .copy_from_slice(self.u.as_slice());

@@ -67,7 +67,7 @@ fn library_trials(trials: usize) -> (Vec<f64>, Vec<Option<usize>>) {
             arm(k, N, H, &u_prev, &mut p, &mut qm, &mut qdm);
             let uk = u.sample(k.min(N - 1)).to_vec();
             if let Verdict::Stop(why) = monitor.check(k, &qm, &qdm).unwrap() {
-                record.finish(grid.time(k), why);
+                record.finish(grid.time(k), why).unwrap();
                 stop = Some(k);
                 break;
             }
@@ -78,7 +78,9 @@ fn library_trials(trials: usize) -> (Vec<f64>, Vec<Option<usize>>) {
             u_prev = uk;
         }
         if stop.is_none() {
-            record.finish(grid.duration(), coilc::ilc::StopReason::Completed);
+            record
+                .finish(grid.duration(), coilc::ilc::StopReason::Completed)
+                .unwrap();
         }
         law.update(&record, &reference, &u0, &mut u, &mut ws)
             .unwrap();
