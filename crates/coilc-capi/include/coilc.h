@@ -138,8 +138,9 @@ typedef struct coilc_trial_info {
 const char *coilc_version(void);
 
 /** This thread's last error message, NUL-terminated UTF-8 ("" if no call
- *  has failed on this thread). Owned by the library: do not free; valid
- *  until the next failing coilc call on this thread. */
+ *  has failed on this thread; at most 511 bytes). Owned by the library: do
+ *  not free; the text stays until the next failing coilc call on this
+ *  thread, the pointer until the thread exits. */
 const char *coilc_last_error_message(void);
 
 /** The name of a COILC_REASON_* code ("position_max", ...; "unknown" for
