@@ -7,8 +7,10 @@
 //! 1. `coilc_session_new` with the desired trajectory `q_d`, `q̇_d`, `q̈_d`
 //!    (`(N + 1)·dof` values each, rad, rad/s, rad/s²) and the step `h` (s);
 //! 2. `coilc_session_set_monitor` (standard ILC, BEA with `ε`, or COILC with
-//!    the box) and `coilc_session_set_law` (D/PD signal, gains, lead, `γ`,
-//!    constant or model-based weighting `W = M̂(q)`, torque clamp);
+//!    the box) or `coilc_session_set_braking` (braking-safe COILC: box,
+//!    deceleration bound, margin), and `coilc_session_set_law` (D/PD
+//!    signal, gains, lead, `γ`, constant or model-based weighting
+//!    `W = M̂(q)`, torque clamp);
 //! 3. optionally `coilc_session_load` to continue a saved session;
 //! 4. per trial: `coilc_session_begin_trial`; per sample `k`:
 //!    `coilc_session_check` (stop?), `coilc_session_input_at` (the learned
