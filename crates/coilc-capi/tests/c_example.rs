@@ -20,8 +20,9 @@
 //!   its saved learning state and produces the same trials, line for line,
 //!   and the same final state file, as an uninterrupted run.
 //!
-//! Without a C compiler the test is skipped with a message; with
-//! `COILC_REQUIRE_CC=1` (set by `.ci/run`) it fails instead.
+//! The compiler is `$COILC_CC`, else `$CC`, else `cc`. Without one the test
+//! is skipped with a message; with `COILC_REQUIRE_CC=1` (set by `.ci/run`)
+//! it fails instead.
 
 use std::fmt::Write as _;
 use std::io::{BufRead, BufReader, Read, Write};
@@ -43,7 +44,11 @@ const KILL_AFTER: usize = 4;
 /// The C compiler, or `None` (after saying why) when there is none and the
 /// environment does not require one.
 fn compiler() -> Option<String> {
-    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    // `COILC_CC` picks the compiler for this test alone (setting `CC` would
+    // also redirect the build scripts of dependencies); then `CC`, then `cc`.
+    let cc = std::env::var("COILC_CC")
+        .or_else(|_| std::env::var("CC"))
+        .unwrap_or_else(|_| "cc".into());
     let found = Command::new(&cc)
         .arg("--version")
         .stdout(Stdio::null())
@@ -57,10 +62,10 @@ fn compiler() -> Option<String> {
     let required = std::env::var("COILC_REQUIRE_CC").is_ok_and(|v| v == "1");
     assert!(
         !required,
-        "COILC_REQUIRE_CC=1 but no C compiler `{cc}` was found (set CC or install cc)"
+        "COILC_REQUIRE_CC=1 but no C compiler `{cc}` was found (set COILC_CC or CC, or install cc)"
     );
     eprintln!(
-        "SKIPPED c_example: no C compiler `{cc}` found (set CC, or COILC_REQUIRE_CC=1 to fail)"
+        "SKIPPED c_example: no C compiler `{cc}` found (set COILC_CC or CC; COILC_REQUIRE_CC=1 makes this a failure)"
     );
     None
 }
