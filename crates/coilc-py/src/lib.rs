@@ -88,9 +88,11 @@ fn arg<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArrayDyn<
 
 /// The array's elements in C order: borrowed when contiguous, else copied.
 fn view<'a>(a: &'a PyReadonlyArrayDyn<'_, f64>) -> Cow<'a, [f64]> {
+    // `as_slice` also accepts Fortran order (a transposed view), whose
+    // memory order is not the row order read here: only C order is borrowed.
     match a.as_slice() {
-        Ok(s) => Cow::Borrowed(s),
-        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
+        Ok(s) if a.is_c_contiguous() => Cow::Borrowed(s),
+        _ => Cow::Owned(a.as_array().iter().copied().collect()),
     }
 }
 
@@ -183,9 +185,15 @@ fn eval<'py>(
         let mut rw = result
             .try_readwrite()
             .map_err(|e| PyValueError::new_err(format!("out: {e}")))?;
-        let dst = rw.as_slice_mut().map_err(|_| {
-            PyValueError::new_err("out: must be C-contiguous (it is written in place)")
-        })?;
+        let c_order = rw.is_c_contiguous();
+        let dst = match rw.as_slice_mut() {
+            Ok(d) if c_order => d,
+            _ => {
+                return Err(PyValueError::new_err(
+                    "out: must be C-contiguous (it is written in place)",
+                ))
+            }
+        };
         let stride: usize = out_tail.iter().product();
         let n = batch.unwrap_or(1);
         let slices: Vec<&[f64]> = views.iter().map(|v| &v[..]).collect();
@@ -273,6 +281,17 @@ impl Model {
     fn name(&self) -> String {
         self.model.name().to_string()
     }
+
+    /// The same arm with joint friction on or off.
+    fn with_friction(&self, on: bool) -> Self {
+        Self::wrap(self.model.with_friction(on))
+    }
+
+    /// The same arm with motor armature (G²·Jm in M) on or off.
+    fn with_armature(&self, on: bool) -> Self {
+        Self::wrap(self.model.with_armature(on))
+    }
+
 
     /// Number of joints.
     #[getter]
