@@ -1,0 +1,137 @@
+"""Type stubs of the compiled core (coilc._coilc).
+
+Arrays are NumPy float64. A dynamics function takes one state, shape (dof,),
+or a batch, shape (n, dof) (the batch loop runs in Rust with the GIL
+released); the result has the matching leading dimension. Lists are
+converted; another dtype, a wrong shape or a non-finite value raises
+ValueError naming the argument. Non-C-contiguous inputs are copied; `out=`
+must be C-contiguous, writable float64 of the exact result shape.
+Units: SI, rad; joints numbered from 1 in messages.
+"""
+
+from os import PathLike
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+Array = npt.NDArray[np.float64]
+ArrayLike = Union[Array, Sequence[float], Sequence[Sequence[float]]]
+Path = Union[str, "PathLike[str]"]
+
+class ExperimentError(Exception):
+    """Every problem of an experiment, one per line, as `coilc check` prints them."""
+
+class CoilcError(RuntimeError):
+    """The library failed while computing (a diverging simulation, ...)."""
+
+class Model:
+    """A rigid-body arm model."""
+
+    @staticmethod
+    def builtin(name: str) -> "Model":
+        """A built-in arm: "puma560", "puma560-akb", "puma560-akb-mapped", "planar2r"."""
+    @staticmethod
+    def from_urdf(path: Path, tip: Optional[str] = None, rigid: bool = False) -> "Model":
+        """The chain from the URDF root to `tip` (automatic when None); rigid: no friction."""
+    @staticmethod
+    def from_table(table: Dict[str, Any]) -> "Model":
+        """An arm from the experiment file's `[arm.table]` format (name, convention, link=[...])."""
+    def with_friction(self, on: bool) -> "Model": ...
+    def with_armature(self, on: bool) -> "Model": ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def dof(self) -> int: ...
+    def rnea(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, out: Optional[Array] = None) -> Array:
+        """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) + τ_f(q̇), N·m; (dof,) or (n, dof)."""
+    def aba(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, out: Optional[Array] = None) -> Array:
+        """q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − g(q) − τ_f(q̇)), rad/s²; (dof,) or (n, dof)."""
+    def crba(self, q: ArrayLike, out: Optional[Array] = None) -> Array:
+        """Mass matrix M(q), kg·m²; (dof, dof) or (n, dof, dof)."""
+    def gravity(self, q: ArrayLike, out: Optional[Array] = None) -> Array:
+        """g(q), the torque holding the arm still, N·m; (dof,) or (n, dof)."""
+    def coriolis(self, q: ArrayLike, qd: ArrayLike, out: Optional[Array] = None) -> Array:
+        """C(q, q̇) q̇ without friction, N·m; (dof,) or (n, dof)."""
+    def forward_kinematics(self, q: ArrayLike, out: Optional[Array] = None) -> Array:
+        """Tool pose world ← tool, homogeneous (m); (4, 4) or (n, 4, 4)."""
+
+class Experiment:
+    """An experiment (the TOML file) and the folder its relative paths start from."""
+
+    @staticmethod
+    def from_toml(path: Path, set: Optional[List[str]] = None) -> "Experiment":
+        """Reads a file; `set` holds `key.path=value` overrides as `coilc run --set`."""
+    @staticmethod
+    def from_toml_str(text: str, base_dir: Optional[Path] = None, set: Optional[List[str]] = None) -> "Experiment": ...
+    @staticmethod
+    def from_dict(d: Dict[str, Any], base_dir: Optional[Path] = None) -> "Experiment": ...
+    @staticmethod
+    def example(name: str) -> "Experiment":
+        """A built-in example (as `coilc example NAME`)."""
+    @property
+    def name(self) -> str: ...
+    def to_dict(self) -> Dict[str, Any]: ...
+    def to_toml(self) -> str: ...
+    def check(self) -> Dict[str, Any]:
+        """Raises ExperimentError, or returns name, dof, parts, runs, duration_s, h_s, mu_rad, warnings."""
+    def run(self, progress: bool = True, threads: Optional[int] = None) -> "Result":
+        """Runs every part and method; Ctrl-C → KeyboardInterrupt after the jobs in flight."""
+    def learner(self, method: str = "coilc", part: Optional[str] = None) -> "Learner": ...
+    def plant(self) -> "Plant": ...
+
+class Result:
+    """What Experiment.run() returns."""
+
+    @property
+    def wall_time_s(self) -> float: ...
+    def runs(self) -> List[Dict[str, Any]]:
+        """part, method, delta_rad, eps_rad, main, delta_study, first_accurate_trial, robot_time_s, total_time_s, kept_trials."""
+    def metrics(self, method: str, part: Optional[str] = None, delta: Optional[float] = None) -> Dict[str, Any]:
+        """Per-trial arrays: trial, stop_time_s, max_error_rad, min_bound_distance_rad, samples_outside,
+        velocity_violations, saturated_samples (n,); max_error_joint_rad, rms_error_joint_rad (n, dof);
+        stop_reason (list of str)."""
+    def trial(self, method: str, trial: int, part: Optional[str] = None, delta: Optional[float] = None) -> Dict[str, Any]:
+        """A kept trial: t (samples,), q, qd, tau, u, e (samples, dof), stop_time_s, stop_reason."""
+    def trials_frame(self) -> Any:
+        """Every trial of every run as a pandas DataFrame (needs pandas)."""
+
+class Learner:
+    """The robot side of one method: stop monitor, trial record, feedback, update, state."""
+
+    @property
+    def dof(self) -> int: ...
+    @property
+    def h(self) -> float: ...
+    @property
+    def intervals(self) -> int: ...
+    @property
+    def mu(self) -> float: ...
+    @property
+    def trial(self) -> int: ...
+    @property
+    def bounds(self) -> Tuple[Array, Array]: ...
+    @property
+    def u(self) -> Array: ...
+    def reference(self) -> Dict[str, Array]: ...
+    def begin_trial(self) -> None: ...
+    def check(self, k: int, q: ArrayLike, qd: ArrayLike) -> Optional[str]: ...
+    def torque(self, k: int, q: ArrayLike, qd: ArrayLike) -> Array: ...
+    def push(self, k: int, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLike) -> None: ...
+    def finish(self, stop_time: float) -> float: ...
+    def accurate(self) -> bool: ...
+    def update(self) -> None: ...
+    def state_json(self) -> str: ...
+    def save(self, path: Path) -> None:
+        """Atomic: a new file beside `path`, synced, renamed over it."""
+    def load(self, path: Path) -> None: ...
+
+class Plant:
+    """The experiment's true arm, stepped one sample at a time (RK4, torque held)."""
+
+    def reset(self, q: ArrayLike, qd: ArrayLike) -> None: ...
+    def state(self) -> Tuple[Array, Array]: ...
+    def qdd(self) -> Array: ...
+    def step(self, tau: ArrayLike) -> Tuple[Array, Array]: ...

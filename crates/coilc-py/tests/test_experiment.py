@@ -1,0 +1,135 @@
+"""Experiments from Python: round trips, the check messages, runs equal to
+the CLI's summary.json, Ctrl-C."""
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import coilc
+from conftest import EXPERIMENTS, ROOT
+
+PAPER = EXPERIMENTS / "paper.toml"
+SMALL = EXPERIMENTS / "planar-2link.toml"
+
+
+def cli():
+    """The built `coilc` binary (the workspace's test build, a release build,
+    or a release build made now)."""
+    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    for p in (target / "release" / "coilc", target / "debug" / "coilc"):
+        if p.exists():
+            return p
+    subprocess.run(["cargo", "build", "--release", "-p", "coilc-cli", "--bin", "coilc"],
+                   cwd=ROOT, check=True)
+    return target / "release" / "coilc"
+
+
+@pytest.mark.parametrize("path", sorted(EXPERIMENTS.glob("*.toml")), ids=lambda p: p.name)
+def test_to_dict_round_trip(path):
+    e = coilc.Experiment.from_toml(str(path))
+    d = e.to_dict()
+    assert d["name"] == e.name
+    e2 = coilc.Experiment.from_dict(d, base_dir=str(path.parent))
+    assert e2.to_dict() == d
+    assert coilc.Experiment.from_toml_str(e.to_toml(), base_dir=str(path.parent)).to_dict() == d
+    e2.check()  # the round-tripped experiment still builds
+
+
+def test_overrides_apply():
+    e = coilc.Experiment.from_toml(str(SMALL), set=["name=renamed"])
+    assert e.name == "renamed"
+
+
+def test_check_summary_and_problems_match_the_cli(tmp_path):
+    s = coilc.Experiment.from_toml(str(PAPER)).check()
+    assert s["dof"] == 6 and s["parts"][0] == "main" and s["runs"] == 9
+    bad = tmp_path / "bad.toml"
+    text = PAPER.read_text().replace("mu_rad", "mu_rads", 1)
+    assert text != PAPER.read_text()
+    bad.write_text(text)
+    with pytest.raises(coilc.ExperimentError) as err:
+        coilc.Experiment.from_toml(str(bad)).check()
+    lines = str(err.value).splitlines()
+    assert lines and all(str(bad) in l for l in lines)
+    out = subprocess.run([str(cli()), "check", str(bad)], capture_output=True, text=True)
+    assert out.returncode != 0
+    for line in lines:
+        assert line in out.stderr, (line, out.stderr)
+
+
+def test_from_dict_errors_are_experiment_errors():
+    d = coilc.Experiment.from_toml(str(SMALL)).to_dict()
+    d["accuracy"]["mu_rad"] = -1.0
+    with pytest.raises(coilc.ExperimentError, match="mu_rad"):
+        coilc.Experiment.from_dict(d, base_dir=str(EXPERIMENTS)).check()
+
+
+def method_of(summary, run):
+    if run["main"]:
+        return summary["methods"][run["method"]]
+    part = summary[run["part"]]
+    if isinstance(part, list):  # a delta study
+        (m,) = [m for m in part if m["method"] == run["method"] and m["eps_rad"] == run["eps_rad"]]
+        return m
+    return part["methods"][run["method"]]
+
+
+@pytest.mark.parametrize("path", [PAPER, SMALL], ids=lambda p: p.name)
+def test_run_equals_the_cli_summary(path, tmp_path):
+    out = tmp_path / "out"
+    subprocess.run([str(cli()), "run", str(path), "--out", str(out), "--quiet"], check=True)
+    summary = json.loads((out / "summary.json").read_text())
+    res = coilc.Experiment.from_toml(str(path)).run(progress=False)
+    runs = res.runs()
+    assert len(runs) > 0
+    for r in runs:
+        m = method_of(summary, r)
+        assert r["first_accurate_trial"] == m["first_accurate_trial"]
+        assert r["robot_time_s"] == m["robot_time_s"]
+        assert r["total_time_s"] == m["total_time_s"]
+        x = res.metrics(r["method"], part=r["part"], delta=r["delta_rad"])
+        assert len(x["stop_time_s"]) == len(m["trials"])
+        assert x["stop_time_s"].tolist() == [t["stop_time_s"] for t in m["trials"]]
+        assert x["max_error_rad"].tolist() == [t["max_error_rad"] for t in m["trials"]]
+        assert x["samples_outside"].tolist() == [t["violations"] for t in m["trials"]]
+        assert x["stop_reason"] == [t["stop_reason"] for t in m["trials"]]
+        assert x["max_error_joint_rad"].shape == (len(m["trials"]), 6 if path == PAPER else 2)
+    # a kept trial's arrays have one row per recorded sample and its error is
+    # the one the metrics report
+    r = [r for r in runs if r["main"] and r["method"] == "coilc"][0]
+    k = r["kept_trials"][0]
+    t = res.trial("coilc", k)
+    n = len(t["t"])
+    for key in ("q", "qd", "tau", "u", "e"):
+        assert t[key].shape == (n, t["q"].shape[1])
+    np.testing.assert_allclose(np.max(np.linalg.norm(t["e"], axis=1)),
+                               res.metrics("coilc")["max_error_rad"][k], rtol=0, atol=1e-15)
+
+
+def test_trials_frame():
+    pd = pytest.importorskip("pandas")
+    res = coilc.Experiment.from_toml(str(SMALL)).run(progress=False)
+    f = res.trials_frame()
+    assert isinstance(f, pd.DataFrame)
+    assert len(f) == sum(len(res.metrics(r["method"], part=r["part"], delta=r["delta_rad"])["trial"])
+                         for r in res.runs())
+
+
+def test_ctrl_c_interrupts_a_run():
+    # 9 jobs of 200 trials on one thread: minutes uninterrupted. Ctrl-C stops
+    # the run at the end of the job in flight (a few seconds), raising
+    # KeyboardInterrupt; nothing is returned half-made.
+    e = coilc.Experiment.from_toml(str(PAPER), set=["run.trials=200"])
+    t = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    start = time.monotonic()
+    t.start()
+    with pytest.raises(KeyboardInterrupt):
+        e.run(progress=False, threads=1)
+    assert time.monotonic() - start < 60
