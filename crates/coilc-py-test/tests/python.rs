@@ -78,6 +78,7 @@ fn python_package_builds_and_its_pytest_suite_passes() {
         .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
         .arg(root.join("crates/coilc-py/tests"))
         .current_dir(&root)
+        .env("PYTHONDONTWRITEBYTECODE", "1")
         .env("CARGO_TARGET_DIR", &target))
     .expect("the Python package's pytest suite passes");
 }

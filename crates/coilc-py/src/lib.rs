@@ -19,8 +19,8 @@ use std::time::Duration;
 
 use coilc::experiment::{self, Experiment as Exp, Outcome, Plan, RunOptions, Source};
 use coilc::ilc::{
-    LawWorkspace, LearningLaw, LearningState as LState, StopMonitor, StopReason,
-    TrialRecord, Verdict,
+    LawWorkspace, LearningLaw, LearningState as LState, StopMonitor, StopReason, TrialRecord,
+    Verdict,
 };
 use coilc::{Data, Model as CModel, Signal, TimeGrid};
 use numpy::{
@@ -123,6 +123,7 @@ fn check_finite(name: &str, data: &[f64], dof: usize, batched: bool) -> PyResult
     Ok(())
 }
 
+/// A state (q, q̇, …) → result computation on one model.
 type Kernel = dyn Fn(&CModel, &mut Data, &[&[f64]], &mut [f64]) -> coilc::Result<()> + Send + Sync;
 
 /// Checks the inputs, prepares the output (new or `out=`) and runs `f` once
@@ -291,7 +292,6 @@ impl Model {
     fn with_armature(&self, on: bool) -> Self {
         Self::wrap(self.model.with_armature(on))
     }
-
 
     /// Number of joints.
     #[getter]
@@ -491,22 +491,39 @@ impl Experiment {
     /// (default: the current folder).
     #[staticmethod]
     #[pyo3(signature = (text, base_dir=None, set=None))]
-    fn from_toml_str(text: &str, base_dir: Option<PathBuf>, set: Option<Vec<String>>) -> PyResult<Self> {
+    fn from_toml_str(
+        text: &str,
+        base_dir: Option<PathBuf>,
+        set: Option<Vec<String>>,
+    ) -> PyResult<Self> {
         let (exp, src) =
             experiment::parse("<string>", text, &set.unwrap_or_default()).map_err(problems)?;
-        Ok(Self { exp, src, base: base_dir.unwrap_or_else(|| PathBuf::from(".")) })
+        Ok(Self {
+            exp,
+            src,
+            base: base_dir.unwrap_or_else(|| PathBuf::from(".")),
+        })
     }
 
     /// An experiment from a dict with the file's structure (as `to_dict`
     /// returns); checked exactly as a file is.
     #[staticmethod]
     #[pyo3(signature = (d, base_dir=None))]
-    fn from_dict(py: Python<'_>, d: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> PyResult<Self> {
+    fn from_dict(
+        py: Python<'_>,
+        d: &Bound<'_, PyAny>,
+        base_dir: Option<PathBuf>,
+    ) -> PyResult<Self> {
         let json: String = py.import("json")?.call_method1("dumps", (d,))?.extract()?;
         let v: serde_json::Value = serde_json::from_str(&json).map_err(value_err)?;
-        let text = toml::to_string(&v).map_err(|e| value_err(format!("d: not a TOML document: {e}")))?;
+        let text =
+            toml::to_string(&v).map_err(|e| value_err(format!("d: not a TOML document: {e}")))?;
         let (exp, src) = experiment::parse("<dict>", &text, &[]).map_err(problems)?;
-        Ok(Self { exp, src, base: base_dir.unwrap_or_else(|| PathBuf::from(".")) })
+        Ok(Self {
+            exp,
+            src,
+            base: base_dir.unwrap_or_else(|| PathBuf::from(".")),
+        })
     }
 
     /// The built-in example experiment `name` (`coilc example` lists them).
@@ -514,10 +531,18 @@ impl Experiment {
     fn example(name: &str) -> PyResult<Self> {
         let ex = experiment::example(name).ok_or_else(|| {
             let names: Vec<&str> = experiment::examples().iter().map(|e| e.name).collect();
-            value_err(format!("name: no example `{name}` (examples: {})", names.join(", ")))
+            value_err(format!(
+                "name: no example `{name}` (examples: {})",
+                names.join(", ")
+            ))
         })?;
-        let (exp, src) = experiment::parse(&format!("<built-in {name}>"), ex.toml, &[]).map_err(problems)?;
-        Ok(Self { exp, src, base: PathBuf::from(".") })
+        let (exp, src) =
+            experiment::parse(&format!("<built-in {name}>"), ex.toml, &[]).map_err(problems)?;
+        Ok(Self {
+            exp,
+            src,
+            base: PathBuf::from("."),
+        })
     }
 
     /// The experiment as a dict (every default filled in).
@@ -566,7 +591,10 @@ impl Experiment {
         let outcome = py.detach(|| {
             std::thread::scope(|s| {
                 let h = s.spawn(|| {
-                    let opts = RunOptions { threads, cancel: Some(&cancel) };
+                    let opts = RunOptions {
+                        threads,
+                        cancel: Some(&cancel),
+                    };
                     experiment::run_plan(&plan, &opts, |_, _| {
                         done.fetch_add(1, Ordering::Relaxed);
                     })
@@ -597,13 +625,17 @@ impl Experiment {
             })
         });
         if progress {
-            let _ = py.import("sys").and_then(|sys| sys.getattr("stderr")?.call_method1("write", ("\n",)));
+            let _ = py
+                .import("sys")
+                .and_then(|sys| sys.getattr("stderr")?.call_method1("write", ("\n",)));
         }
         if let Some(e) = interrupt {
             return Err(e);
         }
         let outcome = outcome
-            .map_err(|_| CoilcError::new_err("the run panicked (a bug in coilc; please report it)"))?
+            .map_err(|_| {
+                CoilcError::new_err("the run panicked (a bug in coilc; please report it)")
+            })?
             .map_err(lib_err)?;
         Ok(RunResult::new(&plan, outcome))
     }
@@ -619,7 +651,11 @@ impl Experiment {
     /// loop driven from Python.
     fn plant(&self) -> PyResult<Plant> {
         let plan = self.plan()?;
-        Ok(Plant::new(plan.truth.clone(), plan.reference.grid().h(), plan.sim.substeps))
+        Ok(Plant::new(
+            plan.truth.clone(),
+            plan.reference.grid().h(),
+            plan.sim.substeps,
+        ))
     }
 
     fn __repr__(&self) -> String {
@@ -672,25 +708,38 @@ impl RunResult {
             .runs
             .iter()
             .filter(|r| part.map_or(r.main, |p| r.part == p) && r.r.method.as_str() == method)
-            .filter(|r| delta.is_none_or(|d| (r.r.delta - d).abs() <= 1e-12 * d.abs().max(1.0)))
+            .filter(|r| delta.map_or(true, |d| (r.r.delta - d).abs() <= 1e-12 * d.abs().max(1.0)))
             .collect();
         match hits.as_slice() {
             [one] => Ok(one),
             [] => Err(value_err(format!(
                 "no run of method `{method}` in part `{}`{} (runs: {})",
                 part.unwrap_or("<main>"),
-                delta.map(|d| format!(" with delta {d}")).unwrap_or_default(),
-                self.runs.iter().map(|r| format!("{}/{}", r.part, r.r.method.as_str())).collect::<Vec<_>>().join(", ")
+                delta
+                    .map(|d| format!(" with delta {d}"))
+                    .unwrap_or_default(),
+                self.runs
+                    .iter()
+                    .map(|r| format!("{}/{}", r.part, r.r.method.as_str()))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ))),
-            _ => Err(value_err(format!("part `{}` ran `{method}` for several deltas; pass delta=", part.unwrap_or("<main>")))),
+            _ => Err(value_err(format!(
+                "part `{}` ran `{method}` for several deltas; pass delta=",
+                part.unwrap_or("<main>")
+            ))),
         }
     }
 }
 
-fn signal_array<'py>(py: Python<'py>, s: &Signal, rows: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn signal_array<'py>(
+    py: Python<'py>,
+    s: &Signal,
+    rows: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let dof = s.dof();
     let data = s.as_slice()[..rows * dof].to_vec();
-    Ok(PyArray1::from_vec(py, data).reshape([rows, dof])?)
+    PyArray1::from_vec(py, data).reshape([rows, dof])
 }
 
 #[pymethods]
@@ -729,13 +778,31 @@ impl RunResult {
     /// `max_error_joint_rad`, `rms_error_joint_rad` (n, dof), and
     /// `stop_reason` (list of str). `part=None` is the main part.
     #[pyo3(signature = (method, part=None, delta=None))]
-    fn metrics<'py>(&self, py: Python<'py>, method: &str, part: Option<&str>, delta: Option<f64>) -> PyResult<Bound<'py, PyDict>> {
+    fn metrics<'py>(
+        &self,
+        py: Python<'py>,
+        method: &str,
+        part: Option<&str>,
+        delta: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let r = self.find(part, method, delta)?;
         let t = &r.r.outcome.trials;
         let d = PyDict::new(py);
-        let f = |g: &dyn Fn(&coilc::ilc::metrics::TrialMetrics) -> f64| PyArray1::from_vec(py, t.iter().map(g).collect());
-        let c = |g: &dyn Fn(&coilc::ilc::metrics::TrialMetrics) -> usize| PyArray1::from_vec(py, t.iter().map(|m| g(m) as i64).collect());
-        d.set_item("trial", PyArray1::from_vec(py, (0..t.len() as i64).map(|l| l + r.r.outcome.first_trial as i64).collect()))?;
+        let f = |g: &dyn Fn(&coilc::ilc::metrics::TrialMetrics) -> f64| {
+            PyArray1::from_vec(py, t.iter().map(g).collect())
+        };
+        let c = |g: &dyn Fn(&coilc::ilc::metrics::TrialMetrics) -> usize| {
+            PyArray1::from_vec(py, t.iter().map(|m| g(m) as i64).collect())
+        };
+        d.set_item(
+            "trial",
+            PyArray1::from_vec(
+                py,
+                (0..t.len() as i64)
+                    .map(|l| l + r.r.outcome.first_trial as i64)
+                    .collect(),
+            ),
+        )?;
         d.set_item("stop_time_s", f(&|m| m.stop_time))?;
         d.set_item("max_error_rad", f(&|m| m.max_error_norm))?;
         d.set_item("min_bound_distance_rad", f(&|m| m.min_bound_distance))?;
@@ -745,11 +812,14 @@ impl RunResult {
         let dof = self.dof;
         let per = |g: &dyn Fn(&coilc::ilc::metrics::TrialMetrics) -> &Vec<f64>| -> PyResult<Bound<'py, PyArray2<f64>>> {
             let v: Vec<f64> = t.iter().flat_map(|m| g(m).iter().copied()).collect();
-            Ok(PyArray1::from_vec(py, v).reshape([t.len(), dof])?)
+            PyArray1::from_vec(py, v).reshape([t.len(), dof])
         };
         d.set_item("max_error_joint_rad", per(&|m| &m.max_error)?)?;
         d.set_item("rms_error_joint_rad", per(&|m| &m.rms_error)?)?;
-        d.set_item("stop_reason", PyList::new(py, t.iter().map(|m| m.reason.to_string()))?)?;
+        d.set_item(
+            "stop_reason",
+            PyList::new(py, t.iter().map(|m| m.reason.to_string()))?,
+        )?;
         Ok(d)
     }
 
@@ -757,10 +827,20 @@ impl RunResult {
     /// `tau`, `u` (N·m), `e` (rad), each (samples, dof); `samples` is the
     /// number of recorded rows (the trial may have stopped early).
     #[pyo3(signature = (method, trial, part=None, delta=None))]
-    fn trial<'py>(&self, py: Python<'py>, method: &str, trial: usize, part: Option<&str>, delta: Option<f64>) -> PyResult<Bound<'py, PyDict>> {
+    fn trial<'py>(
+        &self,
+        py: Python<'py>,
+        method: &str,
+        trial: usize,
+        part: Option<&str>,
+        delta: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let r = self.find(part, method, delta)?;
         let k = r.r.kept.iter().find(|k| k.trial == trial).ok_or_else(|| {
-            value_err(format!("trial: trial {trial} was not kept (kept: {:?})", r.r.kept.iter().map(|k| k.trial).collect::<Vec<_>>()))
+            value_err(format!(
+                "trial: trial {trial} was not kept (kept: {:?})",
+                r.r.kept.iter().map(|k| k.trial).collect::<Vec<_>>()
+            ))
         })?;
         let rec = &k.record;
         let n = rec.len();
@@ -780,7 +860,9 @@ impl RunResult {
     /// needs pandas).
     fn trials_frame<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let pd = py.import("pandas").map_err(|_| {
-            pyo3::exceptions::PyImportError::new_err("trials_frame needs pandas (pip install pandas)")
+            pyo3::exceptions::PyImportError::new_err(
+                "trials_frame needs pandas (pip install pandas)",
+            )
         })?;
         let rows = PyList::empty(py);
         for r in &self.runs {
@@ -804,12 +886,18 @@ impl RunResult {
     }
 }
 
+/// Two (dof,) arrays: a state (q, q̇).
+type Pair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 // ---------------------------------------------------------------- robot side
 
 fn vec_arg(obj: &Bound<'_, PyAny>, name: &str, dof: usize) -> PyResult<Vec<f64>> {
     let g = arg(obj, name)?;
     if g.shape() != [dof] {
-        return Err(value_err(format!("{name}: expected shape ({dof},), got {:?}", g.shape())));
+        return Err(value_err(format!(
+            "{name}: expected shape ({dof},), got {:?}",
+            g.shape()
+        )));
     }
     let v = view(&g).into_owned();
     check_finite(name, &v, dof, false)?;
@@ -846,7 +934,14 @@ impl Learner {
     fn new(plan: Plan, method: &str, part: Option<&str>) -> PyResult<Self> {
         let pi = match part {
             Some(p) => plan.parts.iter().position(|x| x.key == p).ok_or_else(|| {
-                value_err(format!("part: no part `{p}` (parts: {})", plan.parts.iter().map(|x| x.key.clone()).collect::<Vec<_>>().join(", ")))
+                value_err(format!(
+                    "part: no part `{p}` (parts: {})",
+                    plan.parts
+                        .iter()
+                        .map(|x| x.key.clone())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
             })?,
             None => plan
                 .parts
@@ -859,19 +954,39 @@ impl Learner {
             .jobs
             .iter()
             .find(|j| j.part == pi && j.method.as_str() == method)
-            .ok_or_else(|| value_err(format!("method: part `{}` does not run `{method}`", plan.parts[pi].key)))?;
+            .ok_or_else(|| {
+                value_err(format!(
+                    "method: part `{}` does not run `{method}`",
+                    plan.parts[pi].key
+                ))
+            })?;
         let settings = job.settings.clone();
         let grid = plan.reference.grid();
         let dof = plan.dof();
         let law = settings.law().clone();
         let monitor = StopMonitor::new(settings.rule(), &plan.reference).map_err(lib_err)?;
-        let ws = LawWorkspace::with_estimate(&law, &plan.reference, &plan.estimate).map_err(lib_err)?;
+        let ws =
+            LawWorkspace::with_estimate(&law, &plan.reference, &plan.estimate).map_err(lib_err)?;
         let record = TrialRecord::new(grid, dof).map_err(lib_err)?;
         let u0 = Signal::zeros(grid.intervals(), dof);
         let u = u0.clone();
         let state = LState::new(0, &u, &law, grid).map_err(lib_err)?;
         let data = Data::new(&plan.estimate);
-        Ok(Self { mu: settings.mu(), monitor, law, ws, record, u0, u, state, data, stop: None, acc: vec![0.0; dof], e: vec![0.0; dof], plan })
+        Ok(Self {
+            mu: settings.mu(),
+            monitor,
+            law,
+            ws,
+            record,
+            u0,
+            u,
+            state,
+            data,
+            stop: None,
+            acc: vec![0.0; dof],
+            e: vec![0.0; dof],
+            plan,
+        })
     }
 
     fn grid(&self) -> TimeGrid {
@@ -883,30 +998,49 @@ impl Learner {
 impl Learner {
     /// Number of joints.
     #[getter]
-    fn dof(&self) -> usize { self.plan.dof() }
+    fn dof(&self) -> usize {
+        self.plan.dof()
+    }
     /// Sample period h, s.
     #[getter]
-    fn h(&self) -> f64 { self.grid().h() }
+    fn h(&self) -> f64 {
+        self.grid().h()
+    }
     /// Number of grid intervals N (samples k = 0 … N).
     #[getter]
-    fn intervals(&self) -> usize { self.grid().intervals() }
+    fn intervals(&self) -> usize {
+        self.grid().intervals()
+    }
     /// The accuracy μ, rad: a trial is accurate when it completes with sup ‖e‖₂ ≤ μ.
     #[getter]
-    fn mu(&self) -> f64 { self.mu }
+    fn mu(&self) -> f64 {
+        self.mu
+    }
     /// The next trial's index (0-based; advanced by `update`).
     #[getter]
-    fn trial(&self) -> usize { self.state.trial() }
+    fn trial(&self) -> usize {
+        self.state.trial()
+    }
     /// The constraint box `(q_min, q_max)`, rad, each (dof,).
     #[getter]
-    fn bounds<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
-        (PyArray1::from_slice(py, self.plan.bounds.q_min()), PyArray1::from_slice(py, self.plan.bounds.q_max()))
+    fn bounds<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        (
+            PyArray1::from_slice(py, self.plan.bounds.q_min()),
+            PyArray1::from_slice(py, self.plan.bounds.q_max()),
+        )
     }
     /// The reference: `t` (N+1,), s; `q`, `qd`, `qdd` (N+1, dof).
     fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let r = &self.plan.reference;
         let n = self.grid().samples();
         let d = PyDict::new(py);
-        d.set_item("t", PyArray1::from_vec(py, (0..n).map(|k| self.grid().time(k)).collect()))?;
+        d.set_item(
+            "t",
+            PyArray1::from_vec(py, (0..n).map(|k| self.grid().time(k)).collect()),
+        )?;
         d.set_item("q", signal_array(py, r.q(), n)?)?;
         d.set_item("qd", signal_array(py, r.qd(), n)?)?;
         d.set_item("qdd", signal_array(py, r.qdd(), n)?)?;
@@ -924,7 +1058,12 @@ impl Learner {
     }
     /// The stop monitor at sample k: None to go on, else why the trial
     /// must stop now (`"position_max:2"`, …). `q` (rad), `qd` (rad/s), (dof,).
-    fn check(&mut self, k: usize, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<Option<String>> {
+    fn check(
+        &mut self,
+        k: usize,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+    ) -> PyResult<Option<String>> {
         let dof = self.plan.dof();
         let (q, qd) = (vec_arg(q, "q", dof)?, vec_arg(qd, "qd", dof)?);
         match self.monitor.check(k, &q, &qd).map_err(lib_err)? {
@@ -937,37 +1076,63 @@ impl Learner {
     }
     /// The torque at sample k: computed-torque feedback on the estimate
     /// model plus the learned feedforward, N·m, (dof,).
-    fn torque<'py>(&mut self, py: Python<'py>, k: usize, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn torque<'py>(
+        &mut self,
+        py: Python<'py>,
+        k: usize,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let dof = self.plan.dof();
         let n = self.grid().intervals();
         if k > n {
-            return Err(value_err(format!("k: sample {k} is past the trial's last sample {n}")));
+            return Err(value_err(format!(
+                "k: sample {k} is past the trial's last sample {n}"
+            )));
         }
         let (q, qd) = (vec_arg(q, "q", dof)?, vec_arg(qd, "qd", dof)?);
         let r = &self.plan.reference;
         let c = &self.plan.controller;
         for j in 0..dof {
             self.e[j] = r.q().get(k, j) - q[j];
-            self.acc[j] = r.qdd().get(k, j) + c.kd[j] * (r.qd().get(k, j) - qd[j]) + c.kp[j] * self.e[j];
+            self.acc[j] =
+                r.qdd().get(k, j) + c.kd[j] * (r.qd().get(k, j) - qd[j]) + c.kp[j] * self.e[j];
         }
-        let fb = coilc::rnea(&self.plan.estimate, &mut self.data, &q, &qd, &self.acc).map_err(lib_err)?;
+        let fb = coilc::rnea(&self.plan.estimate, &mut self.data, &q, &qd, &self.acc)
+            .map_err(lib_err)?;
         let uk = self.u.sample(k.min(n - 1));
         let tau: Vec<f64> = fb.iter().zip(uk).map(|(a, b)| a + b).collect();
         Ok(PyArray1::from_vec(py, tau))
     }
     /// Records sample k (at t = k·h): `q`, `qd`, `qdd` and the applied
     /// `tau` (dof,); the feedforward and the error are filled in.
-    fn push(&mut self, k: usize, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>, qdd: &Bound<'_, PyAny>, tau: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn push(
+        &mut self,
+        k: usize,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        qdd: &Bound<'_, PyAny>,
+        tau: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
         let dof = self.plan.dof();
         let n = self.grid().intervals();
         if k > n {
-            return Err(value_err(format!("k: sample {k} is past the trial's last sample {n}")));
+            return Err(value_err(format!(
+                "k: sample {k} is past the trial's last sample {n}"
+            )));
         }
-        let (q, qd, qdd, tau) = (vec_arg(q, "q", dof)?, vec_arg(qd, "qd", dof)?, vec_arg(qdd, "qdd", dof)?, vec_arg(tau, "tau", dof)?);
+        let (q, qd, qdd, tau) = (
+            vec_arg(q, "q", dof)?,
+            vec_arg(qd, "qd", dof)?,
+            vec_arg(qdd, "qdd", dof)?,
+            vec_arg(tau, "tau", dof)?,
+        );
         let r = &self.plan.reference;
         let e: Vec<f64> = (0..dof).map(|j| r.q().get(k, j) - q[j]).collect();
         let uk = self.u.sample(k.min(n - 1));
-        self.record.push(self.grid().time(k), true, &q, &qd, &qdd, &tau, uk, &e).map_err(lib_err)
+        self.record
+            .push(self.grid().time(k), true, &q, &qd, &qdd, &tau, uk, &e)
+            .map_err(lib_err)
     }
     /// Ends the trial at `stop_time` (s) for the reason the last `check`
     /// returned (or "completed"). Returns sup ‖e‖₂ of the trial, rad.
@@ -983,11 +1148,24 @@ impl Learner {
     /// The update between trials: the learning law turns the finished
     /// record into the next feedforward; the learning state advances.
     fn update(&mut self, py: Python<'_>) -> PyResult<()> {
-        let Self { law, record, plan, u0, u, ws, .. } = self;
-        py.detach(|| law.update(record, &plan.reference, u0, u, ws)).map_err(lib_err)?;
+        let Self {
+            law,
+            record,
+            plan,
+            u0,
+            u,
+            ws,
+            ..
+        } = self;
+        py.detach(|| law.update(record, &plan.reference, u0, u, ws))
+            .map_err(lib_err)?;
         let next = self.state.trial() + 1;
         self.state.set_input(next, &self.u).map_err(lib_err)?;
-        self.state.record_trial(self.record.stop_time(), self.record.reason(), self.record.max_error_norm());
+        self.state.record_trial(
+            self.record.stop_time(),
+            self.record.reason(),
+            self.record.max_error_norm(),
+        );
         Ok(())
     }
     /// The learning state as JSON text.
@@ -1004,9 +1182,11 @@ impl Learner {
     /// Loads a learning state saved by `save` (refused when it belongs to
     /// another law, grid or arm); the next trial continues from it.
     fn load(&mut self, path: PathBuf) -> PyResult<()> {
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display())))?;
-        let st = LState::from_json(&text).map_err(|e| value_err(format!("{}: {e}", path.display())))?;
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display()))
+        })?;
+        let st =
+            LState::from_json(&text).map_err(|e| value_err(format!("{}: {e}", path.display())))?;
         st.check_compatible(&self.law, self.grid(), self.plan.dof())
             .map_err(|e| value_err(format!("{}: {e}", path.display())))?;
         self.u = st.input().map_err(lib_err)?;
@@ -1021,11 +1201,24 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     static SEQ: AtomicUsize = AtomicUsize::new(0);
-    let tmp = dir.join(format!(".{name}.tmp-{}-{}", std::process::id(), SEQ.fetch_add(1, Ordering::Relaxed)));
-    let mut f = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?;
-    let r = f.write_all(bytes).and_then(|_| f.sync_all()).and_then(|_| std::fs::rename(&tmp, path));
+    let tmp = dir.join(format!(
+        ".{name}.tmp-{}-{}",
+        std::process::id(),
+        SEQ.fetch_add(1, Ordering::Relaxed)
+    ));
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)?;
+    let r = f
+        .write_all(bytes)
+        .and_then(|_| f.sync_all())
+        .and_then(|_| std::fs::rename(&tmp, path));
     if r.is_err() {
         let _ = std::fs::remove_file(&tmp);
         return r;
@@ -1055,7 +1248,15 @@ impl Plant {
     fn new(model: CModel, h: f64, substeps: usize) -> Self {
         let dof = model.dof();
         let data = Data::new(&model);
-        Self { model, data, h, substeps: substeps.max(1), q: vec![0.0; dof], qd: vec![0.0; dof], qdd: vec![0.0; dof] }
+        Self {
+            model,
+            data,
+            h,
+            substeps: substeps.max(1),
+            q: vec![0.0; dof],
+            qd: vec![0.0; dof],
+            qdd: vec![0.0; dof],
+        }
     }
     fn f(&mut self, q: &[f64], qd: &[f64], tau: &[f64]) -> coilc::Result<Vec<f64>> {
         Ok(coilc::aba(&self.model, &mut self.data, q, qd, tau)?.to_vec())
@@ -1073,15 +1274,21 @@ impl Plant {
         Ok(())
     }
     /// The state `(q, qd)` (rad, rad/s), each (dof,).
-    fn state<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
-        (PyArray1::from_slice(py, &self.q), PyArray1::from_slice(py, &self.qd))
+    fn state<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        (
+            PyArray1::from_slice(py, &self.q),
+            PyArray1::from_slice(py, &self.qd),
+        )
     }
     /// The acceleration at the start of the last step, rad/s², (dof,).
     fn qdd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.qdd)
     }
     /// Applies `tau` (N·m, (dof,)) for one sample h; returns the new (q, qd).
-    fn step<'py>(&mut self, py: Python<'py>, tau: &Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    fn step<'py>(&mut self, py: Python<'py>, tau: &Bound<'py, PyAny>) -> PyResult<Pair<'py>> {
         let dof = self.model.dof();
         let tau = vec_arg(tau, "tau", dof)?;
         let dt = self.h / self.substeps as f64;
@@ -1091,7 +1298,9 @@ impl Plant {
             if s == 0 {
                 self.qdd.copy_from_slice(&a1);
             }
-            let at = |x: &[f64], k: &[f64], c: f64| -> Vec<f64> { x.iter().zip(k).map(|(a, b)| a + c * b).collect() };
+            let at = |x: &[f64], k: &[f64], c: f64| -> Vec<f64> {
+                x.iter().zip(k).map(|(a, b)| a + c * b).collect()
+            };
             let q2 = at(&q, &qd, dt / 2.0);
             let v2 = at(&qd, &a1, dt / 2.0);
             let a2 = self.f(&q2, &v2, &tau).map_err(lib_err)?;
@@ -1105,8 +1314,12 @@ impl Plant {
                 self.q[j] = q[j] + dt / 6.0 * (qd[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j]);
                 self.qd[j] = qd[j] + dt / 6.0 * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j]);
             }
-            if let Some(j) = (0..dof).find(|&j| !(self.q[j].is_finite() && self.qd[j].is_finite())) {
-                return Err(CoilcError::new_err(format!("the simulation diverged at joint {}", j + 1)));
+            if let Some(j) = (0..dof).find(|&j| !(self.q[j].is_finite() && self.qd[j].is_finite()))
+            {
+                return Err(CoilcError::new_err(format!(
+                    "the simulation diverged at joint {}",
+                    j + 1
+                )));
             }
         }
         Ok(self.state(py))
