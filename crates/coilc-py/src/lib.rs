@@ -1326,6 +1326,49 @@ impl Plant {
     }
 }
 
+// ---------------------------------------------------------------- benchmarks
+
+/// Benchmark helper (not API): the bare Rust loop `coilc::rnea` over the
+/// `n` states of C-contiguous `(n, dof)` arrays, GIL released; returns the
+/// median over `repeats` of the loop's wall time, s. `bench/bench.py`
+/// compares `Model.rnea` on a batch with it.
+#[pyfunction]
+fn _bench_rnea_loop(
+    py: Python<'_>,
+    model: &Model,
+    q: &Bound<'_, PyAny>,
+    qd: &Bound<'_, PyAny>,
+    qdd: &Bound<'_, PyAny>,
+    repeats: usize,
+) -> PyResult<f64> {
+    let (q, qd, qdd) = (arg(q, "q")?, arg(qd, "qd")?, arg(qdd, "qdd")?);
+    let (q, qd, qdd) = (view(&q), view(&qd), view(&qdd));
+    let dof = model.model.dof();
+    if dof == 0 || q.len() % dof != 0 || qd.len() != q.len() || qdd.len() != q.len() {
+        return Err(value_err("q, qd, qdd: expected three (n, dof) arrays"));
+    }
+    let m = &model.model;
+    let times = py.detach(|| {
+        let mut data = Data::new(m);
+        let mut out = vec![0.0; q.len()];
+        let mut times = Vec::with_capacity(repeats.max(1));
+        for _ in 0..repeats.max(1) {
+            let start = std::time::Instant::now();
+            for k in 0..q.len() / dof {
+                let r = k * dof..(k + 1) * dof;
+                let tau =
+                    coilc::rnea(m, &mut data, &q[r.clone()], &qd[r.clone()], &qdd[r.clone()])?;
+                out[r].copy_from_slice(tau);
+            }
+            times.push(start.elapsed().as_secs_f64());
+            std::hint::black_box(&out);
+        }
+        times.sort_by(f64::total_cmp);
+        Ok::<_, coilc::Error>(times[times.len() / 2])
+    });
+    times.map_err(lib_err)
+}
+
 // ---------------------------------------------------------------- module
 
 #[pymodule]
@@ -1338,5 +1381,6 @@ fn _coilc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<RunResult>()?;
     m.add_class::<Learner>()?;
     m.add_class::<Plant>()?;
+    m.add_function(wrap_pyfunction!(_bench_rnea_loop, m)?)?;
     Ok(())
 }
