@@ -100,6 +100,16 @@ pub struct RunArgs {
     /// RK4 sub-steps per sample (`--set simulation.substeps=N`).
     #[arg(long, value_name = "N")]
     pub substeps: Option<usize>,
+    /// Save every run's learning state (learned input, trial, law, stop
+    /// history) into this folder after every update, atomically, as
+    /// `PART-METHOD.json`: a crash loses nothing learned.
+    #[arg(long, value_name = "DIR")]
+    pub save_state: Option<std::path::PathBuf>,
+    /// Continue every run whose `PART-METHOD.json` is in this folder from
+    /// its saved state (same results as an uninterrupted run; a state of
+    /// another arm, grid or law is refused, naming the difference).
+    #[arg(long, value_name = "DIR")]
+    pub resume_state: Option<std::path::PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,

@@ -106,8 +106,9 @@ pub fn trial_csv(r: &TrialRecord) -> String {
     s
 }
 
-/// One row a trial.
-pub fn trials_csv(trials: &[TrialMetrics]) -> String {
+/// One row a trial; the first row is trial `first` (0, or where a
+/// resumed run began).
+pub fn trials_csv(trials: &[TrialMetrics], first: usize) -> String {
     let n = trials.first().map_or(0, |m| m.max_error.len());
     let mut s = String::from(
         "trial,stop_time_s,stop_reason,max_error_rad,violations,velocity_violations,saturated_samples,min_bound_distance_rad",
@@ -119,7 +120,7 @@ pub fn trials_csv(trials: &[TrialMetrics]) -> String {
         let _ = write!(s, ",rms_e{j}_rad");
     }
     s.push('\n');
-    for (l, m) in trials.iter().enumerate() {
+    for (l, m) in (first..).zip(trials) {
         let _ = write!(
             s,
             "{l},{},{},{},{},{},{},{}",
@@ -187,12 +188,13 @@ const LOG_FLOOR: f64 = 1e-12;
 
 /// `(trial, f(metrics))` for every trial of a run, for charts.
 fn per_trial(r: &RunResult, f: impl Fn(&TrialMetrics) -> f64) -> Vec<(f64, f64)> {
-    r.outcome
-        .trials
-        .iter()
-        .enumerate()
-        .map(|(l, m)| (l as f64, f(m)))
-        .collect()
+    trial_rows(r).map(|(l, m)| (l as f64, f(m))).collect()
+}
+
+/// `(trial index, metrics)` of every trial a run executed (a resumed run
+/// starts at its saved trial).
+fn trial_rows(r: &RunResult) -> impl Iterator<Item = (usize, &TrialMetrics)> {
+    (r.outcome.first_trial..).zip(&r.outcome.trials)
 }
 
 fn runs_of<'a>(ctx: &'a Ctx, part: usize) -> Vec<&'a RunResult> {
@@ -229,11 +231,19 @@ fn trial_table(rs: &[&RunResult]) -> Table {
         header.push(format!("stop {m}"));
     }
     let mut t = Table::new(header);
-    let rows = rs.iter().map(|r| r.outcome.trials.len()).max().unwrap_or(0);
-    for l in 0..rows {
+    let first = rs.iter().map(|r| r.outcome.first_trial).min().unwrap_or(0);
+    let end = rs
+        .iter()
+        .map(|r| r.outcome.first_trial + r.outcome.trials.len())
+        .max()
+        .unwrap_or(0);
+    for l in first..end {
         let mut row = vec![l.to_string()];
         for r in rs {
-            match r.outcome.trials.get(l) {
+            match l
+                .checked_sub(r.outcome.first_trial)
+                .and_then(|i| r.outcome.trials.get(i))
+            {
                 Some(m) => {
                     row.push(format!("{:.3}", m.stop_time));
                     row.push(format!("{:.4}", m.max_error_norm));
@@ -462,7 +472,8 @@ fn method_json(r: &RunResult) -> Value {
         "early_stops": early_stops(r),
         "total_time_s": s.total_time_s,
         "final_max_error_rad": r.outcome.trials.last().map(|m| m.max_error_norm),
-        "trials": r.outcome.trials.iter().enumerate().map(|(l, m)| json!({
+        "first_trial": r.outcome.first_trial,
+        "trials": trial_rows(r).map(|(l, m)| json!({
             "trial": l,
             "stop_time_s": m.stop_time,
             "stop_reason": m.reason.to_string(),
@@ -541,7 +552,7 @@ pub fn write_all(dir: &Path, ctx: &Ctx) -> Result<()> {
         std::fs::create_dir_all(&d)?;
         write_atomic(
             &d.join("trials.csv"),
-            trials_csv(&r.outcome.trials).as_bytes(),
+            trials_csv(&r.outcome.trials, r.outcome.first_trial).as_bytes(),
         )?;
         write_atomic(
             &d.join("learned_input.csv"),
@@ -930,7 +941,7 @@ fn report_html(ctx: &Ctx, figures: &[(String, String, String)]) -> String {
             "violations",
         ]);
         for r in &rs {
-            for (l, m) in r.outcome.trials.iter().enumerate() {
+            for (l, m) in trial_rows(r) {
                 t.push_row([
                     l.to_string(),
                     r.method.as_str().to_string(),

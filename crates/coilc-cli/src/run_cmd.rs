@@ -159,9 +159,23 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
         // commands in-process only through the binary, so this is once).
         let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
     }
+    let resume = resume_states(&plan, args.resume_state.as_deref())?;
+    if let Some(dir) = &args.save_state {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let save = |job: usize, state: &coilc::ilc::LearningState| -> Result<(), String> {
+        let dir = args.save_state.as_deref().unwrap_or(Path::new("."));
+        let path = dir.join(format!("{}.json", experiment::job_key(&plan, job)));
+        crate::outdir::write_atomic(&path, state.to_json().as_bytes()).map_err(|e| format!("{e:#}"))
+    };
     let opts = RunOptions {
         threads: args.threads,
         cancel: Some(&cancel),
+        save_state: args
+            .save_state
+            .is_some()
+            .then_some(&save as &experiment::SaveState),
+        resume,
     };
     let outcome = match experiment::run_plan(&plan, &opts, |_, _| bar.inc(1)) {
         Ok(o) => o,
@@ -203,6 +217,39 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     )?;
     writeln!(out, "report: {}", args.out.join("report.html").display())?;
     Ok(())
+}
+
+/// The saved state of each job found in `dir` (`PART-METHOD.json`), or
+/// none. A state saved after the last trial of its budget has nothing left
+/// to run: its job runs again from trial 0 (the simulation is
+/// deterministic, so with the same results).
+fn resume_states(
+    plan: &Plan,
+    dir: Option<&Path>,
+) -> Result<Vec<Option<coilc::ilc::LearningState>>> {
+    let Some(dir) = dir else {
+        return Ok(Vec::new());
+    };
+    if !dir.is_dir() {
+        bail!("--resume-state {}: not a folder", dir.display());
+    }
+    (0..plan.jobs.len())
+        .map(|j| {
+            let path = dir.join(format!("{}.json", experiment::job_key(plan, j)));
+            if !path.exists() {
+                return Ok(None);
+            }
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            let state = coilc::ilc::LearningState::from_json(&text)
+                .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+            let job = &plan.jobs[j];
+            state
+                .check_compatible(job.settings.law(), plan.reference.grid(), plan.dof())
+                .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+            Ok((state.trial() < job.settings.trials()).then_some(state))
+        })
+        .collect()
 }
 
 /// `coilc check FILE`: every problem, or what would run and the

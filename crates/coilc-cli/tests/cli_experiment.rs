@@ -563,3 +563,95 @@ fn a_results_folder_is_never_left_half_written() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--save-state` after every update, a kill, `--resume-state`: the resumed
+/// run ends with the same learned input and the same trial rows as an
+/// uninterrupted one (wherever the kill fell).
+#[test]
+fn save_kill_resume_gives_the_uninterrupted_results() {
+    let dir = tmp("resume");
+    let (a, b, sa, sb) = (dir.join("a"), dir.join("b"), dir.join("sa"), dir.join("sb"));
+    let args = |out: &Path, flag: &str, state: &Path| -> Vec<String> {
+        [
+            "run",
+            "--trials",
+            "14",
+            "--skip-transient-growth",
+            "--skip-epsilon-study",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+            flag,
+            state.to_str().unwrap(),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let run = |v: Vec<String>| {
+        Command::new(env!("CARGO_BIN_EXE_coilc"))
+            .args(v)
+            .output()
+            .unwrap()
+    };
+    ok(&run(args(&a, "--save-state", &sa)));
+    for m in ["standard", "bea", "coilc"] {
+        let s = std::fs::read_to_string(sa.join(format!("main-{m}.json"))).unwrap();
+        assert!(s.contains("\"version\""), "{m}: a versioned state file");
+    }
+    let mut child = Command::new(env!("CARGO_BIN_EXE_coilc"))
+        .args(args(&b, "--save-state", &sb))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(250));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    ok(&run(args(&b, "--resume-state", &sb)));
+    // Deterministically mid-way: a state saved after trial 6 (a 7-trial
+    // budget is the 14-trial run stopped there) continues at trial 7.
+    let mut seven = args(&dir.join("b7"), "--save-state", &sb);
+    seven[2] = "7".into();
+    ok(&run(seven));
+    ok(&run(args(&b, "--resume-state", &sb)));
+    let (sa_, sb_) = (summary(&a), summary(&b));
+    for m in ["standard", "bea", "coilc"] {
+        assert_eq!(sb_["methods"][m]["first_trial"], 7, "{m} resumed at trial 7");
+    }
+    for m in ["standard", "bea", "coilc"] {
+        let (x, y) = (&sa_["methods"][m], &sb_["methods"][m]);
+        assert_eq!(x["first_accurate_trial"], y["first_accurate_trial"], "{m}");
+        assert_eq!(x["robot_time_s"], y["robot_time_s"], "{m}");
+        let first = y["first_trial"].as_u64().unwrap() as usize;
+        let xt = &x["trials"].as_array().unwrap()[first..];
+        assert_eq!(
+            xt,
+            y["trials"].as_array().unwrap().as_slice(),
+            "{m}: trial rows"
+        );
+        assert_eq!(
+            std::fs::read(a.join(m).join("learned_input.csv")).unwrap(),
+            std::fs::read(b.join(m).join("learned_input.csv")).unwrap(),
+            "{m}: learned input"
+        );
+    }
+    // A state of another law is refused, naming the difference.
+    let o = coilc(&[
+        "run",
+        "--trials",
+        "14",
+        "--skip-transient-growth",
+        "--skip-epsilon-study",
+        "--quiet",
+        "--set",
+        "law.gd_over_kd=1.0",
+        "--out",
+        dir.join("c").to_str().unwrap(),
+        "--resume-state",
+        sa.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("main-") && err.contains(".json"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -71,3 +71,30 @@ fn the_paper_file_reproduces_the_built_in_experiment_bit_for_bit() {
         .collect();
     assert_eq!(deltas, vec![0.01, 0.02, 0.035]);
 }
+
+/// `coilc_braking` in a file builds the same rule as the hand-built
+/// experiment: the deceleration bound from the simulated arm's model and
+/// torque limits, the default margin.
+#[test]
+fn coilc_braking_in_the_paper_file_is_the_built_in_rule() {
+    let ex = example("paper").unwrap();
+    let set = [
+        "run.trials=2".to_string(),
+        r#"part[0].methods=["coilc", "coilc_braking"]"#.to_string(),
+    ];
+    let (exp, src) = parse("paper.toml", ex.toml, &set).unwrap();
+    let plan = build(&exp, &src, Path::new(".")).unwrap();
+    let job = plan
+        .jobs
+        .iter()
+        .find(|j| j.method == Method::CoilcBraking)
+        .unwrap();
+    let old = PaperExperiment {
+        trials: 2,
+        ..PaperExperiment::default()
+    };
+    assert_eq!(
+        &job.settings,
+        &old.settings(Method::CoilcBraking, false).unwrap()
+    );
+}

@@ -777,9 +777,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
                     Method::Standard => Ok(StopRule::Never),
                     Method::Bea => Method::Bea.stop_rule(&bounds, eps),
                     Method::Coilc => Method::Coilc.stop_rule(&coilc_box, eps),
-                    Method::CoilcBraking => {
-                        braking_rule(ck, &pk, part, &coilc_box, &truth, &torque)
-                    }
+                    Method::CoilcBraking => braking_rule(ck, &pk, part, &coilc_box, &truth),
                 };
                 let rule = match rule {
                     Ok(r) => r,
@@ -1059,39 +1057,32 @@ fn signal_name(s: SignalKind) -> &'static str {
     }
 }
 
-/// The braking-safe rule of a part: the deceleration per joint is given,
-/// or derived conservatively from the torque limits: `a_max,j = (τ_max,j −
-/// |g_j|_max − friction) / M_jj,max` is the model's job; until the model
-/// can bound it, the file must give `a_max_rad_s2`.
+/// The braking-safe rule of a part ([`StopRule::braking_for`]): the
+/// deceleration per joint is the file's `a_max_rad_s2`, or bounded from the
+/// simulated arm's model and torque limits over the box; the margin is the
+/// file's (default [`crate::paper::BRAKING_MARGIN`]).
 fn braking_rule(
     ck: &mut Ck,
     pk: &KeyPath,
     part: &PartSpec,
     bounds: &ConstraintBox,
-    _truth: &Model,
-    _torque: &[Option<f64>],
+    truth: &Model,
 ) -> crate::error::Result<StopRule> {
     let dof = bounds.dof();
     let b = part.braking.clone().unwrap_or_default();
-    let Some(a) = &b.a_max_rad_s2 else {
-        return Err(Error::InvalidParameter {
-            name: format!("{pk}.braking.a_max_rad_s2"),
-            reason: "coilc_braking needs the deceleration per joint".into(),
-        });
+    let key = pk.key("braking");
+    let a_max = match &b.a_max_rad_s2 {
+        None => None,
+        Some(a) => Some(
+            ck.per_joint(key.key("a_max_rad_s2"), a, dof)
+                .ok_or_else(|| Error::InvalidParameter {
+                    name: format!("{key}.a_max_rad_s2"),
+                    reason: "see the problem above".into(),
+                })?,
+        ),
     };
-    let a_max = ck
-        .per_joint(pk.key("braking").key("a_max_rad_s2"), a, dof)
-        .ok_or_else(|| Error::InvalidParameter {
-            name: "a_max_rad_s2".into(),
-            reason: "see above".into(),
-        })?;
-    let rule = StopRule::Braking {
-        bounds: bounds.clone(),
-        a_max,
-        margin: b.margin_rad,
-    };
-    rule.validate(dof)?;
-    Ok(rule)
+    let margin = b.margin_rad.unwrap_or(crate::paper::BRAKING_MARGIN);
+    StopRule::braking_for(truth, bounds, margin, a_max)
 }
 
 /// The arm with a payload (point mass plus its own inertia).

@@ -63,7 +63,9 @@ pub use build::{build, Job, Plan, PlanPart, MAIN_PART, MAX_INTERVALS, MAX_SUBSTE
 pub use csv::{read_trajectory_csv, sha256_hex};
 pub use examples::{example, examples, Example};
 pub use load::{parse, KeyPath, Problem, Problems, Seg, Source};
-pub use run::{keep_trial, run_plan, KeptTrial, Outcome, RunOptions, RunResult};
+pub use run::{
+    job_key, keep_trial, run_plan, KeptTrial, Outcome, RunOptions, RunResult, SaveState,
+};
 pub use spec::*;
 
 /// Largest experiment file read, bytes (a file of this size is not an

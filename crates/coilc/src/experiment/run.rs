@@ -6,8 +6,8 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use crate::error::{Error, Result};
-use crate::ilc::{Method, TrialRecord};
-use crate::sim::{run_ilc, IlcOutcome, Simulator};
+use crate::ilc::{LearningState, Method, TrialRecord};
+use crate::sim::{run_ilc_with, IlcOutcome, RunHooks, Simulator};
 
 use super::build::Plan;
 
@@ -56,15 +56,56 @@ impl Outcome {
     }
 }
 
+/// Called after every update of job `job` with its learning state (to save
+/// it, atomically, so that a crash loses nothing learned); an `Err` ends
+/// the job with [`Error::Hook`].
+pub type SaveState<'a> =
+    dyn Fn(usize, &LearningState) -> std::result::Result<(), String> + Sync + 'a;
+
 /// How to run a plan.
-#[derive(Debug, Default)]
+#[derive(Default)]
 pub struct RunOptions<'a> {
     /// Worker threads (default: the available parallelism).
     pub threads: Option<usize>,
-    /// Set from another thread (a Ctrl-C handler) to stop: jobs not yet
-    /// started are skipped and the run returns [`Error::Cancelled`].
+    /// Set from another thread (a Ctrl-C handler) to stop: every job ends
+    /// after the trial it is running, and the run returns
+    /// [`Error::Cancelled`].
     pub cancel: Option<&'a AtomicBool>,
+    /// Receives each job's learning state after every update.
+    pub save_state: Option<&'a SaveState<'a>>,
+    /// Saved states to resume from, indexed by job (`None`: start at trial
+    /// 0); a state that does not belong to its job is refused.
+    pub resume: Vec<Option<LearningState>>,
 }
+
+impl std::fmt::Debug for RunOptions<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunOptions")
+            .field("threads", &self.threads)
+            .field("cancel", &self.cancel.is_some())
+            .field("save_state", &self.save_state.is_some())
+            .field(
+                "resume",
+                &self.resume.iter().filter(|r| r.is_some()).count(),
+            )
+            .finish()
+    }
+}
+
+/// A file-name-safe name of job `job` of `plan`, unique within the plan:
+/// `PART-METHOD`, with `-delta_D` in a study over δ (for saved states).
+pub fn job_key(plan: &Plan, job: usize) -> String {
+    let j = &plan.jobs[job];
+    let part = &plan.parts[j.part].key;
+    if j.in_delta_study {
+        format!("{part}-delta_{:.3}-{}", j.delta, j.method)
+    } else {
+        format!("{part}-{}", j.method)
+    }
+}
+
+/// The message the cancel hook ends a job with.
+const CANCELLED: &str = "cancelled";
 
 /// Whether trial `trial` of a run of `trials` is kept whole: the first,
 /// the last and the first accurate one (`first_accurate`); in the main
@@ -111,7 +152,7 @@ where
                     if cancelled() || failed.load(Ordering::Relaxed) {
                         break;
                     }
-                    let r = run_job(plan, i, &progress);
+                    let r = run_job(plan, i, opts, &progress);
                     if r.is_err() {
                         failed.store(true, Ordering::Relaxed);
                     }
@@ -127,10 +168,11 @@ where
     for slot in slots {
         match slot.into_inner().ok().flatten() {
             Some(Ok(r)) => runs.push(r),
+            // A job ended by Ctrl-C, or never started.
+            Some(Err(Error::Cancelled { .. })) | None => {}
             Some(Err(e)) => {
                 first_error.get_or_insert(e);
             }
-            None => {}
         }
     }
     if let Some(e) = first_error {
@@ -148,7 +190,12 @@ where
     })
 }
 
-fn run_job<F: Fn(usize, usize)>(plan: &Plan, i: usize, progress: &F) -> Result<RunResult> {
+fn run_job<F: Fn(usize, usize)>(
+    plan: &Plan,
+    i: usize,
+    opts: &RunOptions,
+    progress: &F,
+) -> Result<RunResult> {
     let job = &plan.jobs[i];
     let mut sim = Simulator::new(
         plan.truth.clone(),
@@ -160,12 +207,8 @@ fn run_job<F: Fn(usize, usize)>(plan: &Plan, i: usize, progress: &F) -> Result<R
     let detailed = plan.parts[job.part].key == super::MAIN_PART;
     let mut kept = Vec::new();
     let mut seen_accurate = false;
-    let outcome = run_ilc(
-        &mut sim,
-        &plan.reference,
-        &job.settings,
-        &plan.u0,
-        |trial, record, m, _u| {
+    let mut hooks = RunHooks::new()
+        .observer(|trial, record, m, _u| {
             progress(i, trial);
             let first_accurate = !seen_accurate && m.is_accurate(plan.mu);
             seen_accurate |= first_accurate;
@@ -175,13 +218,33 @@ fn run_job<F: Fn(usize, usize)>(plan: &Plan, i: usize, progress: &F) -> Result<R
                     record: record.clone(),
                 });
             }
+        })
+        .on_update(|state| {
+            if let Some(save) = opts.save_state {
+                save(i, state)?;
+            }
+            // Ctrl-C ends the job at a trial boundary.
+            if opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                return Err(CANCELLED.into());
+            }
+            Ok(())
+        });
+    if let Some(Some(state)) = opts.resume.get(i) {
+        hooks = hooks.resume(state.clone());
+    }
+    let outcome = run_ilc_with(&mut sim, &plan.reference, &job.settings, &plan.u0, hooks).map_err(
+        |e| match e {
+            Error::Hook { ref message, .. } if message == CANCELLED => Error::Cancelled {
+                finished: 0,
+                total: 0,
+            },
+            e => Error::Job {
+                part: plan.parts[job.part].key.clone(),
+                method: job.method.as_str(),
+                source: Box::new(e),
+            },
         },
-    )
-    .map_err(|e| Error::Job {
-        part: plan.parts[job.part].key.clone(),
-        method: job.method.as_str(),
-        source: Box::new(e),
-    })?;
+    )?;
     Ok(RunResult {
         job: i,
         part: job.part,

@@ -586,9 +586,10 @@ impl Default for RunSpec {
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BrakingSpec {
-    /// Distance kept from every bound besides the braking distance, rad.
-    #[serde(default)]
-    pub margin_rad: f64,
+    /// Distance kept from every bound besides the braking distance, rad
+    /// (default 0.01, `coilc::paper::BRAKING_MARGIN`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin_rad: Option<f64>,
     /// Deceleration per joint, rad/s² (default: derived from the torque
     /// limits and the model).
     #[serde(default, skip_serializing_if = "Option::is_none")]
