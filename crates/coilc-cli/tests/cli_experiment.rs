@@ -616,7 +616,10 @@ fn save_kill_resume_gives_the_uninterrupted_results() {
     ok(&run(args(&b, "--resume-state", &sb)));
     let (sa_, sb_) = (summary(&a), summary(&b));
     for m in ["standard", "bea", "coilc"] {
-        assert_eq!(sb_["methods"][m]["first_trial"], 7, "{m} resumed at trial 7");
+        assert_eq!(
+            sb_["methods"][m]["first_trial"], 7,
+            "{m} resumed at trial 7"
+        );
     }
     for m in ["standard", "bea", "coilc"] {
         let (x, y) = (&sa_["methods"][m], &sb_["methods"][m]);

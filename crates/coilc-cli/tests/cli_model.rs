@@ -1,6 +1,6 @@
 //! Black-box tests of `coilc model …`: they run the built binary and compare
 //! what it prints with the library (called directly here) and with the
-//! Robotics Toolbox reference fixture (SPEC §7 agreement, ≤ 1e-9).
+//! Robotics Toolbox reference fixture (agreement ≤ 1e-9, docs/discrete-time.md).
 
 use std::process::{Command, Output};
 
@@ -79,7 +79,7 @@ fn mat(v: &Value) -> Vec<f64> {
     v.as_array().unwrap().iter().flat_map(vec).collect()
 }
 
-/// SPEC §7 deviation of `a` from reference `b`: `max|a − b| / max(1, max|b|)`.
+/// The relative deviation (docs/discrete-time.md, Conventions) of `a` from reference `b`: `max|a − b| / max(1, max|b|)`.
 fn dev(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
     let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));

@@ -557,7 +557,7 @@ impl Model {
     }
 
     /// A copy with the given Coulomb friction law (the simulator needs a
-    /// smooth one; SPEC §5). Refuses `v_s ≤ 0`.
+    /// smooth one; docs/discrete-time.md). Refuses `v_s ≤ 0`.
     pub fn with_coulomb_law(&self, law: CoulombLaw) -> Result<Model> {
         if let CoulombLaw::Tanh { v_s } | CoulombLaw::TanhSymmetric { v_s } = law {
             if !(v_s.is_finite() && v_s > 0.0) {

@@ -1,4 +1,4 @@
-//! The paper's PUMA 560 experiment (Yovchev 2020 §4, SPEC §5), as data.
+//! The paper's PUMA 560 experiment (Yovchev 2020 §4; the shipped `experiments/paper.toml` describes the same), as data.
 //!
 //! [`PaperExperiment::default`] is `coilc run`'s built-in default: the
 //! consensus PUMA 560 (armature, friction, and a payload the controller does
@@ -19,7 +19,7 @@ use crate::trajectory::Waypoints;
 
 /// Offsets from the consensus model's joint coordinates `q` to the
 /// coordinates Table 1 is written in: `q_table = q + TABLE_OFFSET`
-/// (SPEC §5's reading; it puts Table 1 inside the published joint ranges).
+/// (one reading of the paper's undefined coordinates; it puts Table 1 inside the published joint ranges).
 pub const TABLE_OFFSET: [f64; 6] = [0.0, 0.0, PI, FRAC_PI_2, FRAC_PI_2, 0.0];
 
 /// Table 1 of the paper, in its own (table) coordinates.
@@ -89,7 +89,7 @@ impl Table1 {
 /// Every setting of the paper experiment. See the field docs for why each
 /// default is what it is.
 ///
-/// How the defaults make the experiment exercise the constraints (SPEC §5):
+/// How the defaults make the experiment exercise the constraints:
 /// the trajectory swings an unknown 2.5 kg payload on a 0.2 m tool from
 /// "tool pointing down" (no payload torque on the wrist) to "tool
 /// horizontal" with the wrist pitch (joint 5) 0.121 rad below its upper
@@ -105,7 +105,7 @@ impl Table1 {
 /// its errors at the turning point point into the box.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PaperExperiment {
-    /// Sample step `h`, s (1 ms, SPEC §3).
+    /// Sample step `h`, s (1 ms).
     pub h: f64,
     /// The desired trajectory, in the consensus model's coordinates; see
     /// `default_waypoints` (3.2 s, rest to rest).
@@ -130,10 +130,10 @@ pub struct PaperExperiment {
     /// (≈4.9 N·m at 2.5 kg with the tool horizontal).
     pub payload_offset: [f64; 3],
     /// Smoothing velocity of the simulated Coulomb friction, rad/s (0.01:
-    /// stable with RK4 at 1 ms, SPEC §5).
+    /// stable with RK4 at 1 ms down to about 3e-3 on joint 1).
     pub coulomb_vs: f64,
     /// Closed-loop natural frequency per joint, rad/s. Default 10 on every
-    /// joint (SPEC §5's example): weak enough that the unknown payload
+    /// joint: weak enough that the unknown payload
     /// gives the wrist a 0.25 rad error for learning to remove, and no
     /// joint needs a special, softer tuning to make the experiment work
     /// (the result holds for 9 and 11).
@@ -144,7 +144,7 @@ pub struct PaperExperiment {
     /// The learning law of the main comparison. Default: D-type (the
     /// paper's literal form) with model weighting, `L = M̂(q)·Γ_d`,
     /// `Γ_d = 1.5·K_d`, lead 1, clamped to Table 1's torque limits. With
-    /// `Γ_d < 2K_d` every frequency contracts (SPEC §2), so standard ILC
+    /// `Γ_d < 2K_d` every frequency contracts (docs/discrete-time.md, Convergence diagnostics), so standard ILC
     /// converges without transient growth, at a pace that leaves the stop
     /// rules something to show: in the default run standard ILC is
     /// accurate at trial 9, COILC at 12, BEA at 23. A PD law with
@@ -159,7 +159,7 @@ pub struct PaperExperiment {
     /// The aggressive law of the transient-growth part (paper Fig. 1):
     /// the main law with five times the gain, `Γ_d = 7.5·K_d` — above
     /// `2K_d`, so not monotone, but `Γ_d·h = 0.15 < 2`, so asymptotically
-    /// convergent in discrete time with lead 1 (SPEC §2). Standard ILC's
+    /// convergent in discrete time with lead 1 (docs/discrete-time.md). Standard ILC's
     /// error grows ≈5× within five trials and leaves the box by up to
     /// ≈1.3 rad; BEA and COILC stay inside (and do not converge within 50
     /// trials: their trials end ever earlier).
@@ -333,7 +333,7 @@ impl PaperExperiment {
 
     /// The settings of one method's run, with the main or the aggressive
     /// law. COILC stops on the full Table 1 box — link limits and velocity
-    /// limits (SPEC §7: velocity limits, where present, are a COILC stop
+    /// limits (velocity limits, where present, are a COILC stop
     /// condition); BEA stops on `ε` only, so its guarantee covers the
     /// position box, and velocity limits are a reported check for it and
     /// for standard ILC. Every trial is measured against the full box.

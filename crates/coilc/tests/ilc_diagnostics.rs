@@ -1,4 +1,4 @@
-//! Convergence diagnostics (SPEC §2) against closed forms and a brute-force
+//! Convergence diagnostics (docs/discrete-time.md) against closed forms and a brute-force
 //! lifted matrix built by simulating the sampled loop.
 
 use coilc::ilc::diagnostics::{

@@ -1,4 +1,4 @@
-//! The update law (SPEC §2–3): closed forms for truncation, γ/u₀, lead,
+//! The update law (paper eqs. 2, 8, 14; docs/discrete-time.md): closed forms for truncation, γ/u₀, lead,
 //! signals, model-based weighting, the Q-filter and the clamp.
 
 use coilc::ilc::{
@@ -99,7 +99,7 @@ fn pd_update_with_forgetting_and_truncation_matches_closed_form() {
     update(&law, &rec, &r, &u0, &mut u);
     for k in 0..N {
         for j in 0..2 {
-            // u* from sample k + 1 while k + 1 ≤ K (k < K), then 0 (SPEC §3); the
+            // u* from sample k + 1 while k + 1 ≤ K (k < K), then 0 (docs/discrete-time.md); the
             // garbage stop row never enters.
             let star = if k < last {
                 gp[j] * eq(k + 1, j) + gd[j] * ev(k + 1, j)

@@ -4,7 +4,7 @@
 use coilc::ilc::{ConstraintBox, StopReason, StopRule};
 
 /// Bisection for the first zero of `m(t)` in `[0, t1]`, keeping the left end
-/// on the allowed side (m > 0), as SPEC §3 asks.
+/// on the allowed side (m > 0), as docs/discrete-time.md requires.
 fn crossing(
     rule: &StopRule,
     state: impl Fn(f64) -> ([f64; 2], [f64; 2], [f64; 2]),

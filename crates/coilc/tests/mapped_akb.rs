@@ -1,5 +1,5 @@
 //! `models::puma560_akb_mapped` — the AKB parameter set expressed in the
-//! consensus model's joint coordinates (SPEC §5: `q_akb = q + [0, π, π, 0,
+//! consensus model's joint coordinates (`q_akb = q + [0, π, π, 0,
 //! 0, π]`, base `Tz(0.67183 m)·Rz(π)`) — describes the same physical arm as
 //! `models::puma560`: over random `q` the tool positions differ by the
 //! published `d4` difference (0.4331 vs 0.4318 m, so ≈ 1.3 mm: asserted in

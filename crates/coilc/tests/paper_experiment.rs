@@ -1,9 +1,9 @@
-//! The paper experiment (SPEC §5) in a shortened form that runs in seconds:
+//! The paper experiment (paper §4) in a shortened form that runs in seconds:
 //! the desired trajectory is admissible for both methods and respects the
 //! velocity limits; BEA and COILC never leave the box and both converge to
 //! μ; their first trials are cut short, COILC's by a link limit, and
 //! standard ILC — unconstrained — leaves the box in those trials; the
-//! summary agrees with the per-trial records (SPEC §7 definitions).
+//! summary agrees with the per-trial records (the definitions in docs/discrete-time.md).
 
 use coilc::ilc::admissibility::{check_bea, check_coilc, velocity_margin};
 use coilc::ilc::metrics::TrialMetrics;

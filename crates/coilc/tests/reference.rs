@@ -1,7 +1,7 @@
 //! Agreement with reference values from Robotics Toolbox for Python 1.5.0
 //! (cross-checked against Pinocchio 4.1.0): every field of
 //! `fixtures/puma560_rtb.json` (both `rigid_body` and `toolbox_default`) and
-//! `fixtures/puma560akb_rtb.json`, to ≤ 1e-9 in SPEC §7's sense,
+//! `fixtures/puma560akb_rtb.json`, to ≤ 1e-9 in the sense of docs/discrete-time.md,
 //! `max|a − b| / max(1, max|b|)` per quantity. The fixtures are embedded at
 //! compile time, so the test never reads outside the project.
 
@@ -24,7 +24,7 @@ fn mat(v: &Value) -> Vec<f64> {
     v.as_array().unwrap().iter().flat_map(vec).collect()
 }
 
-/// SPEC §7 deviation of `a` from reference `b`.
+/// The relative deviation of `a` from reference `b`.
 fn dev(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
     let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));

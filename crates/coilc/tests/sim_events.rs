@@ -1,4 +1,4 @@
-//! Stop times are located inside a sample step to ≤ 1e-9 s (SPEC §3).
+//! Stop times are located inside a sample step to ≤ 1e-9 s (docs/discrete-time.md).
 //!
 //! A single prismatic joint of mass `m` without gravity or friction, no
 //! feedback (`K_p = K_d = 0`, zero desired motion, so the computed torque is

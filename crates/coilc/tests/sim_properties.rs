@@ -1,5 +1,5 @@
 //! Stop-rule invariants over random trajectories, limits and model errors
-//! (SPEC §3, §7):
+//! (docs/discrete-time.md):
 //! - BEA (with `y_d` keeping the eq.-11 margin `ε` from every bound) and
 //!   COILC never record a sample outside the position box;
 //! - on the same input, a COILC trial is never shorter than a BEA trial

@@ -1,4 +1,4 @@
-//! Admissible desired trajectories (SPEC §2; paper eqs. 11 and 13).
+//! Admissible desired trajectories (paper eqs. 11 and 13; docs/discrete-time.md).
 //!
 //! - BEA (hyper-tube, eq. 11): `y_d` stays at least `ε` inside every
 //!   position bound, so the whole `ε`-tube lies in the box.

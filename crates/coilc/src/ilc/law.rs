@@ -1,4 +1,4 @@
-//! The one learning update law shared by all three methods (SPEC §2–3,
+//! The one learning update law shared by all three methods (docs/discrete-time.md,
 //! paper eqs. 2, 8, 14), applied in place between trials.
 //!
 //! ```text
@@ -36,7 +36,7 @@ pub enum LearningSignal {
         /// `Γ_d`, per joint.
         gd: Vec<f64>,
     },
-    /// Acceleration error (Heinzinger/Arimoto reading, SPEC §2):
+    /// Acceleration error (the Heinzinger/Arimoto reading with velocity output):
     /// `s = Γ_a ⊙ (q̈_d − q̈)` with `q̈` from `record.qdd` (at `t_k⁺`);
     /// `ga` dimensionless.
     Acceleration {
@@ -93,7 +93,7 @@ pub enum AfterStop {
     Keep,
 }
 
-/// The learning update law (SPEC §2–3). Build with [`LearningLaw::new`] and
+/// The learning update law (paper eqs. 2, 8, 14). Build with [`LearningLaw::new`] and
 /// adjust the public fields; [`LearningLaw::validate`] checks them.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -155,7 +155,7 @@ impl LearningLaw {
             }
             LearningSignal::Acceleration { ga } => check_vec("ga", ga, dof)?,
         }
-        // A lead is a few samples (SPEC §2); a huge one would overflow the
+        // A lead is a few samples (docs/discrete-time.md); a huge one would overflow the
         // sample index `k + lead`.
         if self.lead > MAX_LEAD {
             return Err(Error::InvalidParameter {

@@ -6,7 +6,7 @@ use crate::error::{Error, Result};
 use crate::ilc::record::{nan_max, StopReason, TrialRecord};
 use crate::ilc::stop::ConstraintBox;
 
-/// SPEC §4 numbers of one trial. Error statistics run over every recorded
+/// The numbers every run reports for one trial. Error statistics run over every recorded
 /// row, the stop row included; the RMS weighs every row equally.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrialMetrics {
@@ -105,7 +105,7 @@ pub fn trial_metrics(record: &TrialRecord, bounds: &ConstraintBox) -> Result<Tri
     Ok(m)
 }
 
-/// Run-level numbers of SPEC §4/§7 over trials `0, 1, …`.
+/// Run-level numbers (first accurate trial, robot time `Σ S_l`) over trials `0, 1, …`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunSummary {
     /// First trial (0-based) that met `μ`, if any.

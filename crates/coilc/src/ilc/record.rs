@@ -7,7 +7,7 @@ use crate::signal::{Signal, TimeGrid};
 
 /// Why a trial ended. `Completed` is the full-length trial; every other
 /// variant is a stop rule that fired. A stop is a normal outcome, never an
-/// [`Error`]. Joint fields are 0-based; `Display` prints SPEC §7's
+/// [`Error`]. Joint fields are 0-based; `Display` prints the project's
 /// `stop_reason` strings with 1-based joint numbers (`position_max:2`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum StopReason {
@@ -24,7 +24,7 @@ pub enum StopReason {
     /// COILC: joint `j`'s velocity reached its upper bound.
     VelocityMax(usize),
     /// Hardware-safe COILC: joint `j` came within braking distance of a
-    /// position bound (SPEC §6).
+    /// position bound (the hardware form of COILC).
     Braking(usize),
 }
 

@@ -1,4 +1,4 @@
-//! Stop rules: when a trial ends (SPEC §2 table, §6 braking, §7 reasons).
+//! Stop rules: when a trial ends (docs/discrete-time.md: the rules, braking, stop reasons).
 //!
 //! The three methods share one update law and differ only here:
 //! standard ILC never stops early, BEA stops when `‖y − y_d‖₂ = ε` (paper
@@ -155,7 +155,7 @@ fn check_pair(lo_name: &str, hi_name: &str, lo: &[f64], hi: &[f64]) -> Result<()
     Ok(())
 }
 
-/// When a trial is stopped (SPEC §2, §6). A stop is a normal outcome.
+/// When a trial is stopped (docs/discrete-time.md). A stop is a normal outcome.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StopRule {
     /// Standard ILC (paper eq. 2): the trial always runs to `T`. Only a
@@ -173,7 +173,7 @@ pub enum StopRule {
         /// The output box.
         bounds: ConstraintBox,
     },
-    /// Hardware-safe COILC (SPEC §6): stop when the distance `d` to a
+    /// Hardware-safe COILC: stop when the distance `d` to a
     /// position bound satisfies `d ≤ v²/(2·a_max,j) + margin`, `v` the
     /// velocity component *toward* that bound (`max(ẏ_j, 0)` for the upper
     /// bound, `max(−ẏ_j, 0)` for the lower one; moving away contributes no
@@ -379,7 +379,7 @@ pub enum Verdict {
     Stop(StopReason),
 }
 
-/// Per-sample stop check for a robot's control loop (SPEC §6).
+/// Per-sample stop check for a robot's control loop.
 ///
 /// Owns its rule and a copy of the desired positions, so `check` touches no
 /// shared state, allocates nothing and dispatches by `match` only.

@@ -5,7 +5,7 @@ use crate::dynamics::rnea_unchecked;
 use crate::error::{Error, Result};
 use crate::model::Model;
 
-/// Computed-torque feedback (SPEC §5):
+/// Computed-torque feedback (the controller of the paper's §4 experiment):
 ///
 /// `τ_fb = M̂(q)·(q̈_d + K_d ė + K_p e) + ĉ(q, q̇) + ĝ(q) + τ̂_f(q̇)`,
 /// `e = q_d − q`, `ė = q̇_d − q̇`,

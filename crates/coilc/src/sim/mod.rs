@@ -1,6 +1,6 @@
 //! The closed-loop trial simulator and the learning loop around it.
 //!
-//! One trial (SPEC §3): the simulated arm (the *true* model) under
+//! One trial (docs/discrete-time.md): the simulated arm (the *true* model) under
 //! computed-torque feedback built on the *estimated* model plus the learned
 //! feedforward, torques saturated at the actuator limits, integrated with
 //! fixed-step RK4 under a zero-order hold on the sample grid (optionally

@@ -217,7 +217,7 @@ pub fn max_diff(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// SPEC §7's relative deviation `max|a − b| / max(1, max|b|)`.
+/// The relative deviation `max|a − b| / max(1, max|b|)`.
 pub fn rel_dev(a: &[f64], b: &[f64]) -> f64 {
     max_diff(a, b) / max_abs(b).max(1.0)
 }
