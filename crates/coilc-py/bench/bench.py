@@ -90,7 +90,8 @@ def main():
             exp.run(progress=False)
             py_t.append(time.perf_counter() - s)
             s = time.perf_counter()
-            subprocess.run([a.coilc_bin, "run", str(PAPER), "--out", os.path.join(d, f"r{i}"), "--quiet"], check=True)
+            subprocess.run([a.coilc_bin, "run", str(PAPER), "--out", os.path.join(d, f"r{i}"), "--quiet"], check=True,
+                           stdout=subprocess.DEVNULL)
             cli_t.append(time.perf_counter() - s)
     rows.append((f"paper experiment, Experiment.run() (median of {a.runs})", statistics.median(py_t), "s"))
     rows.append((f"paper experiment, coilc run CLI (median of {a.runs})", statistics.median(cli_t), "s"))

@@ -579,8 +579,8 @@ impl Experiment {
     }
 
     /// Runs every part and method (on `threads` threads, default: all
-    /// cores) with the GIL released; Ctrl-C stops the run (jobs in flight
-    /// end at their next trial) and raises `KeyboardInterrupt`.
+    /// cores) with the GIL released; Ctrl-C stops the run (every job ends
+    /// after the trial it is running) and raises `KeyboardInterrupt`.
     #[pyo3(signature = (progress=true, threads=None))]
     fn run(&self, py: Python<'_>, progress: bool, threads: Option<usize>) -> PyResult<RunResult> {
         let plan = self.plan()?;
@@ -594,6 +594,7 @@ impl Experiment {
                     let opts = RunOptions {
                         threads,
                         cancel: Some(&cancel),
+                        ..RunOptions::default()
                     };
                     experiment::run_plan(&plan, &opts, |_, _| {
                         done.fetch_add(1, Ordering::Relaxed);

@@ -20,12 +20,13 @@ SMALL = EXPERIMENTS / "planar-2link.toml"
 
 
 def cli():
-    """The built `coilc` binary (the workspace's test build, a release build,
-    or a release build made now)."""
+    """The built `coilc` binary: the newer of the release build and the
+    workspace's test build (`cargo test --workspace` has just made the
+    latter), or a release build made now."""
     target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    for p in (target / "release" / "coilc", target / "debug" / "coilc"):
-        if p.exists():
-            return p
+    built = [p for p in (target / "release" / "coilc", target / "debug" / "coilc") if p.exists()]
+    if built:
+        return max(built, key=lambda p: p.stat().st_mtime)
     subprocess.run(["cargo", "build", "--release", "-p", "coilc-cli", "--bin", "coilc"],
                    cwd=ROOT, check=True)
     return target / "release" / "coilc"
@@ -123,8 +124,8 @@ def test_trials_frame():
 
 
 def test_ctrl_c_interrupts_a_run():
-    # 9 jobs of 200 trials on one thread: minutes uninterrupted. Ctrl-C stops
-    # the run at the end of the job in flight (a few seconds), raising
+    # 9 jobs of 200 trials on one thread: a minute or more uninterrupted.
+    # Ctrl-C ends the job in flight after its current trial, raising
     # KeyboardInterrupt; nothing is returned half-made.
     e = coilc.Experiment.from_toml(str(PAPER), set=["run.trials=200"])
     t = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
@@ -132,4 +133,4 @@ def test_ctrl_c_interrupts_a_run():
     t.start()
     with pytest.raises(KeyboardInterrupt):
         e.run(progress=False, threads=1)
-    assert time.monotonic() - start < 60
+    assert time.monotonic() - start < 20
