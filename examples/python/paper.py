@@ -26,7 +26,7 @@ mu = exp.check()["mu_rad"]
 for r in res.runs():
     if r["main"]:
         print(f"{r['method']:>8}: first accurate trial {r['first_accurate_trial']}, "
-              f"robot time {r['robot_time_s']} s")
+              f"robot time {r['robot_time_s']:.3f} s")
 
 try:
     import matplotlib

@@ -304,6 +304,9 @@ impl Model {
     }
 
     /// Inverse dynamics τ = M(q)q̈ + C(q,q̇)q̇ + g(q) + τ_f(q̇), N·m.
+    ///
+    /// `q` (rad), `qd` (rad/s), `qdd` (rad/s²): shape (dof,) or (n, dof);
+    /// returns τ of the same shape (into `out` when given).
     #[pyo3(signature = (q, qd, qdd, out=None))]
     fn rnea<'py>(
         &mut self,
@@ -329,6 +332,9 @@ impl Model {
     }
 
     /// Forward dynamics q̈ = M(q)⁻¹(τ − C(q,q̇)q̇ − g(q) − τ_f(q̇)), rad/s².
+    ///
+    /// `q` (rad), `qd` (rad/s), `tau` (N·m): shape (dof,) or (n, dof);
+    /// returns q̈ of the same shape.
     #[pyo3(signature = (q, qd, tau, out=None))]
     fn aba<'py>(
         &mut self,
@@ -353,7 +359,9 @@ impl Model {
         )
     }
 
-    /// Joint-space mass matrix M(q) (with armature), shape (dof, dof).
+    /// Joint-space mass matrix M(q) (with armature), kg·m².
+    ///
+    /// `q` (rad): (dof,) → (dof, dof), or (n, dof) → (n, dof, dof).
     #[pyo3(signature = (q, out=None))]
     fn crba<'py>(
         &mut self,
@@ -376,7 +384,9 @@ impl Model {
         )
     }
 
-    /// Gravity torque g(q), N·m.
+    /// Gravity torque g(q) (the torque that holds the arm still), N·m.
+    ///
+    /// `q` (rad): (dof,) or (n, dof); returns the same shape.
     #[pyo3(signature = (q, out=None))]
     fn gravity<'py>(
         &mut self,
@@ -400,6 +410,8 @@ impl Model {
     }
 
     /// Coriolis and centrifugal torque C(q,q̇)q̇ (no friction), N·m.
+    ///
+    /// `q` (rad), `qd` (rad/s): (dof,) or (n, dof); returns the same shape.
     #[pyo3(signature = (q, qd, out=None))]
     fn coriolis<'py>(
         &mut self,
@@ -423,7 +435,9 @@ impl Model {
         )
     }
 
-    /// Tool pose world ← tool as a 4×4 homogeneous matrix (m), shape (4, 4).
+    /// Tool pose world ← tool as a 4×4 homogeneous matrix (translation in m).
+    ///
+    /// `q` (rad): (dof,) → (4, 4), or (n, dof) → (n, 4, 4).
     #[pyo3(signature = (q, out=None))]
     fn forward_kinematics<'py>(
         &mut self,
