@@ -37,6 +37,54 @@ pub enum Command {
     /// Inspect the built-in robot models: list them, show their parameters,
     /// evaluate their dynamics at a state.
     Model(ModelArgs),
+    /// Run the study in an experiment file's `sweep` section: every
+    /// scenario on all cores (or one shard of them), journalled in
+    /// `DIR/scenarios.csv` so that `--resume` continues a killed sweep.
+    Sweep(SweepArgs),
+    /// Combine the folders of every shard of one sweep into the folder a
+    /// single unsharded run writes.
+    Merge(MergeArgs),
+}
+
+/// `coilc sweep FILE [--out DIR] [--threads N] [--shard I/N] [--resume] [--quiet] [--set …]`
+#[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct SweepArgs {
+    /// The experiment file with a `sweep` section (TOML).
+    #[arg(value_name = "FILE")]
+    pub file: std::path::PathBuf,
+    /// Overrides of the base experiment, as for `coilc run`.
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
+    /// Sweep folder (must be absent or empty, unless `--resume`).
+    #[arg(long, value_name = "DIR", default_value = "coilc-sweep")]
+    pub out: std::path::PathBuf,
+    /// Worker threads [default: all cores].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Run only shard I of N (scenario i belongs to shard i mod N; I from 0
+    /// to N−1). `auto/N` takes I from `JOB_COMPLETION_INDEX` (a Kubernetes
+    /// indexed Job) or `SLURM_ARRAY_TASK_ID` (`--array=0-(N−1)`).
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Continue the sweep in `--out`: skip every scenario its journal
+    /// holds, run the rest.
+    #[arg(long)]
+    pub resume: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `coilc merge DIR… --out DIR`
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The shard folders (every shard of one sweep, once).
+    #[arg(value_name = "DIR", required = true)]
+    pub dirs: Vec<std::path::PathBuf>,
+    /// The merged folder (absent or empty).
+    #[arg(long, value_name = "DIR")]
+    pub out: std::path::PathBuf,
 }
 
 /// Largest number of `--set` overrides (a command line is for a few keys;

@@ -11,6 +11,8 @@ mod model_cmd;
 mod outdir;
 mod results;
 mod run_cmd;
+mod sweep_cmd;
+mod sweep_report;
 
 use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
@@ -40,6 +42,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run(args) => run_cmd::run(args, &mut out)?,
         Command::Check(args) => run_cmd::check(args, &mut out)?,
         Command::Example(args) => run_cmd::example(args, &mut out)?,
+        Command::Sweep(args) => sweep_cmd::run(args, &mut out)?,
+        Command::Merge(args) => sweep_cmd::merge(args, &mut out)?,
     }
     out.flush()?;
     Ok(())

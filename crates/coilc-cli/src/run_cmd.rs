@@ -211,6 +211,26 @@ pub fn check(args: CheckArgs, out: &mut dyn Write) -> Result<()> {
     if args.set.len() > MAX_OVERRIDES {
         bail!("{} overrides; at most {MAX_OVERRIDES}", args.set.len());
     }
+    let (exp, _) = experiment::load_file(&args.file, &args.set).map_err(problems)?;
+    if exp.sweep.is_some() {
+        let sweep = experiment::Sweep::load(&args.file, &args.set).map_err(problems)?;
+        let warnings = sweep.check_all().map_err(problems)?;
+        writeln!(
+            out,
+            "{}: ok — sweep of `{}`: {} scenario(s) over {}",
+            args.file.display(),
+            sweep.base.name,
+            sweep.scenarios,
+            if sweep.columns().is_empty() {
+                "nothing".to_string()
+            } else {
+                sweep.columns().join(", ")
+            }
+        )?;
+        for w in warnings {
+            writeln!(out, "warning: {w}")?;
+        }
+    }
     let plan: Plan = experiment::prepare(&args.file, &args.set).map_err(problems)?;
     writeln!(
         out,

@@ -11,7 +11,13 @@ use coilc::ilc::Method;
 use proptest::prelude::*;
 
 fn finite() -> impl Strategy<Value = f64> {
-    prop_oneof![-10.0..10.0f64, Just(0.0), Just(-0.0), Just(1e-300), Just(1.5e17)]
+    prop_oneof![
+        -10.0..10.0f64,
+        Just(0.0),
+        Just(-0.0),
+        Just(1e-300),
+        Just(1.5e17)
+    ]
 }
 
 fn per_joint(n: usize) -> impl Strategy<Value = PerJoint> {
@@ -29,34 +35,46 @@ fn link() -> impl Strategy<Value = LinkRow> {
         (-3.0..0.0f64, 0.1..3.0f64, prop::option::of(0.5..5.0f64)),
         any::<bool>(),
     )
-        .prop_map(|((a, alpha, d, theta, offset), (mass, com), motor, (lo, width, vel), prismatic)| LinkRow {
-            name: Some("l".into()),
-            joint: if prismatic { JointKind::Prismatic } else { JointKind::Revolute },
-            a_m: a,
-            alpha_rad: alpha,
-            d_m: d,
-            theta_rad: theta,
-            offset,
-            mass_kg: mass,
-            com_m: com,
-            inertia_kg_m2: [[0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]],
-            motor: motor.map(|(g, j, b, c)| MotorRow {
-                gear_ratio: g,
-                inertia_kg_m2: j,
-                viscous_nm_s_rad: b,
-                coulomb_nm: [c, -c],
-            }),
-            limits: LimitsRow {
-                position_rad: Some([lo, lo + width]),
-                velocity_rad_s: vel,
-                torque_nm: Some(50.0),
+        .prop_map(
+            |((a, alpha, d, theta, offset), (mass, com), motor, (lo, width, vel), prismatic)| {
+                LinkRow {
+                    name: Some("l".into()),
+                    joint: if prismatic {
+                        JointKind::Prismatic
+                    } else {
+                        JointKind::Revolute
+                    },
+                    a_m: a,
+                    alpha_rad: alpha,
+                    d_m: d,
+                    theta_rad: theta,
+                    offset,
+                    mass_kg: mass,
+                    com_m: com,
+                    inertia_kg_m2: [[0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]],
+                    motor: motor.map(|(g, j, b, c)| MotorRow {
+                        gear_ratio: g,
+                        inertia_kg_m2: j,
+                        viscous_nm_s_rad: b,
+                        coulomb_nm: [c, -c],
+                    }),
+                    limits: LimitsRow {
+                        position_rad: Some([lo, lo + width]),
+                        velocity_rad_s: vel,
+                        torque_nm: Some(50.0),
+                    },
+                }
             },
-        })
+        )
 }
 
 fn law(n: usize) -> impl Strategy<Value = LawSpec> {
     (
-        prop_oneof![Just(SignalKind::D), Just(SignalKind::Pd), Just(SignalKind::Acceleration)],
+        prop_oneof![
+            Just(SignalKind::D),
+            Just(SignalKind::Pd),
+            Just(SignalKind::Acceleration)
+        ],
         per_joint(n),
         0.1..3.0f64,
         0usize..3,
@@ -71,7 +89,11 @@ fn law(n: usize) -> impl Strategy<Value = LawSpec> {
             gp: None,
             gp_over_kp: matches!(signal, SignalKind::Pd).then_some(r),
             ga: matches!(signal, SignalKind::Acceleration).then_some(g),
-            weighting: if model { WeightingKind::Model } else { WeightingKind::Constant },
+            weighting: if model {
+                WeightingKind::Model
+            } else {
+                WeightingKind::Constant
+            },
             lead,
             gamma,
             u0: U0Spec::default(),
@@ -157,6 +179,7 @@ prop_compose! {
                 stop_when_accurate: None,
                 braking: None,
             }],
+            sweep: None,
         }
     }
 }

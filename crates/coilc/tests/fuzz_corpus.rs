@@ -8,11 +8,18 @@ use std::path::PathBuf;
 use coilc::experiment::fuzz;
 
 fn corpus(target: &str) -> Vec<(String, Vec<u8>)> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/corpus").join(target);
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fuzz/corpus")
+        .join(target);
     let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
         .flatten()
-        .map(|e| (e.file_name().to_string_lossy().to_string(), std::fs::read(e.path()).unwrap()))
+        .map(|e| {
+            (
+                e.file_name().to_string_lossy().to_string(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
         .collect();
     v.sort();
     v
@@ -27,7 +34,10 @@ fn experiment_corpus_replays_without_panics() {
             .unwrap_or_else(|_| panic!("{name} panicked"));
         // The shipped examples build (the CSV example's file is not next
         // to the corpus copy, so it cannot); the broken edits do not.
-        let expect = matches!(name.as_str(), "paper.toml" | "paper-pd.toml" | "planar-2link.toml");
+        let expect = matches!(
+            name.as_str(),
+            "paper.toml" | "paper-pd.toml" | "planar-2link.toml"
+        );
         assert_eq!(ok, expect, "{name}");
     }
 }

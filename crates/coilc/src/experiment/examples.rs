@@ -44,6 +44,18 @@ const EXAMPLES: &[Example] = &[
             include_str!("../../experiments/csv-trajectory.csv"),
         )],
     },
+    Example {
+        name: "epsilon-sweep",
+        summary: "a sweep (`coilc sweep`): BEA on the paper experiment for delta 0.005 ... 0.035 rad (paper Fig. 3)",
+        toml: include_str!("../../experiments/epsilon-sweep.toml"),
+        files: &[],
+    },
+    Example {
+        name: "robustness",
+        summary: "a sweep (`coilc sweep`): 200 random payloads, tools, feedback gains and trajectories near the limits",
+        toml: include_str!("../../experiments/robustness.toml"),
+        files: &[],
+    },
 ];
 
 /// Every shipped experiment, the default (`paper`) first.

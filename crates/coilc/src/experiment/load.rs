@@ -261,6 +261,40 @@ pub fn parse(
     from_table(table, &source).map(|e| (e, source))
 }
 
+/// Parses `text` with `overrides` (as [`parse`]) and then `values`, each
+/// set at its key path on the parsed document exactly as `--set` would set
+/// it: what a sweep's scenario is. A problem caused by one of `values` says
+/// so (it was set by the sweep).
+pub(crate) fn parse_with_values(
+    origin: &str,
+    text: &str,
+    overrides: &[String],
+    values: &[(KeyPath, Value)],
+) -> Result<(Experiment, Source), Problems> {
+    let (_, mut source) = parse(origin, text, overrides)?;
+    let mut table: Table = text
+        .parse()
+        .map_err(|_| Problems(vec![source.problem(None, "not valid TOML")]))?;
+    for o in overrides {
+        // Checked by `parse` above.
+        let _ = apply_override(&mut table, o);
+    }
+    let mut problems = Vec::new();
+    for (k, v) in values {
+        match set_path(&mut table, &k.0, v.clone()) {
+            Ok(()) => source.overridden.push(k.clone()),
+            Err(msg) => problems.push(source.problem(
+                Some(k.clone()),
+                format!("cannot be set by the sweep: {msg}"),
+            )),
+        }
+    }
+    if !problems.is_empty() {
+        return Err(Problems(problems));
+    }
+    from_table(table, &source).map(|e| (e, source))
+}
+
 /// Deserialises a parsed (and overridden) document.
 fn from_table(table: Table, source: &Source) -> Result<Experiment, Problems> {
     let de = Value::Table(table);

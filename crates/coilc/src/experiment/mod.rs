@@ -56,6 +56,7 @@ pub mod fuzz;
 pub(crate) mod load;
 mod run;
 mod spec;
+pub mod sweep;
 
 use std::path::Path;
 
@@ -65,6 +66,7 @@ pub use examples::{example, examples, Example};
 pub use load::{parse, KeyPath, Problem, Problems, Seg, Source};
 pub use run::{keep_trial, run_plan, KeptTrial, Outcome, RunOptions, RunResult};
 pub use spec::*;
+pub use sweep::{run_scenario, stalled, MethodRow, ScenarioInfo, ScenarioResult, Sweep};
 
 /// Largest experiment file read, bytes (a file of this size is not an
 /// experiment; reading it whole would only waste memory).

@@ -121,6 +121,10 @@ pub struct Experiment {
     /// standard ILC, BEA and COILC.
     #[serde(default, rename = "part", skip_serializing_if = "Vec::is_empty")]
     pub parts: Vec<PartSpec>,
+    /// A study over many scenarios (`coilc sweep`); `coilc run` ignores it
+    /// and runs the base experiment.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<SweepSpec>,
 }
 
 /// The simulated arm: exactly one of `model`, `urdf`, `table`.
@@ -640,5 +644,134 @@ impl<'de> Deserialize<'de> for MethodName {
                 "unknown method `{s}`, expected one of standard, bea, coilc, coilc_braking"
             ))
         })
+    }
+}
+
+/// A study: scenarios that are the base experiment with some keys changed,
+/// exactly as `--set KEY=VALUE` would change them (so each scenario meets
+/// every check a file meets).
+///
+/// The scenarios are the Cartesian product of the `grid` axes (first axis
+/// slowest), each repeated `draws` times with the `random` keys drawn
+/// afresh. Scenario `i`'s random numbers come from
+/// `SplitMix64(seed ⊕ SplitMix64(i))` alone, so a scenario's result never
+/// depends on the threads or shards that ran it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Seed of every random draw (default 0).
+    #[serde(default)]
+    pub seed: u64,
+    /// Monte Carlo draws per grid point (default 1; needs `random` when
+    /// above 1).
+    #[serde(default = "one_draw")]
+    pub draws: usize,
+    /// Grid axes: `{ key = "accuracy.delta_rad", values = [0.01, 0.02] }`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub grid: Vec<GridAxis>,
+    /// Randomly drawn keys.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub random: Vec<RandomKey>,
+    /// A scenario whose draw the plan's checks refuse (a desired trajectory
+    /// outside the BEA / COILC admissible region, say) is drawn again, at
+    /// most this many times (default 100); the redraws are counted in the
+    /// `redraws` column.
+    #[serde(default = "default_redraws")]
+    pub max_redraws: usize,
+    /// The stall detector.
+    #[serde(default)]
+    pub stall: StallSpec,
+    /// Scenarios whose last trial of every method is written sample by
+    /// sample (`.npy` and CSV; default the first).
+    #[serde(default = "first_scenario")]
+    pub keep_scenarios: Vec<usize>,
+}
+
+fn one_draw() -> usize {
+    1
+}
+fn default_redraws() -> usize {
+    100
+}
+fn first_scenario() -> Vec<usize> {
+    vec![0]
+}
+
+/// One grid axis: a key path and its values (numbers, or any TOML values).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridAxis {
+    /// The key path, as for `--set` (`arm.payload.position_m[2]`).
+    pub key: String,
+    /// The values, in order.
+    pub values: Vec<toml::Value>,
+}
+
+/// A named distribution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Distribution {
+    /// Uniform on `[min, max]`.
+    Uniform,
+    /// Normal with `mean` and `std_dev`, redrawn outside `[min, max]`
+    /// when given (a truncated normal).
+    Normal,
+    /// `exp(U(ln min, ln max))`, `0 < min < max`.
+    LogUniform,
+    /// One of `values`, each equally likely.
+    Choice,
+}
+
+/// A key drawn at random per scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomKey {
+    /// The key path, as for `--set`.
+    pub key: String,
+    /// The distribution.
+    pub distribution: Distribution,
+    /// Lower bound (`uniform`, `log_uniform`; optional truncation of `normal`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min: Option<f64>,
+    /// Upper bound.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max: Option<f64>,
+    /// Mean of `normal`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean: Option<f64>,
+    /// Standard deviation of `normal`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub std_dev: Option<f64>,
+    /// The values of `choice`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub values: Option<Vec<toml::Value>>,
+}
+
+/// When a run counts as stalled: its stop time advanced by less than
+/// `min_advance_s` in total over `trials` consecutive stopped trials.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StallSpec {
+    /// Smallest advance of the stop time over the window, s (default 0.05).
+    #[serde(default = "default_stall_step")]
+    pub min_advance_s: f64,
+    /// Window, trials (default 5).
+    #[serde(default = "default_stall_trials")]
+    pub trials: usize,
+}
+
+fn default_stall_step() -> f64 {
+    0.05
+}
+fn default_stall_trials() -> usize {
+    5
+}
+
+impl Default for StallSpec {
+    fn default() -> Self {
+        Self {
+            min_advance_s: default_stall_step(),
+            trials: default_stall_trials(),
+        }
     }
 }

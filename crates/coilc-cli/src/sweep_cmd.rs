@@ -1,0 +1,668 @@
+//! `coilc sweep FILE` and `coilc merge DIR… --out DIR`: a study over many
+//! scenarios, on all cores (`rayon`, one scenario per task, its methods one
+//! after another) and, through `--shard I/N`, on many machines.
+//!
+//! The folder:
+//! - `sweep.json`: which sweep this is (a hash of the resolved base file
+//!   and its overrides, the number of scenarios, the shard) — `--resume`
+//!   and `merge` refuse a folder of another sweep;
+//! - `scenarios.csv`: the journal. Each finished scenario's rows are
+//!   appended in one write, flushed and synced, as it finishes; at the end
+//!   (and on `--resume`, `merge`) it is rewritten atomically in scenario
+//!   order, so that runs with different threads or shards give the same
+//!   file;
+//! - `summary.json`, `resolved.toml`, the figures and `report.html`, all
+//!   computed from the journal alone and written atomically at the end;
+//! - `scenario_NNNNNN/`: each method's last trial of the scenarios named in
+//!   `sweep.keep_scenarios`, as CSV and `.npy` (rows samples, columns
+//!   joints, SI units).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write as _;
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use anyhow::{anyhow, bail, Context, Result};
+use coilc::experiment::{self, run_scenario, MethodRow, ScenarioInfo, Sweep};
+use coilc::ilc::TrialRecord;
+use coilc::Signal;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde_json::{json, Value};
+
+use crate::cli::{MergeArgs, SweepArgs, MAX_OVERRIDES};
+use crate::outdir::write_atomic;
+use crate::results::num;
+use crate::sweep_report;
+
+/// The journal.
+pub const JOURNAL: &str = "scenarios.csv";
+/// Which sweep a folder holds.
+pub const META: &str = "sweep.json";
+
+/// The result columns after the swept parameters.
+pub const RESULT_COLUMNS: [&str; 9] = [
+    "method",
+    "first_accurate_trial",
+    "robot_time_s",
+    "violations",
+    "velocity_violations",
+    "early_stops",
+    "final_max_error_rad",
+    "stalled",
+    "status",
+];
+
+/// The journal's header: `scenario`, the swept keys, `redraws`, results.
+pub fn header(columns: &[String]) -> String {
+    let mut h = String::from("scenario");
+    for c in columns {
+        h.push(',');
+        h.push_str(&csv_field(c));
+    }
+    h.push_str(",redraws");
+    for c in RESULT_COLUMNS {
+        h.push(',');
+        h.push_str(c);
+    }
+    h.push('\n');
+    h
+}
+
+/// A CSV field, quoted when it holds a comma, a quote or a line break.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\"").replace(['\n', '\r'], " "))
+    } else {
+        s.to_string()
+    }
+}
+
+/// Splits one CSV line (RFC 4180 quoting).
+pub fn split_csv(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            ('"', true) => quoted = false,
+            ('"', false) if cur.is_empty() => quoted = true,
+            (',', false) => out.push(std::mem::take(&mut cur)),
+            (c, _) => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
+}
+
+fn opt<T: ToString>(x: Option<T>) -> String {
+    x.map_or_else(String::new, |v| v.to_string())
+}
+
+/// The journal lines of one scenario.
+pub fn rows_text(info: &ScenarioInfo, rows: &[MethodRow]) -> String {
+    let mut s = String::new();
+    for r in rows {
+        let _ = write!(s, "{}", info.index);
+        for v in &info.values {
+            let _ = write!(s, ",{}", csv_field(v));
+        }
+        let _ = writeln!(
+            s,
+            ",{},{},{},{},{},{},{},{},{},{}",
+            info.redraws,
+            r.method,
+            opt(r.first_accurate_trial),
+            r.robot_time_s.map_or_else(String::new, num),
+            r.violations,
+            r.velocity_violations,
+            r.early_stops,
+            r.final_max_error_rad.map_or_else(String::new, num),
+            r.stalled,
+            csv_field(&r.status)
+        );
+    }
+    s
+}
+
+/// `I/N`, `auto/N` (the index from `JOB_COMPLETION_INDEX`, else
+/// `SLURM_ARRAY_TASK_ID`), or none.
+pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let (i, n) = s
+        .split_once('/')
+        .with_context(|| format!("--shard {s}: expected I/N or auto/N"))?;
+    let n: usize = n
+        .trim()
+        .parse()
+        .ok()
+        .filter(|n| *n >= 1)
+        .with_context(|| format!("--shard {s}: N must be a whole number ≥ 1"))?;
+    let i: usize = if i.trim() == "auto" {
+        let (var, v) = ["JOB_COMPLETION_INDEX", "SLURM_ARRAY_TASK_ID"]
+            .iter()
+            .find_map(|v| std::env::var(v).ok().map(|x| (*v, x)))
+            .with_context(|| {
+                format!("--shard {s}: neither JOB_COMPLETION_INDEX nor SLURM_ARRAY_TASK_ID is set")
+            })?;
+        v.trim()
+            .parse()
+            .map_err(|_| anyhow!("--shard {s}: {var}={v} is not a whole number"))?
+    } else {
+        i.trim()
+            .parse()
+            .map_err(|_| anyhow!("--shard {s}: I must be a whole number or `auto`"))?
+    };
+    if i >= n {
+        bail!(
+            "--shard {s}: the index is {i}; shards count from 0 to {}",
+            n - 1
+        );
+    }
+    Ok((i, n))
+}
+
+/// What `sweep.json` holds.
+fn meta(sweep: &Sweep, id: &str, shard: Option<(usize, usize)>) -> Value {
+    json!({
+        "format": 1,
+        "name": sweep.base.name,
+        "id": id,
+        "scenarios": sweep.scenarios,
+        "columns": sweep.columns(),
+        "shard": shard.map(|(i, n)| json!([i, n])),
+    })
+}
+
+fn pretty(v: &Value) -> String {
+    let mut s = serde_json::to_string_pretty(v).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
+/// The journal's complete scenarios (rows grouped by scenario index): a
+/// line without its line break (a write cut by a kill) and a scenario with
+/// fewer than `methods` rows are dropped.
+fn read_journal(path: &Path, head: &str, methods: usize) -> Result<BTreeMap<usize, Vec<String>>> {
+    let text = fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut lines = text.split_inclusive('\n');
+    match lines.next() {
+        Some(h) if h == head => {}
+        _ => bail!(
+            "{} does not start with this sweep's header; it belongs to another sweep",
+            path.display()
+        ),
+    }
+    let mut by: BTreeMap<usize, Vec<String>> = BTreeMap::new();
+    for l in lines {
+        if !l.ends_with('\n') {
+            break;
+        }
+        let l = l.trim_end_matches(['\n', '\r']);
+        let Some(i) = l.split(',').next().and_then(|x| x.parse::<usize>().ok()) else {
+            continue;
+        };
+        by.entry(i).or_default().push(l.to_string());
+    }
+    by.retain(|_, v| v.len() == methods);
+    Ok(by)
+}
+
+fn journal_text(head: &str, rows: &BTreeMap<usize, Vec<String>>) -> String {
+    let mut s = String::from(head);
+    for v in rows.values() {
+        for l in v {
+            s.push_str(l);
+            s.push('\n');
+        }
+    }
+    s
+}
+
+/// An `.npy` file (format 1.0) of a `rows × cols` little-endian `f64`
+/// array, row-major.
+pub fn npy(rows: usize, cols: usize, data: impl Iterator<Item = f64>) -> Vec<u8> {
+    let mut header =
+        format!("{{'descr': '<f8', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
+    // Magic (6) + version (2) + length (2) + header, padded with spaces and
+    // ended by a line break to a multiple of 64 bytes.
+    let total = (10 + header.len() + 1).div_ceil(64) * 64;
+    while 10 + header.len() + 1 < total {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut out = Vec::with_capacity(total + rows * cols * 8);
+    out.extend_from_slice(b"\x93NUMPY\x01\x00");
+    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    out.extend_from_slice(header.as_bytes());
+    for x in data {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+    out
+}
+
+fn signal_npy(s: &Signal, rows: usize) -> Vec<u8> {
+    npy(
+        rows,
+        s.dof(),
+        (0..rows).flat_map(|k| s.sample(k).iter().copied()),
+    )
+}
+
+/// Writes one kept scenario's per-sample files.
+fn write_kept(dir: &Path, index: usize, kept: &[(String, TrialRecord)]) -> Result<()> {
+    if kept.is_empty() {
+        return Ok(());
+    }
+    let d = dir.join(format!("scenario_{index:06}"));
+    fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
+    for (m, r) in kept {
+        let n = r.len();
+        write_atomic(
+            &d.join(format!("{m}_last_trial.csv")),
+            crate::results::trial_csv(r).as_bytes(),
+        )?;
+        write_atomic(
+            &d.join(format!("{m}_t_s.npy")),
+            &npy(n, 1, r.t[..n].iter().copied()),
+        )?;
+        write_atomic(&d.join(format!("{m}_q_rad.npy")), &signal_npy(&r.q, n))?;
+        write_atomic(&d.join(format!("{m}_qd_rad_s.npy")), &signal_npy(&r.qd, n))?;
+        write_atomic(&d.join(format!("{m}_u_Nm.npy")), &signal_npy(&r.u, n))?;
+        write_atomic(&d.join(format!("{m}_e_rad.npy")), &signal_npy(&r.e, n))?;
+    }
+    Ok(())
+}
+
+/// One line of text from the problems that ended a scenario.
+fn one_line(s: &str) -> String {
+    s.lines().map(str::trim).collect::<Vec<_>>().join("; ")
+}
+
+/// `coilc sweep`.
+pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
+    if args.set.len() > MAX_OVERRIDES {
+        bail!("{} overrides; at most {MAX_OVERRIDES}", args.set.len());
+    }
+    let sweep = Sweep::load(&args.file, &args.set).map_err(|p| anyhow!("{p}"))?;
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    if let Some(n) = args.threads {
+        if !(1..=1024).contains(&n) {
+            bail!("--threads must be 1 … 1024, got {n}");
+        }
+    }
+    let resolved = experiment::to_toml(&sweep.base);
+    let id = experiment::sha256_hex(format!("{resolved}\n{:?}", sweep.columns()).as_bytes());
+    let base_plan = sweep.base_plan().map_err(|p| anyhow!("{p}"))?;
+    let methods: Vec<String> = base_methods(&base_plan);
+    let head = header(&sweep.columns());
+    let meta_v = meta(&sweep, &id, shard);
+    let dir = args.out.clone();
+    let journal = dir.join(JOURNAL);
+    let mut done = BTreeMap::new();
+    if args.resume {
+        let m: Value = fs::read_to_string(dir.join(META))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .with_context(|| {
+                format!(
+                    "--resume: {} holds no sweep ({META} missing or unreadable)",
+                    dir.display()
+                )
+            })?;
+        if m != meta_v {
+            bail!(
+                "--resume: {} holds another sweep (or another shard of it): its {META} differs",
+                dir.display()
+            );
+        }
+        if journal.exists() {
+            done = read_journal(&journal, &head, methods.len())?;
+        }
+    } else if dir.exists()
+        && fs::read_dir(&dir)
+            .map(|mut d| d.next().is_some())
+            .unwrap_or(true)
+    {
+        bail!(
+            "`{}` is not empty; choose another --out folder, or pass --resume to continue the sweep in it",
+            dir.display()
+        );
+    }
+    fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    write_atomic(&dir.join(META), pretty(&meta_v).as_bytes())?;
+    write_atomic(&dir.join("resolved.toml"), resolved.as_bytes())?;
+    // The journal as it was, less any half-written scenario.
+    write_atomic(&journal, journal_text(&head, &done).as_bytes())?;
+
+    let mine: Vec<usize> = (0..sweep.scenarios)
+        .filter(|i| shard.is_none_or(|(s, n)| i % n == s))
+        .collect();
+    let todo: Vec<usize> = mine
+        .iter()
+        .copied()
+        .filter(|i| !done.contains_key(i))
+        .collect();
+    let keep: BTreeSet<usize> = sweep.spec.keep_scenarios.iter().copied().collect();
+
+    let bar = ProgressBar::new(todo.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} scenarios {per_sec} ETA {eta}",
+        )
+        .expect("valid template"),
+    );
+    if args.quiet {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = Arc::clone(&cancel);
+        let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
+    }
+    let file = fs::OpenOptions::new()
+        .append(true)
+        .open(&journal)
+        .with_context(|| format!("opening {}", journal.display()))?;
+    let file = Mutex::new(file);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()
+        .context("starting the worker threads")?;
+    let started = Instant::now();
+    let write_err: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    pool.install(|| {
+        todo.par_iter().with_max_len(1).for_each(|&i| {
+            if cancel.load(Ordering::Relaxed)
+                || write_err.lock().map(|e| e.is_some()).unwrap_or(true)
+            {
+                return;
+            }
+            let (info, plan) = sweep.scenario(i);
+            let text = match plan {
+                Ok(plan) => {
+                    let res = run_scenario(&plan, &sweep.spec.stall, keep.contains(&i));
+                    if let Err(e) = write_kept(&dir, i, &res.kept) {
+                        if let Ok(mut w) = write_err.lock() {
+                            w.get_or_insert(e);
+                        }
+                        return;
+                    }
+                    rows_text(&info, &res.rows)
+                }
+                Err(p) => {
+                    let status = one_line(&p.to_string());
+                    let rows: Vec<MethodRow> = methods
+                        .iter()
+                        .map(|m| MethodRow {
+                            method: m.clone(),
+                            first_accurate_trial: None,
+                            robot_time_s: None,
+                            violations: 0,
+                            velocity_violations: 0,
+                            early_stops: 0,
+                            final_max_error_rad: None,
+                            stalled: false,
+                            status: status.clone(),
+                        })
+                        .collect();
+                    rows_text(&info, &rows)
+                }
+            };
+            // One write per scenario, then flush and sync: a kill loses at
+            // most the scenarios in flight.
+            let r = file
+                .lock()
+                .map_err(|_| anyhow!("journal lock poisoned"))
+                .and_then(|mut f| {
+                    f.write_all(text.as_bytes())?;
+                    f.flush()?;
+                    f.sync_data()?;
+                    Ok(())
+                });
+            if let Err(e) = r {
+                if let Ok(mut w) = write_err.lock() {
+                    w.get_or_insert(e.context(format!("appending to {}", journal.display())));
+                }
+            }
+            bar.inc(1);
+        });
+    });
+    bar.finish_and_clear();
+    if let Some(e) = write_err.into_inner().ok().flatten() {
+        return Err(e);
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let rows = read_journal(&journal, &head, methods.len())?;
+    let finished = mine.iter().filter(|i| rows.contains_key(i)).count();
+    finish(&dir, &sweep.base.name, &head, &rows, sweep.scenarios, &id)?;
+    let ran = finished - mine.iter().filter(|i| done.contains_key(i)).count();
+    writeln!(
+        out,
+        "{ran} scenario(s) in {wall:.2} s ({:.3} scenarios/s); {finished} of {} finished{}; results in {}",
+        ran as f64 / wall.max(1e-9),
+        mine.len(),
+        shard.map_or_else(String::new, |(i, n)| format!(" in shard {i}/{n}")),
+        dir.display()
+    )?;
+    if cancel.load(Ordering::Relaxed) && finished < mine.len() {
+        bail!(
+            "interrupted: {finished} of {} scenarios finished; the summary covers those; \
+             `coilc sweep {} --out {} --resume` runs the rest",
+            mine.len(),
+            args.file.display(),
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+fn base_methods(plan: &experiment::Plan) -> Vec<String> {
+    let part = plan
+        .parts
+        .iter()
+        .position(|p| p.key == experiment::MAIN_PART)
+        .unwrap_or(0);
+    plan.jobs
+        .iter()
+        .filter(|j| j.part == part)
+        .map(|j| j.method.as_str().to_string())
+        .collect()
+}
+
+/// Rewrites the journal in scenario order and writes the summary, figures
+/// and report, all from the journal's rows.
+fn finish(
+    dir: &Path,
+    name: &str,
+    head: &str,
+    rows: &BTreeMap<usize, Vec<String>>,
+    scenarios: usize,
+    id: &str,
+) -> Result<()> {
+    write_atomic(&dir.join(JOURNAL), journal_text(head, rows).as_bytes())?;
+    let table = sweep_report::Journal::from_text(&journal_text(head, rows))?;
+    let summary = sweep_report::summary(&table, name, scenarios, id);
+    write_atomic(&dir.join("summary.json"), pretty(&summary).as_bytes())?;
+    let figs = sweep_report::figures(&table)?;
+    for (file, _, svg) in &figs {
+        write_atomic(&dir.join(file), svg.as_bytes())?;
+    }
+    let html = sweep_report::report_html(&table, &summary, &figs);
+    write_atomic(&dir.join("report.html"), html.as_bytes())?;
+    Ok(())
+}
+
+/// `coilc merge DIR… --out DIR`.
+pub fn merge(args: MergeArgs, out: &mut dyn Write) -> Result<()> {
+    if args.dirs.is_empty() {
+        bail!("merge needs the shard folders");
+    }
+    let mut metas = Vec::new();
+    for d in &args.dirs {
+        let m: Value = fs::read_to_string(d.join(META))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .with_context(|| {
+                format!(
+                    "{}: no sweep here ({META} missing or unreadable)",
+                    d.display()
+                )
+            })?;
+        metas.push(m);
+    }
+    let first = &metas[0];
+    let mut base = first.clone();
+    base["shard"] = Value::Null;
+    let n = first["shard"][1].as_u64().with_context(|| {
+        format!(
+            "{}: not a shard (run with --shard I/N)",
+            args.dirs[0].display()
+        )
+    })? as usize;
+    let mut seen: BTreeMap<usize, &PathBuf> = BTreeMap::new();
+    for (d, m) in args.dirs.iter().zip(&metas) {
+        let mut b = m.clone();
+        b["shard"] = Value::Null;
+        if b != base {
+            bail!(
+                "{} holds another sweep than {} (their {META} differ)",
+                d.display(),
+                args.dirs[0].display()
+            );
+        }
+        let (i, nn) = (m["shard"][0].as_u64(), m["shard"][1].as_u64());
+        let (Some(i), Some(nn)) = (i, nn) else {
+            bail!("{}: not a shard", d.display());
+        };
+        if nn as usize != n {
+            bail!(
+                "{} is shard {i} of {nn}, {} of {n}",
+                d.display(),
+                args.dirs[0].display()
+            );
+        }
+        if let Some(other) = seen.insert(i as usize, d) {
+            bail!(
+                "shard {i}/{n} given twice: {} and {}",
+                other.display(),
+                d.display()
+            );
+        }
+    }
+    let missing: Vec<String> = (0..n)
+        .filter(|i| !seen.contains_key(i))
+        .map(|i| format!("{i}/{n}"))
+        .collect();
+    if !missing.is_empty() {
+        bail!("missing shard(s): {}", missing.join(", "));
+    }
+    let columns: Vec<String> = base["columns"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|c| c.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default();
+    let head = header(&columns);
+    let scenarios = base["scenarios"].as_u64().unwrap_or(0) as usize;
+    let mut rows = BTreeMap::new();
+    for (&i, d) in &seen {
+        let text = fs::read_to_string(d.join(JOURNAL))
+            .with_context(|| format!("reading {}", d.join(JOURNAL).display()))?;
+        let t = sweep_report::Journal::from_text(&text)?;
+        let methods = t.methods().len().max(1);
+        let part = read_journal(&d.join(JOURNAL), &head, methods)?;
+        let expected = (0..scenarios).filter(|s| s % n == i).count();
+        if part.len() != expected {
+            bail!(
+                "shard {i}/{n} in {} is unfinished: {} of {expected} scenarios (run it again with --resume)",
+                d.display(),
+                part.len()
+            );
+        }
+        rows.extend(part);
+    }
+    let dir = &args.out;
+    if dir.exists()
+        && fs::read_dir(dir)
+            .map(|mut e| e.next().is_some())
+            .unwrap_or(true)
+    {
+        bail!(
+            "`{}` is not empty; merge writes a fresh folder",
+            dir.display()
+        );
+    }
+    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    write_atomic(&dir.join(META), pretty(&base).as_bytes())?;
+    let resolved = fs::read(args.dirs[0].join("resolved.toml"))
+        .with_context(|| format!("reading {}", args.dirs[0].join("resolved.toml").display()))?;
+    write_atomic(&dir.join("resolved.toml"), &resolved)?;
+    for d in seen.values() {
+        for e in fs::read_dir(d)?.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with("scenario_") && e.path().is_dir() {
+                let to = dir.join(&name);
+                fs::create_dir_all(&to)?;
+                for f in fs::read_dir(e.path())?.flatten() {
+                    write_atomic(&to.join(f.file_name()), &fs::read(f.path())?)?;
+                }
+            }
+        }
+    }
+    let name = base["name"].as_str().unwrap_or("sweep").to_string();
+    let id = base["id"].as_str().unwrap_or("").to_string();
+    finish(dir, &name, &head, &rows, scenarios, &id)?;
+    writeln!(
+        out,
+        "merged {n} shard(s), {} scenarios, into {}",
+        rows.len(),
+        dir.display()
+    )?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn npy_header_is_numpy_format_1_0() {
+        let b = npy(2, 3, (0..6).map(f64::from));
+        assert_eq!(&b[..8], b"\x93NUMPY\x01\x00");
+        let hl = u16::from_le_bytes([b[8], b[9]]) as usize;
+        assert_eq!((10 + hl) % 64, 0);
+        let h = std::str::from_utf8(&b[10..10 + hl]).unwrap();
+        assert!(h.contains("'shape': (2, 3)") && h.ends_with('\n'));
+        assert_eq!(b.len(), 10 + hl + 48);
+        assert_eq!(
+            f64::from_le_bytes(b[10 + hl + 40..].try_into().unwrap()),
+            5.0
+        );
+    }
+
+    #[test]
+    fn csv_fields_round_trip() {
+        let fields = ["a", "b,c", "say \"x\"", ""];
+        let line: Vec<String> = fields.iter().map(|f| csv_field(f)).collect();
+        assert_eq!(split_csv(&line.join(",")), fields);
+    }
+
+    #[test]
+    fn shards_parse() {
+        assert_eq!(parse_shard("1/3").unwrap(), (1, 3));
+        assert!(parse_shard("3/3").is_err());
+        assert!(parse_shard("x/3").is_err());
+        assert!(parse_shard("1/0").is_err());
+    }
+}

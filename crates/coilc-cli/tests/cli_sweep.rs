@@ -1,0 +1,416 @@
+//! `coilc sweep` and `coilc merge` through the built binary: the rows do
+//! not depend on threads or shards, a killed sweep resumes to the same
+//! rows, a diverging scenario is a status and not a failed sweep, the stall
+//! detector is quiet on the default experiment, `coilc check` reads the
+//! `sweep` section, and every figure is a well-formed, labelled SVG at most
+//! 1,200 px wide.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("coilc-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn coilc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_coilc"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The shipped two-link example with `sweep` appended, written into `dir`.
+fn two_link_sweep(dir: &Path, sweep: &str) -> PathBuf {
+    let base = ok(&coilc(&["example", "planar-2link"]));
+    let p = dir.join("sweep.toml");
+    std::fs::write(&p, format!("{base}\n{sweep}")).unwrap();
+    p
+}
+
+const RANDOM: &str = r#"
+[sweep]
+seed = 11
+draws = 6
+keep_scenarios = [1]
+
+[[sweep.grid]]
+key = "law.gd_over_kd"
+values = [1.0, 1.5]
+
+[[sweep.random]]
+key = "arm.payload.mass_kg"
+distribution = "uniform"
+min = 0.2
+max = 2.5
+
+[[sweep.random]]
+key = "feedback.omega_n_rad_s"
+distribution = "log_uniform"
+min = 6.0
+max = 12.0
+
+[[sweep.random]]
+key = "trajectory.segment[0].to_rad[1]"
+distribution = "normal"
+mean = 2.0
+std_dev = 0.1
+min = 1.7
+max = 2.3
+"#;
+
+fn sweep(file: &Path, out: &Path, extra: &[&str]) -> String {
+    let mut a = vec![
+        "sweep",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--set",
+        "run.trials=6",
+    ];
+    a.extend_from_slice(extra);
+    ok(&coilc(&a))
+}
+
+/// Journal rows without the header, as a set.
+fn rows(dir: &Path) -> BTreeSet<String> {
+    read(&dir.join("scenarios.csv"))
+        .lines()
+        .skip(1)
+        .map(String::from)
+        .collect()
+}
+
+#[test]
+fn rows_do_not_depend_on_threads_or_shards() {
+    let d = tmp("shards");
+    let f = two_link_sweep(&d, RANDOM);
+    let one = d.join("t1");
+    let two = d.join("t2");
+    sweep(&f, &one, &["--threads", "1"]);
+    sweep(&f, &two, &["--threads", "2"]);
+    let journal = read(&one.join("scenarios.csv"));
+    assert_eq!(journal, read(&two.join("scenarios.csv")));
+    // 12 scenarios × 3 methods, and the header names the swept keys.
+    let mut lines = journal.lines();
+    let head = lines.next().unwrap();
+    assert!(head.starts_with("scenario,law.gd_over_kd,arm.payload.mass_kg,feedback.omega_n_rad_s,trajectory.segment[0].to_rad[1],redraws,method,first_accurate_trial,robot_time_s,violations,velocity_violations,early_stops,final_max_error_rad,stalled,status"), "{head}");
+    assert_eq!(lines.count(), 36);
+    // Different draws in different scenarios; values inside their bounds.
+    let masses: BTreeSet<String> = journal
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().to_string())
+        .collect();
+    assert_eq!(masses.len(), 12);
+    for m in &masses {
+        let m: f64 = m.parse().unwrap();
+        assert!((0.2..=2.5).contains(&m), "{m}");
+    }
+    for n in [2usize, 3] {
+        let mut dirs = Vec::new();
+        for i in 0..n {
+            let s = d.join(format!("s{n}_{i}"));
+            sweep(&f, &s, &["--shard", &format!("{i}/{n}")]);
+            dirs.push(s);
+        }
+        // A missing shard is named.
+        let merged = d.join(format!("m{n}"));
+        let mut a = vec!["merge".to_string()];
+        a.extend(dirs[..n - 1].iter().map(|p| p.display().to_string()));
+        a.extend(["--out".to_string(), merged.display().to_string()]);
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let o = coilc(&a);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr)
+            .contains(&format!("missing shard(s): {}/{n}", n - 1)));
+        let mut a = vec!["merge".to_string()];
+        a.extend(dirs.iter().map(|p| p.display().to_string()));
+        a.extend(["--out".to_string(), merged.display().to_string()]);
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        ok(&coilc(&a));
+        for file in [
+            "scenarios.csv",
+            "summary.json",
+            "sweep.json",
+            "resolved.toml",
+            "report.html",
+            "trials.svg",
+            "ratio.svg",
+        ] {
+            assert_eq!(
+                read(&merged.join(file)),
+                read(&one.join(file)),
+                "{file} after merging {n} shards"
+            );
+        }
+        assert!(merged.join("scenario_000001/coilc_q_rad.npy").is_file());
+    }
+    // Another sweep's shard is refused.
+    let other = d.join("other");
+    sweep(
+        &f,
+        &other,
+        &["--shard", "1/2", "--set", "accuracy.mu_rad=0.03"],
+    );
+    let o = coilc(&[
+        "merge",
+        d.join("s2_0").to_str().unwrap(),
+        other.to_str().unwrap(),
+        "--out",
+        d.join("bad").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("holds another sweep"));
+}
+
+#[test]
+fn a_killed_sweep_resumes_to_the_same_rows() {
+    let d = tmp("resume");
+    let f = two_link_sweep(&d, RANDOM);
+    let full = d.join("full");
+    sweep(&f, &full, &["--threads", "1", "--set", "run.trials=20"]);
+    let killed = d.join("killed");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_coilc"))
+        .args([
+            "sweep",
+            f.to_str().unwrap(),
+            "--out",
+            killed.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            "1",
+            "--set",
+            "run.trials=20",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    // Wait for two finished scenarios (6 rows and the header).
+    loop {
+        let n =
+            std::fs::read_to_string(killed.join("scenarios.csv")).map_or(0, |t| t.lines().count());
+        if n >= 7 {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "the sweep wrote no rows"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the sweep ended before it could be killed"
+    );
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let before = rows(&killed);
+    assert!(
+        before.len() < rows(&full).len(),
+        "the kill came after the last scenario"
+    );
+    let o = sweep(
+        &f,
+        &killed,
+        &["--threads", "2", "--resume", "--set", "run.trials=20"],
+    );
+    assert!(o.contains("of 12 finished"), "{o}");
+    assert_eq!(rows(&killed), rows(&full));
+    assert!(before.is_subset(&rows(&full)));
+    // Without --resume a used folder is refused.
+    let o = coilc(&[
+        "sweep",
+        f.to_str().unwrap(),
+        "--out",
+        killed.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+}
+
+#[test]
+fn a_diverging_scenario_is_a_status_not_a_failed_sweep() {
+    let d = tmp("diverge");
+    // Γd = 10⁹·Kd with an unclamped input: standard ILC's error grows by
+    // orders of magnitude.
+    let f = two_link_sweep(
+        &d,
+        "[sweep]\n[[sweep.grid]]\nkey = \"law.gd_over_kd\"\nvalues = [1.5, 1e9]\n",
+    );
+    sweep(
+        &f,
+        &d.join("out"),
+        &["--set", "law.clamp_to_torque_limits=false"],
+    );
+    let j = read(&d.join("out/scenarios.csv"));
+    let status = |scenario: &str| -> Vec<String> {
+        j.lines()
+            .filter(|l| l.starts_with(&format!("{scenario},")))
+            .map(|l| l.rsplit(',').next().unwrap().to_string())
+            .collect()
+    };
+    assert!(status("0").iter().all(|s| s == "ok"), "{j}");
+    assert!(status("1").iter().any(|s| s.starts_with("diverged")), "{j}");
+    let s: serde_json::Value = serde_json::from_str(&read(&d.join("out/summary.json"))).unwrap();
+    assert_eq!(s["finished"], 2);
+}
+
+#[test]
+fn the_default_experiment_does_not_stall_and_sweeps_like_run() {
+    let d = tmp("stall");
+    let paper = ok(&coilc(&["example", "paper"]));
+    let f = d.join("paper-sweep.toml");
+    std::fs::write(
+        &f,
+        format!("{paper}\n[sweep]\n[[sweep.grid]]\nkey = \"run.trials\"\nvalues = [50]\n"),
+    )
+    .unwrap();
+    let out = d.join("out");
+    ok(&coilc(&[
+        "sweep",
+        f.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let j = read(&out.join("scenarios.csv"));
+    let rows: Vec<Vec<&str>> = j.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 3, "{j}");
+    // Columns: scenario, run.trials, redraws, method, first, robot time, …, stalled, status.
+    let first: Vec<(&str, &str)> = rows.iter().map(|r| (r[3], r[4])).collect();
+    // Regression pin (the default `coilc run`): 9 / 23 / 12.
+    assert_eq!(first, [("standard", "9"), ("bea", "23"), ("coilc", "12")]);
+    assert!(
+        rows.iter().all(|r| r[10] == "false" && r[11] == "ok"),
+        "{j}"
+    );
+}
+
+#[test]
+fn check_reads_the_sweep_section() {
+    let d = tmp("check");
+    for name in ["epsilon-sweep", "robustness"] {
+        ok(&coilc(&["example", name, "--out", d.to_str().unwrap()]));
+        let o = ok(&coilc(&[
+            "check",
+            d.join(format!("{name}.toml")).to_str().unwrap(),
+        ]));
+        assert!(o.contains("ok — sweep of"), "{o}");
+    }
+    let bad = two_link_sweep(&d, "[sweep]\n[[sweep.grid]]\nkey = \"arm.payload.mass\"\nvalues = [1.0]\n[[sweep.random]]\nkey = \"feedback.zeta\"\ndistribution = \"log_uniform\"\nmin = -1.0\nmax = 2.0\n");
+    let o = coilc(&["check", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("log_uniform needs 0 < min"), "{e}");
+    let bad = two_link_sweep(
+        &d,
+        "[sweep]\n[[sweep.grid]]\nkey = \"arm.payload.mass\"\nvalues = [1.0]\n",
+    );
+    let o = coilc(&["check", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("mass") && e.contains("unknown field"), "{e}");
+}
+
+#[test]
+fn a_shortened_robustness_study_runs_and_its_figures_are_labelled_svg() {
+    let d = tmp("figures");
+    ok(&coilc(&[
+        "example",
+        "robustness",
+        "--out",
+        d.to_str().unwrap(),
+    ]));
+    let out = d.join("out");
+    ok(&coilc(&[
+        "sweep",
+        d.join("robustness.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--set",
+        "sweep.draws=4",
+        "--set",
+        "run.trials=12",
+    ]));
+    let s: serde_json::Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    assert_eq!(s["finished"], 4);
+    // The guarantee: BEA and COILC never leave the box.
+    assert_eq!(s["methods"]["bea"]["violations"], 0);
+    assert_eq!(s["methods"]["coilc"]["violations"], 0);
+    for f in [
+        "scenario_000000/coilc_q_rad.npy",
+        "scenario_000000/coilc_last_trial.csv",
+        "report.html",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let mut svgs = 0;
+    for e in std::fs::read_dir(&out).unwrap().flatten() {
+        let p = e.path();
+        if p.extension().is_some_and(|x| x == "svg") {
+            svgs += 1;
+            let text = read(&p);
+            let doc = roxmltree::Document::parse(&text)
+                .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            let w: f64 = doc
+                .root_element()
+                .attribute("width")
+                .unwrap()
+                .trim_end_matches("px")
+                .parse()
+                .unwrap();
+            assert!(w <= 1200.0, "{}: {w} px", p.display());
+            let texts: Vec<String> = doc
+                .descendants()
+                .filter(|n| n.is_text())
+                .map(|n| n.text().unwrap().trim().to_string())
+                .collect();
+            let has = |s: &str| texts.iter().any(|t| t.contains(s));
+            let name = p.file_name().unwrap().to_string_lossy().to_string();
+            match name.as_str() {
+                "trials.svg" => assert!(
+                    has("first accurate trial")
+                        && has("scenarios")
+                        && has("standard")
+                        && has("bea")
+                        && has("coilc"),
+                    "{name}: {texts:?}"
+                ),
+                "ratio.svg" => assert!(
+                    has("scenario") && has("robot-time ratio") && has("COILC stalled"),
+                    "{name}: {texts:?}"
+                ),
+                _ => assert!(
+                    has("first accurate trial") && has("coilc") && has("stalled run"),
+                    "{name}: {texts:?}"
+                ),
+            }
+        }
+    }
+    assert!(svgs >= 3, "{svgs} figures");
+}
