@@ -2,10 +2,11 @@
 //!
 //! ## Brief overview
 //!
-//! - [`Model`] — an immutable description of a serial arm (DH or modified-DH
-//!   kinematics, link inertias, armature, friction, limits), built by
-//!   [`ModelBuilder`] or taken from [`models`] (the two published PUMA 560
-//!   parameter sets).
+//! - [`Model`] — an immutable description of a serial arm (DH, modified-DH
+//!   or general URDF-style joints, link inertias, armature, friction,
+//!   limits), built by [`ModelBuilder`], loaded from a URDF file by
+//!   [`urdf::load_file`], or taken from [`models`] (the two published
+//!   PUMA 560 parameter sets).
 //! - [`Data`] — the preallocated workspace an algorithm writes into; one per
 //!   thread, built once with [`Data::new`].
 //! - Algorithms, all in place and allocation-free: [`rnea`] (inverse
@@ -58,12 +59,13 @@ pub use dynamics::{
     aba, coriolis, crba, forward_kinematics, gravity, joint_friction, nonlinear_effects, rnea,
 };
 pub use model::{
-    Consistency, CoulombLaw, DhConvention, DhRow, JointLimits, JointType, LinkSpec, Model,
-    ModelBuilder, ModelWarning, Motor,
+    Consistency, CoulombLaw, DhConvention, DhRow, Frame, JointLimits, JointOrigin, JointType,
+    LinkSpec, Model, ModelBuilder, ModelWarning, Motor,
 };
 pub mod paper;
 pub mod sim;
 pub mod trajectory;
+pub mod urdf;
 
 /// The README's code blocks, compiled and run as doc tests.
 #[doc = include_str!("../../../README.md")]
