@@ -68,7 +68,7 @@ pub struct SweepArgs {
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
     /// Continue the sweep in `--out`: skip every scenario its journal
-    /// holds, run the rest.
+    /// holds, run the rest (an absent or empty folder: start it).
     #[arg(long)]
     pub resume: bool,
     /// No progress bar.

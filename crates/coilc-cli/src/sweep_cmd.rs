@@ -308,7 +308,13 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
     let dir = args.out.clone();
     let journal = dir.join(JOURNAL);
     let mut done = BTreeMap::new();
-    if args.resume {
+    let empty = !dir.exists()
+        || fs::read_dir(&dir)
+            .map(|mut d| d.next().is_none())
+            .unwrap_or(false);
+    // `--resume` on a fresh folder starts the sweep (a requeued cluster
+    // task and a first one run the same command).
+    if args.resume && !empty {
         let m: Value = fs::read_to_string(dir.join(META))
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok())
@@ -327,11 +333,7 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
         if journal.exists() {
             done = read_journal(&journal, &head, methods.len())?;
         }
-    } else if dir.exists()
-        && fs::read_dir(&dir)
-            .map(|mut d| d.next().is_some())
-            .unwrap_or(true)
-    {
+    } else if !args.resume && !empty {
         bail!(
             "`{}` is not empty; choose another --out folder, or pass --resume to continue the sweep in it",
             dir.display()
@@ -344,7 +346,7 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
     write_atomic(&journal, journal_text(&head, &done).as_bytes())?;
 
     let mine: Vec<usize> = (0..sweep.scenarios)
-        .filter(|i| shard.is_none_or(|(s, n)| i % n == s))
+        .filter(|i| shard.map_or(true, |(s, n)| i % n == s))
         .collect();
     let todo: Vec<usize> = mine
         .iter()

@@ -191,6 +191,7 @@ fn a_killed_sweep_resumes_to_the_same_rows() {
     let full = d.join("full");
     sweep(&f, &full, &["--threads", "1", "--set", "run.trials=20"]);
     let killed = d.join("killed");
+    // `--resume` on a fresh folder starts the sweep.
     let mut child = Command::new(env!("CARGO_BIN_EXE_coilc"))
         .args([
             "sweep",
@@ -198,6 +199,7 @@ fn a_killed_sweep_resumes_to_the_same_rows() {
             "--out",
             killed.to_str().unwrap(),
             "--quiet",
+            "--resume",
             "--threads",
             "1",
             "--set",
@@ -250,6 +252,53 @@ fn a_killed_sweep_resumes_to_the_same_rows() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+}
+
+#[test]
+fn ctrl_c_finishes_in_flight_scenarios_and_writes_their_summary() {
+    let d = tmp("ctrlc");
+    let f = two_link_sweep(&d, RANDOM);
+    let out = d.join("out");
+    let child = Command::new(env!("CARGO_BIN_EXE_coilc"))
+        .args([
+            "sweep",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            "1",
+            "--set",
+            "run.trials=20",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while std::fs::read_to_string(out.join("scenarios.csv")).map_or(0, |t| t.lines().count()) < 4 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "the sweep wrote no rows"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("interrupted") && err.contains("--resume"),
+        "{err}"
+    );
+    let s: serde_json::Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    let finished = s["finished"].as_u64().unwrap() as usize;
+    assert!((1..12).contains(&finished), "{finished}");
+    assert_eq!(rows(&out).len(), 3 * finished);
 }
 
 #[test]
