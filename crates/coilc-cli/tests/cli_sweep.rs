@@ -329,15 +329,25 @@ fn a_diverging_scenario_is_a_status_not_a_failed_sweep() {
 }
 
 #[test]
-fn the_default_experiment_does_not_stall_and_sweeps_like_run() {
+fn the_stall_detector_flags_a_creeping_coilc_run_and_not_the_default_experiment() {
     let d = tmp("stall");
     let paper = ok(&coilc(&["example", "paper"]));
     let f = d.join("paper-sweep.toml");
-    std::fs::write(
-        &f,
-        format!("{paper}\n[sweep]\n[[sweep.grid]]\nkey = \"run.trials\"\nvalues = [50]\n"),
-    )
-    .unwrap();
+    // Four scenarios on a 0.267 m tool; scenario 3 (4.17 kg, ω_n 6.18
+    // rad/s) is robustness scenario 33, where COILC's trials stop at joint
+    // 5's velocity limit, each ~20 ms later than the one before. Only that
+    // run is flagged.
+    let sweep = r#"
+[sweep]
+stall = { min_advance_s = 0.15, trials = 5 }
+[[sweep.grid]]
+key = "arm.payload.mass_kg"
+values = [2.5, 4.168296677035624]
+[[sweep.grid]]
+key = "feedback.omega_n_rad_s"
+values = [10.0, 6.177002703063803]
+"#;
+    std::fs::write(&f, format!("{paper}\n{sweep}\n")).unwrap();
     let out = d.join("out");
     ok(&coilc(&[
         "sweep",
@@ -345,13 +355,40 @@ fn the_default_experiment_does_not_stall_and_sweeps_like_run() {
         "--out",
         out.to_str().unwrap(),
         "--quiet",
+        "--set",
+        "arm.payload.position_m=[0.0, 0.0, 0.26656520370214365]",
+        "--set",
+        "run.trials=30",
     ]));
     let j = read(&out.join("scenarios.csv"));
+    // Columns: scenario, 2 swept keys, redraws, method, first, robot time, …, stalled, status.
     let rows: Vec<Vec<&str>> = j.lines().skip(1).map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows.len(), 3, "{j}");
-    // Columns: scenario, run.trials, redraws, method, first, robot time, …, stalled, status.
+    assert_eq!(rows.len(), 12, "{j}");
+    for r in &rows {
+        assert_eq!(r[12], "ok", "{j}");
+        let stalled = r[11] == "true";
+        assert_eq!(stalled, r[0] == "3" && r[4] == "coilc", "{j}");
+    }
+    // With the paper's tool (0.2 m) and budget the default experiment runs
+    // as `coilc run` does: first accurate trials 9 / 23 / 12 (regression
+    // pin), no stall.
+    let f2 = d.join("paper-default.toml");
+    std::fs::write(
+        &f2,
+        format!("{paper}\n[sweep]\nstall = {{ min_advance_s = 0.15, trials = 5 }}\n[[sweep.grid]]\nkey = \"run.trials\"\nvalues = [50]\n"),
+    )
+    .unwrap();
+    let out2 = d.join("out2");
+    ok(&coilc(&[
+        "sweep",
+        f2.to_str().unwrap(),
+        "--out",
+        out2.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let j = read(&out2.join("scenarios.csv"));
+    let rows: Vec<Vec<&str>> = j.lines().skip(1).map(|l| l.split(',').collect()).collect();
     let first: Vec<(&str, &str)> = rows.iter().map(|r| (r[3], r[4])).collect();
-    // Regression pin (the default `coilc run`): 9 / 23 / 12.
     assert_eq!(first, [("standard", "9"), ("bea", "23"), ("coilc", "12")]);
     assert!(
         rows.iter().all(|r| r[10] == "false" && r[11] == "ok"),

@@ -749,8 +749,10 @@ pub struct RandomKey {
     pub values: Option<Vec<toml::Value>>,
 }
 
-/// When a run counts as stalled: its stop time advanced by less than
-/// `min_advance_s` in total over `trials` consecutive stopped trials.
+/// When a COILC run counts as stalled: its stop time advanced by less than
+/// `min_advance_s` in total over `trials` consecutive stopped trials. (BEA
+/// stops at its error tube by design; only the output-constraint rules,
+/// whose stop is the box, are flagged.)
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StallSpec {

@@ -637,7 +637,8 @@ pub fn run_scenario(plan: &Plan, stall: &StallSpec, keep: bool) -> ScenarioResul
                     velocity_violations: o.trials.iter().map(|t| t.velocity_violations).sum(),
                     early_stops: o.trials.iter().filter(|t| !t.reason.is_completed()).count(),
                     final_max_error_rad: fin,
-                    stalled: job.method != Method::Standard && stalled(&o.trials, stall),
+                    stalled: matches!(job.method, Method::Coilc | Method::CoilcBraking)
+                        && stalled(&o.trials, stall),
                     status,
                 });
                 if let Some(r) = last {
