@@ -619,6 +619,22 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
             b = b
                 .series(Series::line_markers(r.method.as_str(), pts).color(method_color(r.method)));
         }
+        // A stopped trial's error is over [0, S_l] only: mark those trials,
+        // so that a curve dipping below μ is not read as accuracy.
+        let stopped: Vec<(f64, f64)> = tg
+            .iter()
+            .flat_map(|r| {
+                r.outcome
+                    .trials
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, m)| !m.reason.is_completed())
+                    .map(|(l, m)| (l as f64, m.max_error_norm.max(LOG_FLOOR)))
+            })
+            .collect();
+        if !stopped.is_empty() {
+            a = a.series(Series::markers("stopped before T", stopped).color("#000000"));
+        }
         a = a.hline(HLine::new(mu, "μ"));
         let svg = render_panels(
             &format!(
@@ -630,7 +646,7 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
         )?;
         out.push((
             "fig1_transient_growth.svg".into(),
-            "Fig. 1 — the aggressive learning gain: standard ILC's error grows and the arm leaves the box (negative distance); BEA and COILC stop the trials and stay inside.".into(),
+            "Fig. 1 — the aggressive learning gain: standard ILC's error grows and the arm leaves the box (negative distance); BEA and COILC stop the trials and stay inside. Black markers: trials stopped before T (their error covers [0, S_l] only, so they are never accurate).".into(),
             svg,
         ));
     }
@@ -650,6 +666,19 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
             ));
             b = b.series(Series::line_markers(name, per_trial(r, |m| m.stop_time)));
         }
+        // A stopped BEA trial ends with its error at ε, so an automatic
+        // range would put the largest ε on the frame; leave room above it.
+        let top = rs.iter().map(|r| r.eps).fold(mu, f64::max);
+        let bottom = rs
+            .iter()
+            .flat_map(|r| {
+                r.outcome
+                    .trials
+                    .iter()
+                    .map(|m| m.max_error_norm.max(LOG_FLOOR))
+            })
+            .fold(top, f64::min);
+        a = a.y_range(bottom * 0.7, top * 1.6);
         let name = if part.key == "epsilon_study" {
             "fig3_bea_epsilon.svg".to_string()
         } else {
@@ -731,7 +760,11 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
                 lo = lo.min(b.q_min[j]);
             }
             let pad = 0.05 * (hi - lo);
-            panels.push(c.y_range(lo - pad, hi + pad));
+            // The time axis ends at T (nice ticks would round 3.2 s up to 4).
+            panels.push(
+                c.y_range(lo - pad, hi + pad)
+                    .x_range(0.0, p.reference.grid.duration()),
+            );
         }
         let name = if j == 1 {
             "fig5_link2_trajectories.svg".to_string()

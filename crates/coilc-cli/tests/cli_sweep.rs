@@ -500,3 +500,58 @@ fn a_shortened_robustness_study_runs_and_its_figures_are_labelled_svg() {
     }
     assert!(svgs >= 3, "{svgs} figures");
 }
+
+#[test]
+fn every_figure_of_a_run_is_well_formed_labelled_and_at_most_1200_px_wide() {
+    let d = tmp("run-figures");
+    let out = d.join("out");
+    ok(&coilc(&[
+        "run",
+        "--quiet",
+        "--trials",
+        "12",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let mut n = 0;
+    for e in std::fs::read_dir(&out).unwrap().flatten() {
+        let p = e.path();
+        if p.extension().is_some_and(|x| x == "svg") {
+            n += 1;
+            let text = read(&p);
+            let doc = roxmltree::Document::parse(&text)
+                .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            let w: f64 = doc
+                .root_element()
+                .attribute("width")
+                .unwrap()
+                .parse()
+                .unwrap();
+            assert!(w <= 1200.0, "{}: {w} px", p.display());
+            let texts: String = doc
+                .descendants()
+                .filter(|n| n.is_text())
+                .map(|n| n.text().unwrap())
+                .collect();
+            assert!(
+                texts.contains("trial") || texts.contains("t (s)") || texts.contains("robot time"),
+                "{}: no axis label",
+                p.display()
+            );
+            let name = p.file_name().unwrap().to_string_lossy().to_string();
+            if name.starts_with("fig5") {
+                assert!(
+                    texts.contains("model coordinates") && texts.contains("link limits"),
+                    "{name}"
+                );
+            }
+            if name.starts_with("fig1") {
+                assert!(
+                    texts.contains("stopped before T") && texts.contains("coilc"),
+                    "{name}"
+                );
+            }
+        }
+    }
+    assert!(n >= 4, "{n} figures");
+}

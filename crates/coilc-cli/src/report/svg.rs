@@ -31,6 +31,8 @@ pub const PALETTE: [&str; 8] = [
 ];
 
 const DEFAULT_WIDTH: f64 = 680.0;
+/// Widest figure drawn, px.
+pub const MAX_FIGURE_WIDTH: f64 = 1200.0;
 const DEFAULT_HEIGHT: f64 = 420.0;
 const DEFAULT_LINE_WIDTH: f64 = 1.6;
 const TICK_FONT: f64 = 11.0;
@@ -908,7 +910,6 @@ const HLINE_GREY: &str = "#555555";
 /// Errors from a panel are wrapped in [`ChartError::Panel`] with its index.
 pub fn render_panels(title: &str, panels: &[Chart], columns: usize) -> Result<String, ChartError> {
     let columns = columns.clamp(1, panels.len().max(1));
-    let rows = panels.len().div_ceil(columns).max(1);
     let cell_w = panels
         .iter()
         .map(|c| c.width)
@@ -917,6 +918,11 @@ pub fn render_panels(title: &str, panels: &[Chart], columns: usize) -> Result<St
         .iter()
         .map(|c| c.height)
         .fold(DEFAULT_HEIGHT / 2.0, f64::max);
+    // At most MAX_FIGURE_WIDTH wide: a wider figure is shrunk by the
+    // report's column and its labels become unreadable, so panels that do
+    // not fit side by side are stacked.
+    let columns = columns.min(((MAX_FIGURE_WIDTH / cell_w).floor() as usize).max(1));
+    let rows = panels.len().div_ceil(columns).max(1);
     let title_h = if title.is_empty() { 0.0 } else { 34.0 };
     let total_w = cell_w * columns as f64;
     let total_h = title_h + cell_h * rows as f64;
