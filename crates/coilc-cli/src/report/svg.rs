@@ -2230,7 +2230,9 @@ mod tests {
         for l in ["(a)", "(b)", "(c)"] {
             assert!(svg.contains(&format!(">{l}</text>")), "{l}");
         }
-        assert!(svg.contains("viewBox=\"0 0 1360 874\""), "{}", &svg[..200]);
+        // Two 680 px panels side by side would be 1,360 px, over
+        // MAX_FIGURE_WIDTH: the three are stacked (34 px title + 3 × 420).
+        assert!(svg.contains("viewBox=\"0 0 680 1294\""), "{}", &svg[..200]);
         let mut ids: Vec<&str> = svg
             .match_indices(" id=\"")
             .map(|(i, _)| {
