@@ -240,8 +240,8 @@ pub fn check(args: CheckArgs, out: &mut dyn Write) -> Result<()> {
         plan.dof(),
         plan.parts.len(),
         plan.jobs.len(),
-        plan.reference.grid.duration(),
-        plan.reference.grid.h
+        plan.reference.grid().duration(),
+        plan.reference.grid().h()
     )?;
     for p in &plan.parts {
         let d = &p.diagnostic;

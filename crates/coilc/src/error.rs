@@ -72,6 +72,36 @@ pub enum Error {
         /// What is wrong and what was expected.
         what: String,
     },
+    /// A sample holds NaN or ±∞: the argument, the 0-based sample (row)
+    /// and joint. Built without allocating (per-sample calls return it).
+    NonFiniteSample {
+        /// Name of the argument (`"q"`, `"qd"`, …).
+        argument: &'static str,
+        /// 0-based sample (row) index.
+        sample: usize,
+        /// 0-based joint index.
+        joint: usize,
+    },
+    /// A trial-record row does not fit the record (time off the grid, no
+    /// room left, a row after the stop row). Built without allocating.
+    InvalidRow {
+        /// 0-based index the row would have had.
+        row: usize,
+        /// The row's time, s.
+        t: f64,
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// A caller's hook (e.g. saving the learning state after an update)
+    /// reported a failure; the run ended there.
+    Hook {
+        /// Which hook (`"on_update"`).
+        hook: &'static str,
+        /// 0-based trial whose update the hook received.
+        trial: usize,
+        /// The hook's message.
+        message: String,
+    },
     /// The simulated state became NaN or infinite.
     NonFiniteState {
         /// 0-based trial index.
@@ -137,6 +167,23 @@ impl fmt::Display for Error {
                 element,
                 what,
             } => write!(f, "{file}: {element}: {what}"),
+            Error::NonFiniteSample {
+                argument,
+                sample,
+                joint,
+            } => write!(
+                f,
+                "argument `{argument}` is not finite at sample {sample} joint {}",
+                joint + 1
+            ),
+            Error::InvalidRow { row, t, reason } => {
+                write!(f, "trial record row {row} at t = {t} s: {reason}")
+            }
+            Error::Hook {
+                hook,
+                trial,
+                message,
+            } => write!(f, "trial {trial}: the {hook} hook failed: {message}"),
             Error::NonFiniteState { trial, time } => write!(
                 f,
                 "trial {trial}: the simulated state became non-finite at t = {time:.6} s"

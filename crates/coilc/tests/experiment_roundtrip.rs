@@ -207,7 +207,7 @@ proptest! {
                 let off = exp.joints.offset_rad.as_ref().unwrap();
                 let lo = exp.limits.position_min_rad.as_ref().unwrap();
                 for j in 0..plan.dof() {
-                    prop_assert_eq!(plan.bounds.q_min[j], lo[j] - off[j]);
+                    prop_assert_eq!(plan.bounds.q_min()[j], lo[j] - off[j]);
                 }
             }
             Err(problems) => {

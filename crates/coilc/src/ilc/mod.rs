@@ -8,15 +8,17 @@
 //! [`LearningLaw::update`] between trials.
 
 pub mod admissibility;
+mod braking;
 pub mod diagnostics;
 mod law;
 pub mod metrics;
 mod record;
 mod stop;
 
+pub use braking::{deceleration_bound, BURDEN_FACTOR};
 pub use law::{
-    AfterStop, LawWorkspace, LearningLaw, LearningSignal, LearningState, QFilter, Weighting,
-    MAX_LEAD,
+    AfterStop, LawWorkspace, LearningLaw, LearningSignal, LearningState, QFilter, TrialStop,
+    Weighting, LEARNING_STATE_VERSION, MAX_LEAD, MAX_STATE_VALUES,
 };
 pub use record::{StopReason, TrialRecord};
 pub use stop::{ConstraintBox, Method, StopMonitor, StopRule, Verdict};
