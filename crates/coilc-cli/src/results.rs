@@ -763,7 +763,7 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
             // The time axis ends at T (nice ticks would round 3.2 s up to 4).
             panels.push(
                 c.y_range(lo - pad, hi + pad)
-                    .x_range(0.0, p.reference.grid.duration()),
+                    .x_range(0.0, p.reference.grid().duration()),
             );
         }
         let name = if j == 1 {

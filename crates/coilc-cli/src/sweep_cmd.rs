@@ -272,12 +272,12 @@ fn write_kept(dir: &Path, index: usize, kept: &[(String, TrialRecord)]) -> Resul
         )?;
         write_atomic(
             &d.join(format!("{m}_t_s.npy")),
-            &npy(n, 1, r.t[..n].iter().copied()),
+            &npy(n, 1, r.t()[..n].iter().copied()),
         )?;
-        write_atomic(&d.join(format!("{m}_q_rad.npy")), &signal_npy(&r.q, n))?;
-        write_atomic(&d.join(format!("{m}_qd_rad_s.npy")), &signal_npy(&r.qd, n))?;
-        write_atomic(&d.join(format!("{m}_u_Nm.npy")), &signal_npy(&r.u, n))?;
-        write_atomic(&d.join(format!("{m}_e_rad.npy")), &signal_npy(&r.e, n))?;
+        write_atomic(&d.join(format!("{m}_q_rad.npy")), &signal_npy(r.q(), n))?;
+        write_atomic(&d.join(format!("{m}_qd_rad_s.npy")), &signal_npy(r.qd(), n))?;
+        write_atomic(&d.join(format!("{m}_u_Nm.npy")), &signal_npy(r.u(), n))?;
+        write_atomic(&d.join(format!("{m}_e_rad.npy")), &signal_npy(r.e(), n))?;
     }
     Ok(())
 }
