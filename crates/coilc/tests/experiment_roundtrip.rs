@@ -101,6 +101,7 @@ fn law(n: usize) -> impl Strategy<Value = LawSpec> {
             u0: U0Spec::default(),
             q_filter_hz: q,
             clamp_to_torque_limits: true,
+            tail: Default::default(),
         })
 }
 

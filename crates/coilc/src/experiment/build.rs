@@ -14,8 +14,8 @@ use crate::arm::ArmTable;
 use crate::error::Error;
 use crate::ilc::diagnostics::{acceleration_diagnostic, linearised_loop_diagnostic, Diagnostic};
 use crate::ilc::{
-    admissibility, ConstraintBox, LearningLaw, LearningSignal, Method, QFilter, StopRule,
-    Weighting, MAX_LEAD,
+    admissibility, AfterStop, ConstraintBox, LearningLaw, LearningSignal, Method, QFilter,
+    StopRule, Weighting, MAX_LEAD,
 };
 use crate::model::{CoulombLaw, JointLimits, Model};
 use crate::models;
@@ -1030,6 +1030,11 @@ fn law(
                 .collect(),
         );
     }
+    law.after_stop = match spec.tail {
+        TailKind::Keep => AfterStop::Keep,
+        TailKind::HoldCorrection => AfterStop::HoldCorrection,
+        TailKind::HoldInput => AfterStop::HoldInput,
+    };
     if let Err(e) = law.validate(dof) {
         ck.lib(key.clone(), e);
         return None;

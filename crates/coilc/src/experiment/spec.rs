@@ -482,6 +482,32 @@ pub struct LawSpec {
     /// Clamp the learned input at the torque limits (default true).
     #[serde(default = "yes")]
     pub clamp_to_torque_limits: bool,
+    /// What the updated input is past a stopped trial's last learned
+    /// sample (default `keep`, the paper's rule).
+    #[serde(default, skip_serializing_if = "TailKind::is_keep")]
+    pub tail: TailKind,
+}
+
+/// What the learned input does past the stop of a trial (`law.tail`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TailKind {
+    /// Keep the previous trial's input there (paper eqs. 8, 14).
+    #[default]
+    Keep,
+    /// Add the last learned correction `u*` (the one at the stop) to every
+    /// later sample too.
+    HoldCorrection,
+    /// Continue the updated input's value at the last learned sample to
+    /// `T`.
+    HoldInput,
+}
+
+impl TailKind {
+    /// `true` for the default, [`TailKind::Keep`].
+    pub fn is_keep(&self) -> bool {
+        *self == TailKind::Keep
+    }
 }
 
 fn default_lead() -> usize {

@@ -91,6 +91,15 @@ pub enum AfterStop {
     /// `(1 − γ) u_l + γ u_0` (unchanged with `γ = 0`).
     #[default]
     Keep,
+    /// Hold the last learned correction: every sample past the last one the
+    /// trial could learn (`k > K − lead`) gets the correction `u*` of that
+    /// sample too, `u ← (1 − γ) u + γ u_0 + u*[K − lead]`, so the input past
+    /// the stop moves with the input before it instead of staying behind.
+    HoldCorrection,
+    /// Continue the updated input's last learned value to `T`:
+    /// `u_{l+1}[k] = u_{l+1}[K − lead]` for `k > K − lead` (no step at the
+    /// stop).
+    HoldInput,
 }
 
 /// The learning update law (SPEC §2–3). Build with [`LearningLaw::new`] and
@@ -289,6 +298,8 @@ impl LearningLaw {
         // K ≤ N: `TrialRecord::push` keeps grid rows within the grid.
         let last = (record.grid_rows() - 1).min(n);
         let g = self.gamma;
+        // The last input sample the trial's signal reaches, if any.
+        let last_learned = last.checked_sub(self.lead);
 
         for k in 0..n {
             let i = k + self.lead;
@@ -319,8 +330,23 @@ impl LearningLaw {
             }
             let (uk, u0k) = (u.sample_mut(k), u0.sample(k));
             for j in 0..dof {
-                let learned = if active { ws.ustar[j] } else { 0.0 };
+                // Samples run in order, so past the stop `ws.ustar` still
+                // holds the correction of the last learned sample.
+                let learned = match (active, self.after_stop) {
+                    (true, _) => ws.ustar[j],
+                    (false, AfterStop::HoldCorrection) if last_learned.is_some() => ws.ustar[j],
+                    (false, _) => 0.0,
+                };
                 uk[j] = (1.0 - g) * uk[j] + g * u0k[j] + learned;
+            }
+        }
+
+        if let (AfterStop::HoldInput, Some(kl)) = (self.after_stop, last_learned) {
+            if kl + 1 < n {
+                ws.s.copy_from_slice(u.sample(kl));
+                for k in kl + 1..n {
+                    u.sample_mut(k).copy_from_slice(&ws.s);
+                }
             }
         }
 
@@ -999,6 +1025,55 @@ fn check_finite_input(name: &str, u: &[f64], dof: usize) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// D law `Γd = 2`, lead 1, constant weighting, a trial that stopped
+    /// after grid row K = 4 with a velocity error of 0.3 rad/s everywhere:
+    /// `u* = 0.6` on samples 0 … 3, and past them each tail's closed form.
+    #[test]
+    fn each_tail_matches_its_closed_form_past_the_stop() {
+        const N: usize = 12;
+        let grid = TimeGrid::new(0.01, N).unwrap();
+        let zero = Signal::zeros(N + 1, 1);
+        let reference = Reference::new(grid, zero.clone(), zero.clone(), zero).unwrap();
+        let mut rec = TrialRecord::new(grid, 1).unwrap();
+        for k in 0..=4 {
+            rec.push(
+                grid.time(k),
+                true,
+                &[0.0],
+                &[-0.3],
+                &[0.0],
+                &[0.0],
+                &[0.0],
+                &[0.0],
+            )
+            .unwrap();
+        }
+        rec.finish(grid.time(4) + 0.004, crate::ilc::StopReason::VelocityMin(0))
+            .unwrap();
+        let ul = Signal::from_fn(N, 1, |k, r| r[0] = k as f64);
+        for (tail, want) in [
+            (AfterStop::Keep, (|k: usize| k as f64) as fn(usize) -> f64),
+            (AfterStop::HoldCorrection, |k| k as f64 + 0.6),
+            (AfterStop::HoldInput, |_| 3.6),
+        ] {
+            let mut law = LearningLaw::new(LearningSignal::D { gd: vec![2.0] });
+            law.lead = 1;
+            law.after_stop = tail;
+            let mut ws = LawWorkspace::new(&law, &reference).unwrap();
+            let mut u = ul.clone();
+            law.update(&rec, &reference, &Signal::zeros(N, 1), &mut u, &mut ws)
+                .unwrap();
+            for k in 0..N {
+                let w = if k < 4 { k as f64 + 0.6 } else { want(k) };
+                assert!(
+                    (u.get(k, 0) - w).abs() < 1e-12,
+                    "{tail:?} k {k}: {} vs {w}",
+                    u.get(k, 0)
+                );
+            }
+        }
+    }
 
     #[test]
     fn butterworth_dc_gain_is_one_and_cutoff_is_half_power() {
