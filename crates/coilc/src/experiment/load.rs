@@ -263,15 +263,15 @@ pub fn parse(
 
 /// Parses `text` with `overrides` (as [`parse`]) and then `values`, each
 /// set at its key path on the parsed document exactly as `--set` would set
-/// it: what a sweep's scenario is. A problem caused by one of `values` says
-/// so (it was set by the sweep).
+/// it: what a sweep's scenario is. A problem caused by one of `values`
+/// names its key.
 pub(crate) fn parse_with_values(
     origin: &str,
     text: &str,
     overrides: &[String],
     values: &[(KeyPath, Value)],
 ) -> Result<(Experiment, Source), Problems> {
-    let (_, mut source) = parse(origin, text, overrides)?;
+    let (_, source) = parse(origin, text, overrides)?;
     let mut table: Table = text
         .parse()
         .map_err(|_| Problems(vec![source.problem(None, "not valid TOML")]))?;
@@ -282,7 +282,9 @@ pub(crate) fn parse_with_values(
     let mut problems = Vec::new();
     for (k, v) in values {
         match set_path(&mut table, &k.0, v.clone()) {
-            Ok(()) => source.overridden.push(k.clone()),
+            // Not marked as set on the command line: the sweep set it, and
+            // its problem names the key.
+            Ok(()) => {}
             Err(msg) => problems.push(source.problem(
                 Some(k.clone()),
                 format!("cannot be set by the sweep: {msg}"),
