@@ -395,10 +395,4 @@ mod tests {
             "<dl class=\"settings\">\n<dt>a&lt;b</dt><dd>1</dd>\n<dt>c</dt><dd>x&amp;y</dd>\n</dl>\n"
         );
     }
-
-    #[test]
-    #[ignore = "writes /tmp/coilc-report-demo.html for visual inspection"]
-    fn write_demo_html() {
-        report().write_to("/tmp/coilc-report-demo.html").unwrap();
-    }
 }

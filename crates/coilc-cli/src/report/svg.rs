@@ -2269,23 +2269,4 @@ mod tests {
         let far = Axis::new(0.0, 1.0, Scale::Linear, 0.0, 100.0);
         assert_eq!(far.map(1e300), COORD_LIMIT);
     }
-
-    #[test]
-    #[ignore = "writes /tmp/coilc-report-demo.svg for visual inspection"]
-    fn write_demo_svg() {
-        std::fs::write("/tmp/coilc-report-demo.svg", demo_chart().render().unwrap()).unwrap();
-        let pts: Vec<(f64, f64)> = (1..=30).map(|k| (k as f64, 0.5 * 0.7f64.powi(k))).collect();
-        let b = Chart::new("Convergence of ‖e_k‖", "trial k", "‖e_k‖₂ [rad]")
-            .log_y()
-            .series(Series::line_markers("P-type", pts.clone()))
-            .series(Series::line_markers(
-                "PD-type",
-                pts.iter()
-                    .map(|&(k, e)| (k, e * 0.6f64.powf(k / 4.0)))
-                    .collect(),
-            ))
-            .hline(HLine::new(1e-3, "tolerance"));
-        let fig = render_panels("Fig. 6", &[demo_chart(), b], 2).unwrap();
-        std::fs::write("/tmp/coilc-report-panels.svg", fig).unwrap();
-    }
 }
