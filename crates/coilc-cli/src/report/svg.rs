@@ -31,6 +31,8 @@ pub const PALETTE: [&str; 8] = [
 ];
 
 const DEFAULT_WIDTH: f64 = 680.0;
+/// Widest figure drawn, px.
+pub const MAX_FIGURE_WIDTH: f64 = 1200.0;
 const DEFAULT_HEIGHT: f64 = 420.0;
 const DEFAULT_LINE_WIDTH: f64 = 1.6;
 const TICK_FONT: f64 = 11.0;
@@ -908,7 +910,6 @@ const HLINE_GREY: &str = "#555555";
 /// Errors from a panel are wrapped in [`ChartError::Panel`] with its index.
 pub fn render_panels(title: &str, panels: &[Chart], columns: usize) -> Result<String, ChartError> {
     let columns = columns.clamp(1, panels.len().max(1));
-    let rows = panels.len().div_ceil(columns).max(1);
     let cell_w = panels
         .iter()
         .map(|c| c.width)
@@ -917,6 +918,11 @@ pub fn render_panels(title: &str, panels: &[Chart], columns: usize) -> Result<St
         .iter()
         .map(|c| c.height)
         .fold(DEFAULT_HEIGHT / 2.0, f64::max);
+    // At most MAX_FIGURE_WIDTH wide: a wider figure is shrunk by the
+    // report's column and its labels become unreadable, so panels that do
+    // not fit side by side are stacked.
+    let columns = columns.min(((MAX_FIGURE_WIDTH / cell_w).floor() as usize).max(1));
+    let rows = panels.len().div_ceil(columns).max(1);
     let title_h = if title.is_empty() { 0.0 } else { 34.0 };
     let total_w = cell_w * columns as f64;
     let total_h = title_h + cell_h * rows as f64;
@@ -2224,7 +2230,9 @@ mod tests {
         for l in ["(a)", "(b)", "(c)"] {
             assert!(svg.contains(&format!(">{l}</text>")), "{l}");
         }
-        assert!(svg.contains("viewBox=\"0 0 1360 874\""), "{}", &svg[..200]);
+        // Two 680 px panels side by side would be 1,360 px, over
+        // MAX_FIGURE_WIDTH: the three are stacked (34 px title + 3 × 420).
+        assert!(svg.contains("viewBox=\"0 0 680 1294\""), "{}", &svg[..200]);
         let mut ids: Vec<&str> = svg
             .match_indices(" id=\"")
             .map(|(i, _)| {
@@ -2260,24 +2268,5 @@ mod tests {
         assert_eq!(n(12.5).to_string(), "12.5");
         let far = Axis::new(0.0, 1.0, Scale::Linear, 0.0, 100.0);
         assert_eq!(far.map(1e300), COORD_LIMIT);
-    }
-
-    #[test]
-    #[ignore = "writes /tmp/coilc-report-demo.svg for visual inspection"]
-    fn write_demo_svg() {
-        std::fs::write("/tmp/coilc-report-demo.svg", demo_chart().render().unwrap()).unwrap();
-        let pts: Vec<(f64, f64)> = (1..=30).map(|k| (k as f64, 0.5 * 0.7f64.powi(k))).collect();
-        let b = Chart::new("Convergence of ‖e_k‖", "trial k", "‖e_k‖₂ [rad]")
-            .log_y()
-            .series(Series::line_markers("P-type", pts.clone()))
-            .series(Series::line_markers(
-                "PD-type",
-                pts.iter()
-                    .map(|&(k, e)| (k, e * 0.6f64.powf(k / 4.0)))
-                    .collect(),
-            ))
-            .hline(HLine::new(1e-3, "tolerance"));
-        let fig = render_panels("Fig. 6", &[demo_chart(), b], 2).unwrap();
-        std::fs::write("/tmp/coilc-report-panels.svg", fig).unwrap();
     }
 }
