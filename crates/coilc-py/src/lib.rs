@@ -478,6 +478,8 @@ struct Experiment {
     exp: Exp,
     src: Source,
     base: PathBuf,
+    // `set=` of `from_toml`: a sweep re-parses the text with them.
+    overrides: Vec<String>,
 }
 
 impl Experiment {
@@ -498,7 +500,12 @@ impl Experiment {
         let base = path
             .parent()
             .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
-        Ok(Self { exp, src, base })
+        Ok(Self {
+            exp,
+            src,
+            base,
+            overrides: set,
+        })
     }
 
     /// An experiment from TOML text; relative paths start at `base_dir`
@@ -510,9 +517,10 @@ impl Experiment {
         base_dir: Option<PathBuf>,
         set: Option<Vec<String>>,
     ) -> PyResult<Self> {
-        let (exp, src) =
-            experiment::parse("<string>", text, &set.unwrap_or_default()).map_err(problems)?;
+        let set = set.unwrap_or_default();
+        let (exp, src) = experiment::parse("<string>", text, &set).map_err(problems)?;
         Ok(Self {
+            overrides: set,
             exp,
             src,
             base: base_dir.unwrap_or_else(|| PathBuf::from(".")),
@@ -537,6 +545,7 @@ impl Experiment {
             exp,
             src,
             base: base_dir.unwrap_or_else(|| PathBuf::from(".")),
+            overrides: Vec::new(),
         })
     }
 
@@ -556,6 +565,7 @@ impl Experiment {
             exp,
             src,
             base: PathBuf::from("."),
+            overrides: Vec::new(),
         })
     }
 
@@ -1341,6 +1351,117 @@ impl Plant {
     }
 }
 
+// ---------------------------------------------------------------- sweeps
+
+/// Runs the experiment's `[sweep]` section: every scenario (on `threads`
+/// threads, default all cores, GIL released; Ctrl-C ends the sweep after
+/// the scenarios in flight and raises `KeyboardInterrupt`). Returns the
+/// scenario table: one dict per (scenario, method) with `scenario`,
+/// `redraws`, the swept keys (as the CLI's `scenarios.csv` writes them,
+/// text), `method`, `first_accurate_trial`, `robot_time_s`, `violations`,
+/// `velocity_violations`, `early_stops`, `final_max_error_rad`, `stalled`,
+/// `status` — `pandas.DataFrame(rows)` makes it a frame.
+#[pyfunction]
+#[pyo3(signature = (experiment, threads=None))]
+fn sweep<'py>(
+    py: Python<'py>,
+    experiment: &Experiment,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyList>> {
+    let sw = experiment::sweep::Sweep::parse(
+        &experiment.src.origin,
+        &experiment.src.text,
+        &experiment.overrides,
+        &experiment.base,
+    )
+    .map_err(problems)?;
+    let n = sw.scenarios;
+    let workers = threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .clamp(1, n.max(1));
+    let next = AtomicUsize::new(0);
+    let cancel = AtomicBool::new(false);
+    let slots: Vec<std::sync::Mutex<Option<_>>> =
+        (0..n).map(|_| std::sync::Mutex::new(None)).collect();
+    let mut interrupt: Option<PyErr> = None;
+    py.detach(|| {
+        std::thread::scope(|s| {
+            let hs: Vec<_> = (0..workers)
+                .map(|_| {
+                    s.spawn(|| loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        if i >= n || cancel.load(Ordering::Relaxed) {
+                            break;
+                        }
+                        let (info, plan) = sw.scenario(i);
+                        let r = plan
+                            .map(|p| experiment::sweep::run_scenario(&p, &sw.spec.stall, false));
+                        if let Ok(mut slot) = slots[i].lock() {
+                            *slot = Some((info, r));
+                        }
+                    })
+                })
+                .collect();
+            while hs.iter().any(|h| !h.is_finished()) {
+                std::thread::sleep(Duration::from_millis(20));
+                Python::attach(|py| {
+                    if interrupt.is_none() {
+                        if let Err(e) = py.check_signals() {
+                            cancel.store(true, Ordering::Relaxed);
+                            interrupt = Some(e);
+                        }
+                    }
+                });
+            }
+        })
+    });
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    let cols = sw.columns();
+    let rows = PyList::empty(py);
+    for slot in slots {
+        let Some((info, r)) = slot.into_inner().ok().flatten() else {
+            return Err(CoilcError::new_err(
+                "a sweep worker ended early (a bug in coilc; please report it)",
+            ));
+        };
+        let base = |d: &Bound<'py, PyDict>| -> PyResult<()> {
+            d.set_item("scenario", info.index)?;
+            d.set_item("redraws", info.redraws)?;
+            for (c, v) in cols.iter().zip(&info.values) {
+                d.set_item(c, v)?;
+            }
+            Ok(())
+        };
+        match r {
+            Err(p) => {
+                let d = PyDict::new(py);
+                base(&d)?;
+                d.set_item("status", p.to_string())?;
+                rows.append(d)?;
+            }
+            Ok(res) => {
+                for m in &res.rows {
+                    let d = PyDict::new(py);
+                    base(&d)?;
+                    d.set_item("method", &m.method)?;
+                    d.set_item("first_accurate_trial", m.first_accurate_trial)?;
+                    d.set_item("robot_time_s", m.robot_time_s)?;
+                    d.set_item("violations", m.violations)?;
+                    d.set_item("velocity_violations", m.velocity_violations)?;
+                    d.set_item("early_stops", m.early_stops)?;
+                    d.set_item("final_max_error_rad", m.final_max_error_rad)?;
+                    d.set_item("stalled", m.stalled)?;
+                    d.set_item("status", &m.status)?;
+                    rows.append(d)?;
+                }
+            }
+        }
+    }
+    Ok(rows)
+}
+
 // ---------------------------------------------------------------- benchmarks
 
 /// Benchmark helper (not API): the bare Rust loop `coilc::rnea` over the
@@ -1397,5 +1518,6 @@ fn _coilc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Learner>()?;
     m.add_class::<Plant>()?;
     m.add_function(wrap_pyfunction!(_bench_rnea_loop, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
     Ok(())
 }

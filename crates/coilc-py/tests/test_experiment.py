@@ -134,3 +134,23 @@ def test_ctrl_c_interrupts_a_run():
     with pytest.raises(KeyboardInterrupt):
         e.run(progress=False, threads=1)
     assert time.monotonic() - start < 20
+
+
+def test_sweep_rows_equal_single_runs_of_the_same_values():
+    path = EXPERIMENTS / "epsilon-sweep.toml"
+    rows = coilc.sweep(coilc.Experiment.from_toml(str(path)))
+    assert [r["scenario"] for r in rows] == sorted(r["scenario"] for r in rows)
+    assert all(r["status"] == "ok" for r in rows)
+    for r in (rows[0], rows[-1]):
+        v = r["accuracy.delta_rad"]
+        res = coilc.Experiment.from_toml(str(path), set=[f"accuracy.delta_rad={v}"]).run(progress=False)
+        (one,) = [x for x in res.runs() if x["main"] and x["method"] == r["method"]]
+        assert one["first_accurate_trial"] == r["first_accurate_trial"]
+        assert one["robot_time_s"] == r["robot_time_s"]
+        m = res.metrics(r["method"])
+        assert m["max_error_rad"][-1] == r["final_max_error_rad"]
+
+
+def test_sweep_of_a_file_without_a_sweep_section_is_an_experiment_error():
+    with pytest.raises(coilc.ExperimentError):
+        coilc.sweep(coilc.Experiment.from_toml(str(SMALL)))

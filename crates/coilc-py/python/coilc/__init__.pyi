@@ -7,4 +7,5 @@ from ._coilc import (
     Plant as Plant,
     Result as Result,
     __version__ as __version__,
+    sweep as sweep,
 )

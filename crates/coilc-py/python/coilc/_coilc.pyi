@@ -135,3 +135,9 @@ class Plant:
     def state(self) -> Tuple[Array, Array]: ...
     def qdd(self) -> Array: ...
     def step(self, tau: ArrayLike) -> Tuple[Array, Array]: ...
+
+def sweep(experiment: Experiment, threads: Optional[int] = None) -> List[Dict[str, Any]]:
+    """Runs the experiment's [sweep] section; one row per (scenario, method):
+    scenario, redraws, the swept keys (text, as scenarios.csv), method,
+    first_accurate_trial, robot_time_s, violations, velocity_violations,
+    early_stops, final_max_error_rad, stalled, status."""
