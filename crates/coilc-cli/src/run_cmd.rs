@@ -127,6 +127,14 @@ fn skip_parts(exp: &mut Experiment, args: &RunArgs) -> Result<()> {
 /// `coilc run`: runs the experiment and writes its results folder; the
 /// tables go to `out`, progress and warnings to stderr.
 pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
+    // Installed first, so that Ctrl-C at any moment (even while the plan is
+    // built) ends the run cleanly rather than killing it.
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = Arc::clone(&cancel);
+        // One handler per process; the binary runs one command.
+        let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
+    }
     let ov = overrides(&args)?;
     let (mut exp, src, base) = load(args.file.as_deref(), &ov)?;
     skip_parts(&mut exp, &args)?;
@@ -151,13 +159,6 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     );
     if args.quiet {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
-    let cancel = Arc::new(AtomicBool::new(false));
-    {
-        let c = Arc::clone(&cancel);
-        // A second handler cannot be installed in one process (tests run
-        // commands in-process only through the binary, so this is once).
-        let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
     }
     let resume = resume_states(&plan, args.resume_state.as_deref())?;
     if let Some(dir) = &args.save_state {
