@@ -9,6 +9,7 @@
 mod cli;
 mod model_cmd;
 mod outdir;
+mod plot;
 mod results;
 mod run_cmd;
 mod sweep_cmd;

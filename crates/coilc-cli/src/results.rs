@@ -20,8 +20,12 @@ use coilc::Signal;
 use serde_json::{json, Value};
 
 pub use crate::outdir::write_atomic;
+use crate::plot::{
+    self, render_panels, Band, HLine, Panel, Series, Style, FIGURE_WIDTH, GREEN, STALL,
+    WIDE_FIGURE_WIDTH,
+};
+use plotters::style::{RGBColor, BLACK};
 use coilc_cli::report::html::{Figure, HtmlReport, Section};
-use coilc_cli::report::svg::{render_panels, Band, Chart, HLine, Series};
 use coilc_cli::report::table::Table;
 
 /// What the writers draw from.
@@ -579,15 +583,8 @@ pub fn write_all(dir: &Path, ctx: &Ctx) -> Result<()> {
     write_atomic(&dir.join("report.html"), html.as_bytes())
 }
 
-const COLORS: [&str; 4] = ["#7f7f7f", "#0072B2", "#D55E00", "#009E73"];
-
-fn method_color(m: Method) -> &'static str {
-    match m {
-        Method::Standard => COLORS[0],
-        Method::Bea => COLORS[1],
-        Method::Coilc => COLORS[2],
-        Method::CoilcBraking => COLORS[3],
-    }
+fn method_color(m: Method) -> RGBColor {
+    plot::color(m.as_str())
 }
 
 /// The joint whose limit COILC's trials stopped on most often (0-based), or
@@ -615,20 +612,20 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
     // Fig. 1: transient growth.
     if let Some(pi) = p.parts.iter().position(|x| x.key == "transient_growth") {
         let tg = runs_of(ctx, pi);
-        let mut a = Chart::new("sup ‖e‖ per trial", "trial", "max tracking error (rad)").log_y();
-        let mut b = Chart::new(
+        let mut a = Panel::new("sup ‖e‖ per trial", "trial", "max tracking error (rad)").log_y();
+        let mut b = Panel::new(
             "closest approach to a limit",
             "trial",
             "min distance to bound (rad)",
         )
-        .hline(HLine::new(0.0, "limit").solid());
+        .hline(HLine::new(0.0, "limit", STALL, false));
         for r in &tg {
             let pts = per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR));
             a = a
-                .series(Series::line_markers(r.method.as_str(), pts).color(method_color(r.method)));
+                .series(Series::new(r.method.as_str(), pts, Style::LineMarkers).color(method_color(r.method)));
             let pts = per_trial(r, |m| m.min_bound_distance);
             b = b
-                .series(Series::line_markers(r.method.as_str(), pts).color(method_color(r.method)));
+                .series(Series::new(r.method.as_str(), pts, Style::LineMarkers).color(method_color(r.method)));
         }
         // A stopped trial's error is over [0, S_l] only: mark those trials,
         // so that a curve dipping below μ is not read as accuracy.
@@ -644,9 +641,9 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
             })
             .collect();
         if !stopped.is_empty() {
-            a = a.series(Series::markers("stopped before T", stopped).color("#000000"));
+            a = a.series(Series::new("stopped before T", stopped, Style::Markers).color(BLACK));
         }
-        a = a.hline(HLine::new(mu, "μ"));
+        a = a.hline(HLine::new(mu, "μ", BLACK, true));
         let svg = render_panels(
             &format!(
                 "Fig. 1 — transient growth with {}",
@@ -654,6 +651,7 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
             ),
             &[a, b],
             2,
+            FIGURE_WIDTH,
         )?;
         out.push((
             "fig1_transient_growth.svg".into(),
@@ -665,17 +663,22 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
     for (pi, part) in p.parts.iter().enumerate().filter(|(_, x)| x.delta_study) {
         let mut rs = runs_of(ctx, pi);
         rs.sort_by(|a, b| a.eps.total_cmp(&b.eps));
-        let mut a = Chart::new("max tracking error", "trial", "sup ‖e‖ (rad)")
+        let mut a = Panel::new("max tracking error", "trial", "sup ‖e‖ (rad)")
             .log_y()
-            .hline(HLine::new(mu, "μ"));
-        let mut b = Chart::new("trial duration", "trial", "S_l (s)");
+            .hline(HLine::new(mu, "μ", BLACK, true));
+        let mut b = Panel::new("trial duration", "trial", "S_l (s)");
         for r in &rs {
             let name = format!("{} ε = {:.3}", r.method.as_str(), r.eps);
-            a = a.series(Series::line_markers(
+            a = a.series(Series::new(
                 name.clone(),
                 per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR)),
+                Style::LineMarkers,
             ));
-            b = b.series(Series::line_markers(name, per_trial(r, |m| m.stop_time)));
+            b = b.series(Series::new(
+                name,
+                per_trial(r, |m| m.stop_time),
+                Style::LineMarkers,
+            ));
         }
         // A stopped BEA trial ends with its error at ε, so an automatic
         // range would put the largest ε on the frame; leave room above it.
@@ -701,7 +704,7 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
                 "Fig. 3 — {}: (a) max error per trial, (b) trial duration.",
                 part.title
             ),
-            render_panels(&format!("Fig. 3 — {}", part.title), &[a, b], 2)?,
+            render_panels(&format!("Fig. 3 — {}", part.title), &[a, b], 2, FIGURE_WIDTH)?,
         ));
     }
     let Some(mi) = main_part(p) else {
@@ -724,23 +727,21 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
             .collect();
         let mut panels = Vec::new();
         for r in &main {
-            let mut c = Chart::new(
+            let mut c = Panel::new(
                 r.method.as_str(),
                 "t (s)",
                 format!("q{} (rad, model coordinates)", j + 1),
             )
             .band(Band::tube("y_d ± ε", &yd, eps))
-            .series(Series::line("y_d", yd.clone()).color("#000000").dashed())
+            .series(Series::new("y_d", yd.clone(), Style::Line).color(BLACK).dashed())
             .hline(
-                HLine::new(b.q_min()[j], "link limits")
-                    .solid()
-                    .color("#CC0000"),
+                HLine::new(b.q_min()[j], "link limits", STALL, false),
             )
-            .hline(HLine::new(b.q_max()[j], "").solid().color("#CC0000"));
+            .hline(HLine::new(b.q_max()[j], "", STALL, false));
             if let Some((lo, hi)) = &p.desired_limits {
                 c = c
-                    .hline(HLine::new(lo[j], "y_d limits").color("#009E73"))
-                    .hline(HLine::new(hi[j], "").color("#009E73"));
+                    .hline(HLine::new(lo[j], "y_d limits", GREEN, true))
+                    .hline(HLine::new(hi[j], "", GREEN, true));
             }
             // Zoom on the data and the tube, with each limit shown when it
             // is near (a far limit would squash the curves to a line).
@@ -762,7 +763,7 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
                     lo = lo.min(pt.1);
                     hi = hi.max(pt.1);
                 }
-                c = c.series(Series::line(format!("trial {}", k.trial), pts));
+                c = c.series(Series::new(format!("trial {}", k.trial), pts, Style::Line));
             }
             if b.q_max()[j] - hi < 0.5 {
                 hi = hi.max(b.q_max()[j]);
@@ -786,6 +787,7 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
             &format!("Fig. 5 — joint {} in selected trials", j + 1),
             &panels,
             3,
+            WIDE_FIGURE_WIDTH,
         )?;
         out.push((
             name,
@@ -797,22 +799,23 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
         ));
     }
     // Fig. 6 and 7: S_l and max error per trial; error against robot time.
-    let mut a = Chart::new("trial duration S_l", "trial", "S_l (s)");
-    let mut bb = Chart::new("max tracking error", "trial", "sup ‖e‖ (rad)")
+    let mut a = Panel::new("trial duration S_l", "trial", "S_l (s)");
+    let mut bb = Panel::new("max tracking error", "trial", "sup ‖e‖ (rad)")
         .log_y()
-        .hline(HLine::new(mu, "μ"));
-    let mut c7 = Chart::new("tracking process", "robot time Σ S_l (s)", "sup ‖e‖ (rad)")
+        .hline(HLine::new(mu, "μ", BLACK, true));
+    let mut c7 = Panel::new("tracking process", "robot time Σ S_l (s)", "sup ‖e‖ (rad)")
         .log_y()
-        .hline(HLine::new(mu, "μ"));
+        .hline(HLine::new(mu, "μ", BLACK, true));
     for r in &main {
         let col = method_color(r.method);
         a = a.series(
-            Series::line_markers(r.method.as_str(), per_trial(r, |m| m.stop_time)).color(col),
+            Series::new(r.method.as_str(), per_trial(r, |m| m.stop_time), Style::LineMarkers).color(col),
         );
         bb = bb.series(
-            Series::line_markers(
+            Series::new(
                 r.method.as_str(),
                 per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR)),
+                Style::LineMarkers,
             )
             .color(col),
         );
@@ -826,18 +829,18 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
                 (acc, m.max_error_norm.max(LOG_FLOOR))
             })
             .collect();
-        c7 = c7.series(Series::line_markers(r.method.as_str(), tp).color(col));
+        c7 = c7.series(Series::new(r.method.as_str(), tp, Style::LineMarkers).color(col));
     }
     out.push((
         "fig6_duration_and_error.svg".into(),
         "Fig. 6 — (a) trial duration S_l per trial, (b) max tracking error per trial (log scale)."
             .into(),
-        render_panels("Fig. 6 — trial duration and error per trial", &[a, bb], 2)?,
+        render_panels("Fig. 6 — trial duration and error per trial", &[a, bb], 2, FIGURE_WIDTH)?,
     ));
     out.push((
         "fig7_tracking_process.svg".into(),
         "Fig. 7 — the tracking process compared: max error of each trial against the robot time spent so far.".into(),
-        render_panels("Fig. 7 — tracking process", &[c7], 1)?,
+        render_panels("Fig. 7 — tracking process", &[c7], 1, FIGURE_WIDTH)?,
     ));
     Ok(out)
 }

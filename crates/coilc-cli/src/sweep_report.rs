@@ -11,11 +11,8 @@ use serde_json::{json, Value};
 use coilc_cli::report::html::{Figure, HtmlReport, Section};
 use coilc_cli::report::table::Table;
 
+use crate::plot::{color, err, FIGURE_WIDTH, STALL};
 use crate::sweep_cmd::split_csv;
-
-/// Largest figure width, px (a figure wider than the report's column
-/// would be shrunk and its labels made unreadable).
-pub const FIGURE_WIDTH: u32 = 900;
 
 /// One journal row, parsed.
 #[derive(Debug, Clone)]
@@ -195,21 +192,6 @@ fn pairs(j: &Journal, a: &str, b: &str) -> Vec<(usize, usize, f64)> {
             Some((ra.first?, rb.first?, ra.robot_time? / rb.robot_time?))
         })
         .collect()
-}
-
-fn color(m: &str) -> RGBColor {
-    match m {
-        "standard" => RGBColor(0x7f, 0x7f, 0x7f),
-        "bea" => RGBColor(0x00, 0x72, 0xB2),
-        "coilc" => RGBColor(0xD5, 0x5E, 0x00),
-        _ => RGBColor(0x00, 0x9E, 0x73),
-    }
-}
-
-const STALL: RGBColor = RGBColor(0xCC, 0x00, 0x00);
-
-fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
-    anyhow::anyhow!("drawing a figure: {e:?}")
 }
 
 /// The distribution of the first accurate trial per method.

@@ -40,9 +40,8 @@ pub struct Section {
     pub figures: Vec<Figure>,
 }
 
-/// A figure: an SVG document (normally from
-/// [`Chart::render`](super::svg::Chart::render) or
-/// [`render_panels`](super::svg::render_panels)) and its caption.
+/// A figure: an SVG document (the CLI draws them with `plotters`) and its
+/// caption.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Figure {
     /// Caption text (escaped).
@@ -272,14 +271,15 @@ fn strip_prolog(svg: &str) -> &str {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::report::svg::{Chart, Series};
     use crate::report::testutil::check_well_formed;
 
+    /// A small SVG document whose text names `name`.
     fn chart(name: &str) -> String {
-        Chart::new(format!("chart {name}"), "t [s]", "e [rad]")
-            .series(Series::line(name, vec![(0.0, 1.0), (1.0, 0.5), (2.0, 0.2)]))
-            .render()
-            .unwrap()
+        format!(
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"200\" height=\"100\">\n\
+             <polyline points=\"0,10 100,50 200,80\" fill=\"none\" stroke=\"#000\"/>\n\
+             <text x=\"10\" y=\"90\">chart {name}</text>\n</svg>\n"
+        )
     }
 
     fn report() -> HtmlReport {
@@ -367,10 +367,6 @@ mod tests {
         assert!(!html.contains("<?xml"), "XML declaration must be stripped");
         assert_eq!(html.matches("<svg ").count(), 2);
         assert!(html.contains("Figure 2.</span> PD-type convergence</figcaption>"));
-        // Inline SVGs in one page must not share element ids.
-        let clip_a = &a[a.find("<clipPath id=\"").unwrap()..][..30];
-        let clip_b = &b[b.find("<clipPath id=\"").unwrap()..][..30];
-        assert_ne!(clip_a, clip_b);
     }
 
     #[test]

@@ -1,18 +1,14 @@
-//! Reporting layer of the `coilc` CLI: hand-written SVG charts and a
-//! self-contained HTML report page.
+//! Reporting layer of the `coilc` CLI: a self-contained HTML report page and
+//! its tables. The figures it embeds are drawn by the binary with `plotters`
+//! (`src/plot.rs`).
 //!
-//! Everything here is pure `std`: no plotting crates, no fonts (text is SVG
-//! `<text>` with `font-family="sans-serif"`, laid out by the viewer), no
-//! system libraries. The module does not depend on the `coilc` library; the
-//! CLI converts trial data to plain `(f64, f64)` point lists before charting.
+//! Everything here is pure `std`: no system libraries. The module does not
+//! depend on the `coilc` library.
 //!
-//! * [`svg`]: [`svg::Chart`] line charts (linear / log10 y axis, bands,
-//!   reference lines, legend) and [`svg::render_panels`] multi-panel figures.
 //! * [`html`]: [`html::HtmlReport`], one HTML5 page with inline CSS and SVG.
 //! * [`table`]: [`table::Table`], rendered into HTML or aligned plain text.
 
 pub mod html;
-pub mod svg;
 pub mod table;
 
 use std::borrow::Cow;
