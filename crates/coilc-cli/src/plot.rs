@@ -308,16 +308,12 @@ impl Panel {
                         ch.draw_series(DashedLineSeries::new(s.points.clone(), 6, 4, st))
                             .map_err(err)?
                             .label(s.name.as_str())
-                            .legend(move |(x, y)| {
-                                PathElement::new(vec![(x, y), (x + 8, y)], st)
-                            });
+                            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 8, y)], st));
                     } else if line {
                         ch.draw_series(LineSeries::new(s.points.clone(), st))
                             .map_err(err)?
                             .label(s.name.as_str())
-                            .legend(move |(x, y)| {
-                                PathElement::new(vec![(x, y), (x + 20, y)], st)
-                            });
+                            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], st));
                     }
                     if marks {
                         let r = if line { 3 } else { 5 };

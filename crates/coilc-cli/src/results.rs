@@ -24,9 +24,9 @@ use crate::plot::{
     self, render_panels, Band, HLine, Panel, Series, Style, FIGURE_WIDTH, GREEN, STALL,
     WIDE_FIGURE_WIDTH,
 };
-use plotters::style::{RGBColor, BLACK};
 use coilc_cli::report::html::{Figure, HtmlReport, Section};
 use coilc_cli::report::table::Table;
+use plotters::style::{RGBColor, BLACK};
 
 /// What the writers draw from.
 pub struct Ctx<'a> {
@@ -621,11 +621,15 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
         .hline(HLine::new(0.0, "limit", STALL, false));
         for r in &tg {
             let pts = per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR));
-            a = a
-                .series(Series::new(r.method.as_str(), pts, Style::LineMarkers).color(method_color(r.method)));
+            a = a.series(
+                Series::new(r.method.as_str(), pts, Style::LineMarkers)
+                    .color(method_color(r.method)),
+            );
             let pts = per_trial(r, |m| m.min_bound_distance);
-            b = b
-                .series(Series::new(r.method.as_str(), pts, Style::LineMarkers).color(method_color(r.method)));
+            b = b.series(
+                Series::new(r.method.as_str(), pts, Style::LineMarkers)
+                    .color(method_color(r.method)),
+            );
         }
         // A stopped trial's error is over [0, S_l] only: mark those trials,
         // so that a curve dipping below μ is not read as accuracy.
@@ -704,7 +708,12 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
                 "Fig. 3 — {}: (a) max error per trial, (b) trial duration.",
                 part.title
             ),
-            render_panels(&format!("Fig. 3 — {}", part.title), &[a, b], 2, FIGURE_WIDTH)?,
+            render_panels(
+                &format!("Fig. 3 — {}", part.title),
+                &[a, b],
+                2,
+                FIGURE_WIDTH,
+            )?,
         ));
     }
     let Some(mi) = main_part(p) else {
@@ -733,10 +742,12 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
                 format!("q{} (rad, model coordinates)", j + 1),
             )
             .band(Band::tube("y_d ± ε", &yd, eps))
-            .series(Series::new("y_d", yd.clone(), Style::Line).color(BLACK).dashed())
-            .hline(
-                HLine::new(b.q_min()[j], "link limits", STALL, false),
+            .series(
+                Series::new("y_d", yd.clone(), Style::Line)
+                    .color(BLACK)
+                    .dashed(),
             )
+            .hline(HLine::new(b.q_min()[j], "link limits", STALL, false))
             .hline(HLine::new(b.q_max()[j], "", STALL, false));
             if let Some((lo, hi)) = &p.desired_limits {
                 c = c
@@ -809,7 +820,12 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
     for r in &main {
         let col = method_color(r.method);
         a = a.series(
-            Series::new(r.method.as_str(), per_trial(r, |m| m.stop_time), Style::LineMarkers).color(col),
+            Series::new(
+                r.method.as_str(),
+                per_trial(r, |m| m.stop_time),
+                Style::LineMarkers,
+            )
+            .color(col),
         );
         bb = bb.series(
             Series::new(
@@ -835,7 +851,12 @@ fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
         "fig6_duration_and_error.svg".into(),
         "Fig. 6 — (a) trial duration S_l per trial, (b) max tracking error per trial (log scale)."
             .into(),
-        render_panels("Fig. 6 — trial duration and error per trial", &[a, bb], 2, FIGURE_WIDTH)?,
+        render_panels(
+            "Fig. 6 — trial duration and error per trial",
+            &[a, bb],
+            2,
+            FIGURE_WIDTH,
+        )?,
     ));
     out.push((
         "fig7_tracking_process.svg".into(),
