@@ -382,3 +382,40 @@ pub fn render_panels(title: &str, panels: &[Panel], columns: usize, width: u32) 
     }
     Ok(s)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_log_axis_range_is_positive_and_holds_the_positive_data() {
+        let p = Panel::new("t", "trial", "e (rad)")
+            .log_y()
+            .series(Series::new(
+                "a",
+                vec![(0.0, 0.0), (1.0, 1e-3), (2.0, 2.0)],
+                Style::Line,
+            ))
+            .hline(HLine::new(0.065, "μ", BLACK, true));
+        let (x0, x1, y0, y1) = p.ranges();
+        assert!(x0 < 0.0 && x1 > 2.0, "{x0} {x1}");
+        assert!(y0 > 0.0 && y0 < 1e-3 && y1 > 2.0, "{y0} {y1}");
+    }
+
+    #[test]
+    fn a_figure_is_clamped_to_the_widest_width_and_names_its_labels() {
+        let p = Panel::new("panel", "trial", "S_l (s)").series(
+            Series::new("coilc", vec![(0.0, 1.0), (1.0, 2.0)], Style::LineMarkers)
+                .color(color("coilc")),
+        );
+        let s = render_panels("Fig.", &[p.clone(), p], 2, 5000).unwrap();
+        let head = &s[..s.find('>').unwrap()];
+        assert!(
+            head.contains(&format!("width=\"{WIDE_FIGURE_WIDTH}\"")),
+            "{head}"
+        );
+        for t in ["trial", "S_l (s)", "coilc", "Fig."] {
+            assert!(s.contains(t), "{t}");
+        }
+    }
+}
