@@ -247,7 +247,7 @@ int coilc_session_set_law(coilc_session *s, int signal,
 
 /** Writes the learning state (trial index, grid, law, learned input, stop
  *  history; versioned JSON) to `path` atomically: a temporary file
- *  `path.tmp-<pid>-<n>` in the same directory, fsync, rename, fsync of the
+ *  `.NAME.tmp-<pid>-<n>` in the same directory, fsync, rename, fsync of the
  *  directory. After a crash the file holds the old state or the new one.
  *  Needs the law. Returns COILC_OK, COILC_ERR_NULL, COILC_ERR_INVALID,
  *  COILC_ERR_STATE or COILC_ERR_IO. */

@@ -7,10 +7,9 @@
 //! error messages go to a fixed thread-local buffer.
 
 use std::fs;
-use std::io::{Read as _, Write as _};
+use std::io::Read as _;
 use std::os::raw::c_int;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
 
 use coilc::ilc::{
     ConstraintBox, LawWorkspace, LearningLaw, LearningSignal, LearningState, Method, StopMonitor,
@@ -741,46 +740,14 @@ impl Session {
     }
 }
 
-/// Writes `bytes` to `path` through `path.tmp-<pid>-<n>` in the same
-/// directory: write, fsync, rename, fsync the directory — a reader sees the
-/// old file or the new one, never a part.
+/// Writes `bytes` to `path` atomically ([`coilc::persist::write_atomic`]:
+/// a uniquely named temporary file in the same folder, fsync, rename, fsync
+/// the folder) — a reader sees the old file or the new one, never a part.
 fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), Fail> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let Some(name) = path.file_name() else {
-        bail!(
-            COILC_ERR_INVALID,
-            "`{}` does not name a file",
-            path.display()
-        );
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let mut tmp_name = name.to_os_string();
-    tmp_name.push(format!(
-        ".tmp-{}-{}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let tmp = dir.join(tmp_name);
-    let write = || -> std::io::Result<()> {
-        let mut f = fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        fs::rename(&tmp, path)?;
-        // The rename is durable once the directory is.
-        fs::File::open(&dir)?.sync_all()
-    };
-    write().map_err(|e| {
-        let _ = fs::remove_file(&tmp);
+    coilc::persist::write_atomic(path, bytes).map_err(|e| {
         fail(
             COILC_ERR_IO,
-            format_args!("writing {} (via {}): {e}", path.display(), tmp.display()),
+            format_args!("writing {}: {e}", path.display()),
         )
     })
 }

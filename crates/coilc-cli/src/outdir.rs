@@ -9,7 +9,6 @@
 //! non-empty one, so it never deletes files it did not write.
 
 use std::fs;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
@@ -167,46 +166,11 @@ fn sync_dir(dir: &Path) {
     }
 }
 
-/// Writes `contents` to `path` atomically: a temporary file in the same
-/// folder with a name no other writer uses (process id and a counter,
-/// created with `create_new`), synced, then renamed over `path`, and the
-/// folder synced so the rename itself is durable. (Written here rather than
-/// with the `tempfile` crate, whose `rustix` dependency brings a `-sys`
-/// crate into the tree.)
+/// Writes `contents` to `path` atomically ([`coilc::persist::write_atomic`]),
+/// with the path in the error.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .with_context(|| format!("`{}` does not name a file", path.display()))?
-        .to_string_lossy();
-    let tmp = dir.join(format!(
-        ".{name}.tmp-{}-{}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let result = (|| -> Result<()> {
-        let mut f = fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)
-            .with_context(|| format!("creating {}", tmp.display()))?;
-        f.write_all(contents)
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        f.sync_all()
-            .with_context(|| format!("syncing {}", tmp.display()))?;
-        fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result?;
-    sync_dir(dir);
-    Ok(())
+    coilc::persist::write_atomic(path, contents)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 #[cfg(test)]

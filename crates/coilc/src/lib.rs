@@ -48,6 +48,7 @@ pub mod signal;
 pub use error::{Error, Result};
 pub use signal::{Reference, Signal, TimeGrid};
 pub mod models;
+pub mod persist;
 
 mod convenience;
 mod data;
