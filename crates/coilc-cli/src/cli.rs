@@ -44,6 +44,42 @@ pub enum Command {
     /// Combine the folders of every shard of one sweep into the folder a
     /// single unsharded run writes.
     Merge(MergeArgs),
+    /// Search the learning law for one method on the experiment's
+    /// simulated arm and write the experiment with the best law found:
+    /// exit 0 when some law reaches μ with no sample outside the box, 3
+    /// when none does.
+    Tune(TuneArgs),
+}
+
+/// `coilc tune FILE [--out TUNED.toml] [--method coilc] [--threads N] [--vary feedback] [--set …]`
+#[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct TuneArgs {
+    /// The experiment file (TOML).
+    #[arg(value_name = "FILE")]
+    pub file: std::path::PathBuf,
+    /// Overrides of the experiment, as for `coilc run`.
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
+    /// The tuned experiment file [default: `STEM.tuned.toml` beside FILE];
+    /// every candidate's result goes to `STEM.candidates.csv` beside it.
+    /// Relative paths in FILE (a URDF, a CSV trajectory) are kept as
+    /// written, so keep the tuned file in FILE's folder.
+    #[arg(long, value_name = "TUNED.toml")]
+    pub out: Option<std::path::PathBuf>,
+    /// The method whose trials to μ are minimised.
+    #[arg(long, value_name = "METHOD", default_value = "coilc")]
+    pub method: String,
+    /// Worker threads [default: all cores].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Also vary `feedback`: the natural frequency at 0.7, 1 and 1.4 times
+    /// the file's (only `feedback` is known).
+    #[arg(long, value_name = "WHAT")]
+    pub vary: Option<String>,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// `coilc sweep FILE [--out DIR] [--threads N] [--shard I/N] [--resume] [--quiet] [--set …]`

@@ -14,6 +14,7 @@ mod results;
 mod run_cmd;
 mod sweep_cmd;
 mod sweep_report;
+mod tune_cmd;
 
 use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
@@ -22,10 +23,14 @@ use clap::Parser;
 
 use cli::{Cli, Command};
 
+/// Exit code of `coilc tune` when no candidate reached μ.
+const EXIT_NOT_TUNED: u8 = 3;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(EXIT_NOT_TUNED),
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -35,7 +40,9 @@ fn main() -> ExitCode {
 }
 
 /// Dispatches one command; its output goes to a buffered stdout.
-fn run(cli: Cli) -> anyhow::Result<()> {
+/// `Ok(false)`: the command ran but did not reach its goal (`coilc tune`
+/// found no law that reaches μ), exit 3.
+fn run(cli: Cli) -> anyhow::Result<bool> {
     let stdout = io::stdout();
     let mut out = BufWriter::new(stdout.lock());
     match cli.command {
@@ -45,9 +52,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Example(args) => run_cmd::example(args, &mut out)?,
         Command::Sweep(args) => sweep_cmd::run(args, &mut out)?,
         Command::Merge(args) => sweep_cmd::merge(args, &mut out)?,
+        Command::Tune(args) => {
+            let reached = tune_cmd::run(args, &mut out)?;
+            out.flush()?;
+            return Ok(reached);
+        }
     }
     out.flush()?;
-    Ok(())
+    Ok(true)
 }
 
 /// Whether the error is a write to a closed pipe.

@@ -411,6 +411,7 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
                             violations: 0,
                             velocity_violations: 0,
                             early_stops: 0,
+                            saturated_samples: 0,
                             final_max_error_rad: None,
                             stalled: false,
                             status: status.clone(),

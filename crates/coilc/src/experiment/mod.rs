@@ -57,6 +57,7 @@ pub(crate) mod load;
 mod run;
 mod spec;
 pub mod sweep;
+pub mod tune;
 
 use std::path::Path;
 

@@ -119,6 +119,9 @@ pub struct MethodRow {
     pub velocity_violations: usize,
     /// Trials stopped before `T`.
     pub early_stops: usize,
+    /// Samples at a torque limit, all trials (not a journal column; `coilc
+    /// tune` names saturation as what limits a law).
+    pub saturated_samples: usize,
     /// `sup_t ‖e‖₂` of the last trial, rad.
     pub final_max_error_rad: Option<f64>,
     /// Whether the stall detector flagged the run.
@@ -588,6 +591,7 @@ pub fn run_scenario(plan: &Plan, stall: &StallSpec, keep: bool) -> ScenarioResul
             violations: 0,
             velocity_violations: 0,
             early_stops: 0,
+            saturated_samples: 0,
             final_max_error_rad: None,
             stalled: false,
             status: e,
@@ -636,6 +640,7 @@ pub fn run_scenario(plan: &Plan, stall: &StallSpec, keep: bool) -> ScenarioResul
                     violations: o.trials.iter().map(|t| t.samples_outside).sum(),
                     velocity_violations: o.trials.iter().map(|t| t.velocity_violations).sum(),
                     early_stops: o.trials.iter().filter(|t| !t.reason.is_completed()).count(),
+                    saturated_samples: o.trials.iter().map(|t| t.saturated_samples).sum(),
                     final_max_error_rad: fin,
                     stalled: matches!(job.method, Method::Coilc | Method::CoilcBraking)
                         && stalled(&o.trials, stall),
