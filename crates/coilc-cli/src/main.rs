@@ -5,15 +5,15 @@
 //! printing one. Errors are printed once, here, with their whole chain
 //! (`{:#}`), and exit with code 2 (as ripgrep does); clap's own usage errors
 //! also exit with 2. A closed stdout (`coilc … | head`) ends quietly.
+//!
+//! Every file a command writes is written by the `coilc-report` crate
+//! (shared with the Python package); this crate parses arguments and
+//! prints to the terminal.
 
 mod cli;
 mod model_cmd;
-mod outdir;
-mod plot;
-mod results;
 mod run_cmd;
-mod sweep_cmd;
-mod sweep_report;
+mod sweep;
 
 use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
@@ -43,8 +43,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run(args) => run_cmd::run(args, &mut out)?,
         Command::Check(args) => run_cmd::check(args, &mut out)?,
         Command::Example(args) => run_cmd::example(args, &mut out)?,
-        Command::Sweep(args) => sweep_cmd::run(args, &mut out)?,
-        Command::Merge(args) => sweep_cmd::merge(args, &mut out)?,
+        Command::Sweep(args) => sweep::run(args, &mut out)?,
+        Command::Merge(args) => sweep::merge(args, &mut out)?,
     }
     out.flush()?;
     Ok(())

@@ -10,11 +10,11 @@ use std::sync::Arc;
 use anyhow::{anyhow, bail, Context, Result};
 use coilc::experiment::{self, Experiment, Plan, Problems, RunOptions, Source};
 use coilc::Error;
+use coilc_report::outdir::Staging;
+use coilc_report::results;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::cli::{CheckArgs, ExampleArgs, RunArgs, MAX_OVERRIDES};
-use crate::outdir::Staging;
-use crate::results;
 
 /// The built-in default experiment.
 pub const DEFAULT_EXAMPLE: &str = "paper";
@@ -167,7 +167,8 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     let save = |job: usize, state: &coilc::ilc::LearningState| -> Result<(), String> {
         let dir = args.save_state.as_deref().unwrap_or(Path::new("."));
         let path = dir.join(format!("{}.json", experiment::job_key(&plan, job)));
-        crate::outdir::write_atomic(&path, state.to_json().as_bytes()).map_err(|e| format!("{e:#}"))
+        coilc_report::outdir::write_atomic(&path, state.to_json().as_bytes())
+            .map_err(|e| format!("{e:#}"))
     };
     let opts = RunOptions {
         threads: args.threads,
@@ -324,11 +325,11 @@ pub fn example(args: ExampleArgs, out: &mut dyn Write) -> Result<()> {
         Some(dir) => {
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
             let path = dir.join(format!("{}.toml", ex.name));
-            crate::outdir::write_atomic(&path, ex.toml.as_bytes())?;
+            coilc_report::outdir::write_atomic(&path, ex.toml.as_bytes())?;
             writeln!(out, "{}", path.display())?;
             for (file, text) in ex.files {
                 let p = dir.join(file);
-                crate::outdir::write_atomic(&p, text.as_bytes())?;
+                coilc_report::outdir::write_atomic(&p, text.as_bytes())?;
                 writeln!(out, "{}", p.display())?;
             }
         }

@@ -8,11 +8,11 @@ use anyhow::{bail, Result};
 use plotters::prelude::*;
 use serde_json::{json, Value};
 
-use coilc_cli::report::html::{Figure, HtmlReport, Section};
-use coilc_cli::report::table::Table;
+use crate::report::html::{Figure, HtmlReport, Section};
+use crate::report::table::Table;
 
 use crate::plot::{color, err, FIGURE_WIDTH, STALL};
-use crate::sweep_cmd::split_csv;
+use crate::sweep_dir::split_csv;
 
 /// One journal row, parsed.
 #[derive(Debug, Clone)]

@@ -1,6 +1,7 @@
-//! `coilc sweep FILE` and `coilc merge DIR… --out DIR`: a study over many
-//! scenarios, on all cores (`rayon`, one scenario per task, its methods one
-//! after another) and, through `--shard I/N`, on many machines.
+//! A sweep's results folder (what `coilc sweep FILE` and `coilc merge DIR…
+//! --out DIR` write): a study over many scenarios, on all cores (`rayon`,
+//! one scenario per task, its methods one after another) and, through a
+//! shard `(I, N)`, on many machines.
 //!
 //! The folder:
 //! - `sweep.json`: which sweep this is (a hash of the resolved base file
@@ -23,18 +24,16 @@ use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context, Result};
 use coilc::experiment::{self, run_scenario, MethodRow, ScenarioInfo, Sweep};
 use coilc::ilc::TrialRecord;
 use coilc::Signal;
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::cli::{MergeArgs, SweepArgs, MAX_OVERRIDES};
 use crate::outdir::write_atomic;
 use crate::results::num;
 use crate::sweep_report;
@@ -132,42 +131,6 @@ pub fn rows_text(info: &ScenarioInfo, rows: &[MethodRow]) -> String {
         );
     }
     s
-}
-
-/// `I/N`, `auto/N` (the index from `JOB_COMPLETION_INDEX`, else
-/// `SLURM_ARRAY_TASK_ID`), or none.
-pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let (i, n) = s
-        .split_once('/')
-        .with_context(|| format!("--shard {s}: expected I/N or auto/N"))?;
-    let n: usize = n
-        .trim()
-        .parse()
-        .ok()
-        .filter(|n| *n >= 1)
-        .with_context(|| format!("--shard {s}: N must be a whole number ≥ 1"))?;
-    let i: usize = if i.trim() == "auto" {
-        let (var, v) = ["JOB_COMPLETION_INDEX", "SLURM_ARRAY_TASK_ID"]
-            .iter()
-            .find_map(|v| std::env::var(v).ok().map(|x| (*v, x)))
-            .with_context(|| {
-                format!("--shard {s}: neither JOB_COMPLETION_INDEX nor SLURM_ARRAY_TASK_ID is set")
-            })?;
-        v.trim()
-            .parse()
-            .map_err(|_| anyhow!("--shard {s}: {var}={v} is not a whole number"))?
-    } else {
-        i.trim()
-            .parse()
-            .map_err(|_| anyhow!("--shard {s}: I must be a whole number or `auto`"))?
-    };
-    if i >= n {
-        bail!(
-            "--shard {s}: the index is {i}; shards count from 0 to {}",
-            n - 1
-        );
-    }
-    Ok((i, n))
 }
 
 /// What `sweep.json` holds.
@@ -287,16 +250,45 @@ fn one_line(s: &str) -> String {
     s.lines().map(str::trim).collect::<Vec<_>>().join("; ")
 }
 
-/// `coilc sweep`.
-pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
-    if args.set.len() > MAX_OVERRIDES {
-        bail!("{} overrides; at most {MAX_OVERRIDES}", args.set.len());
-    }
-    let sweep = Sweep::load(&args.file, &args.set).map_err(|p| anyhow!("{p}"))?;
-    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
-    if let Some(n) = args.threads {
+/// How to run a sweep into its folder.
+pub struct SweepOptions<'a> {
+    /// The results folder (absent or empty, or with `resume` one this
+    /// sweep's earlier run left).
+    pub dir: &'a Path,
+    /// Shard `(I, N)`: scenarios `i` with `i mod N = I`.
+    pub shard: Option<(usize, usize)>,
+    /// Continue the sweep in `dir` (a fresh folder starts it).
+    pub resume: bool,
+    /// Worker threads (default: all cores), 1 … 1024.
+    pub threads: Option<usize>,
+    /// Set from another thread to stop after the scenarios in flight.
+    pub cancel: &'a AtomicBool,
+    /// Called after each scenario (from worker threads) with
+    /// `(scenarios run, scenarios to run)`.
+    pub progress: &'a (dyn Fn(usize, usize) + Sync),
+}
+
+/// What a sweep run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepDone {
+    /// Scenarios this run ran.
+    pub ran: usize,
+    /// Scenarios of the shard in the journal now.
+    pub finished: usize,
+    /// Scenarios of the shard.
+    pub mine: usize,
+    /// Wall time, s.
+    pub wall_s: f64,
+    /// Whether `cancel` ended it before every scenario ran.
+    pub interrupted: bool,
+}
+
+/// Runs `sweep` into `opts.dir` (journal, summary, figures, report).
+pub fn run(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepDone> {
+    let shard = opts.shard;
+    if let Some(n) = opts.threads {
         if !(1..=1024).contains(&n) {
-            bail!("--threads must be 1 … 1024, got {n}");
+            bail!("threads must be 1 … 1024, got {n}");
         }
     }
     let resolved = experiment::to_toml(&sweep.base);
@@ -304,8 +296,8 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
     let base_plan = sweep.base_plan().map_err(|p| anyhow!("{p}"))?;
     let methods: Vec<String> = base_methods(&base_plan);
     let head = header(&sweep.columns());
-    let meta_v = meta(&sweep, &id, shard);
-    let dir = args.out.clone();
+    let meta_v = meta(sweep, &id, shard);
+    let dir = opts.dir.to_path_buf();
     let journal = dir.join(JOURNAL);
     let mut done = BTreeMap::new();
     let empty = !dir.exists()
@@ -314,7 +306,7 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
             .unwrap_or(false);
     // `--resume` on a fresh folder starts the sweep (a requeued cluster
     // task and a first one run the same command).
-    if args.resume && !empty {
+    if opts.resume && !empty {
         let m: Value = fs::read_to_string(dir.join(META))
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok())
@@ -333,7 +325,7 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
         if journal.exists() {
             done = read_journal(&journal, &head, methods.len())?;
         }
-    } else if !args.resume && !empty {
+    } else if !opts.resume && !empty {
         bail!(
             "`{}` is not empty; choose another --out folder, or pass --resume to continue the sweep in it",
             dir.display()
@@ -355,28 +347,16 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
         .collect();
     let keep: BTreeSet<usize> = sweep.spec.keep_scenarios.iter().copied().collect();
 
-    let bar = ProgressBar::new(todo.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} scenarios {per_sec} ETA {eta}",
-        )
-        .expect("valid template"),
-    );
-    if args.quiet {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
-    let cancel = Arc::new(AtomicBool::new(false));
-    {
-        let c = Arc::clone(&cancel);
-        let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
-    }
+    let cancel = opts.cancel;
+    let total = todo.len();
+    let ran = std::sync::atomic::AtomicUsize::new(0);
     let file = fs::OpenOptions::new()
         .append(true)
         .open(&journal)
         .with_context(|| format!("opening {}", journal.display()))?;
     let file = Mutex::new(file);
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
+        .num_threads(opts.threads.unwrap_or(0))
         .build()
         .context("starting the worker threads")?;
     let started = Instant::now();
@@ -435,10 +415,9 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
                     w.get_or_insert(e.context(format!("appending to {}", journal.display())));
                 }
             }
-            bar.inc(1);
+            (opts.progress)(ran.fetch_add(1, Ordering::Relaxed) + 1, total);
         });
     });
-    bar.finish_and_clear();
     if let Some(e) = write_err.into_inner().ok().flatten() {
         return Err(e);
     }
@@ -447,24 +426,13 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
     let finished = mine.iter().filter(|i| rows.contains_key(i)).count();
     finish(&dir, &sweep.base.name, &head, &rows, sweep.scenarios, &id)?;
     let ran = finished - mine.iter().filter(|i| done.contains_key(i)).count();
-    writeln!(
-        out,
-        "{ran} scenario(s) in {wall:.2} s ({:.3} scenarios/s); {finished} of {} finished{}; results in {}",
-        ran as f64 / wall.max(1e-9),
-        mine.len(),
-        shard.map_or_else(String::new, |(i, n)| format!(" in shard {i}/{n}")),
-        dir.display()
-    )?;
-    if cancel.load(Ordering::Relaxed) && finished < mine.len() {
-        bail!(
-            "interrupted: {finished} of {} scenarios finished; the summary covers those; \
-             `coilc sweep {} --out {} --resume` runs the rest",
-            mine.len(),
-            args.file.display(),
-            dir.display()
-        );
-    }
-    Ok(())
+    Ok(SweepDone {
+        ran,
+        finished,
+        mine: mine.len(),
+        wall_s: wall,
+        interrupted: cancel.load(Ordering::Relaxed) && finished < mine.len(),
+    })
 }
 
 fn base_methods(plan: &experiment::Plan) -> Vec<String> {
@@ -503,13 +471,15 @@ fn finish(
     Ok(())
 }
 
-/// `coilc merge DIR… --out DIR`.
-pub fn merge(args: MergeArgs, out: &mut dyn Write) -> Result<()> {
-    if args.dirs.is_empty() {
+/// Merges the folders `dirs` of every shard of one sweep into `out` (absent
+/// or empty): the folder one unsharded run writes. Returns `(shards,
+/// scenarios)`.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(usize, usize)> {
+    if dirs.is_empty() {
         bail!("merge needs the shard folders");
     }
     let mut metas = Vec::new();
-    for d in &args.dirs {
+    for d in dirs {
         let m: Value = fs::read_to_string(d.join(META))
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok())
@@ -524,21 +494,19 @@ pub fn merge(args: MergeArgs, out: &mut dyn Write) -> Result<()> {
     let first = &metas[0];
     let mut base = first.clone();
     base["shard"] = Value::Null;
-    let n = first["shard"][1].as_u64().with_context(|| {
-        format!(
-            "{}: not a shard (run with --shard I/N)",
-            args.dirs[0].display()
-        )
-    })? as usize;
+    let n = first["shard"][1]
+        .as_u64()
+        .with_context(|| format!("{}: not a shard (run with --shard I/N)", dirs[0].display()))?
+        as usize;
     let mut seen: BTreeMap<usize, &PathBuf> = BTreeMap::new();
-    for (d, m) in args.dirs.iter().zip(&metas) {
+    for (d, m) in dirs.iter().zip(&metas) {
         let mut b = m.clone();
         b["shard"] = Value::Null;
         if b != base {
             bail!(
                 "{} holds another sweep than {} (their {META} differ)",
                 d.display(),
-                args.dirs[0].display()
+                dirs[0].display()
             );
         }
         let (i, nn) = (m["shard"][0].as_u64(), m["shard"][1].as_u64());
@@ -549,7 +517,7 @@ pub fn merge(args: MergeArgs, out: &mut dyn Write) -> Result<()> {
             bail!(
                 "{} is shard {i} of {nn}, {} of {n}",
                 d.display(),
-                args.dirs[0].display()
+                dirs[0].display()
             );
         }
         if let Some(other) = seen.insert(i as usize, d) {
@@ -594,7 +562,7 @@ pub fn merge(args: MergeArgs, out: &mut dyn Write) -> Result<()> {
         }
         rows.extend(part);
     }
-    let dir = &args.out;
+    let dir = out;
     if dir.exists()
         && fs::read_dir(dir)
             .map(|mut e| e.next().is_some())
@@ -607,8 +575,8 @@ pub fn merge(args: MergeArgs, out: &mut dyn Write) -> Result<()> {
     }
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     write_atomic(&dir.join(META), pretty(&base).as_bytes())?;
-    let resolved = fs::read(args.dirs[0].join("resolved.toml"))
-        .with_context(|| format!("reading {}", args.dirs[0].join("resolved.toml").display()))?;
+    let resolved = fs::read(dirs[0].join("resolved.toml"))
+        .with_context(|| format!("reading {}", dirs[0].join("resolved.toml").display()))?;
     write_atomic(&dir.join("resolved.toml"), &resolved)?;
     for d in seen.values() {
         for e in fs::read_dir(d)?.flatten() {
@@ -625,13 +593,7 @@ pub fn merge(args: MergeArgs, out: &mut dyn Write) -> Result<()> {
     let name = base["name"].as_str().unwrap_or("sweep").to_string();
     let id = base["id"].as_str().unwrap_or("").to_string();
     finish(dir, &name, &head, &rows, scenarios, &id)?;
-    writeln!(
-        out,
-        "merged {n} shard(s), {} scenarios, into {}",
-        rows.len(),
-        dir.display()
-    )?;
-    Ok(())
+    Ok((n, rows.len()))
 }
 
 #[cfg(test)]
@@ -658,13 +620,5 @@ mod tests {
         let fields = ["a", "b,c", "say \"x\"", ""];
         let line: Vec<String> = fields.iter().map(|f| csv_field(f)).collect();
         assert_eq!(split_csv(&line.join(",")), fields);
-    }
-
-    #[test]
-    fn shards_parse() {
-        assert_eq!(parse_shard("1/3").unwrap(), (1, 3));
-        assert!(parse_shard("3/3").is_err());
-        assert!(parse_shard("x/3").is_err());
-        assert!(parse_shard("1/0").is_err());
     }
 }

@@ -24,8 +24,8 @@ use crate::plot::{
     self, render_panels, Band, HLine, Panel, Series, Style, FIGURE_WIDTH, GREEN, STALL,
     WIDE_FIGURE_WIDTH,
 };
-use coilc_cli::report::html::{Figure, HtmlReport, Section};
-use coilc_cli::report::table::Table;
+use crate::report::html::{Figure, HtmlReport, Section};
+use crate::report::table::Table;
 use plotters::style::{RGBColor, BLACK};
 
 /// What the writers draw from.
