@@ -133,12 +133,15 @@ fn bad_arguments_fail_cleanly() {
     let o = coilc(&["run", "--trials", "x"]);
     assert_eq!(o.status.code(), Some(2));
     // ε = μ + δ = 0.125 rad is wider than y_d's 0.105 rad margin on joint 2:
-    // BEA's eq. 11 refuses the trajectory before any trial runs.
+    // BEA's eq. 11 refuses the trajectory before any trial runs. Where BEA
+    // is the part's only method the run is refused...
     let out = tmp("inadmissible");
     let o = coilc(&[
         "run",
         "--delta",
         "0.06",
+        "--set",
+        r#"part=[{ key = "main", methods = ["bea"] }]"#,
         "--quiet",
         "--out",
         out.to_str().unwrap(),
@@ -146,10 +149,31 @@ fn bad_arguments_fail_cleanly() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("bea") && err.contains("output 2") && err.contains("0.1050"),
+        err.contains("`bea` cannot run") && err.contains("joint 2") && err.contains("0.1050"),
         "{err}"
     );
+    // ... naming the δ that would be admissible (0.105 − μ = 0.040 rad).
+    assert!(err.contains("`accuracy.delta_rad` ≤ 0.0400 rad"), "{err}");
     assert!(!out.exists(), "a refused run writes nothing");
+    // ... and beside other methods it is dropped with a warning.
+    let dir = tmp("paper-file");
+    assert!(coilc(&["example", "paper", "--out", dir.to_str().unwrap()])
+        .status
+        .success());
+    let paper = dir.join("paper.toml");
+    let o = coilc(&[
+        "check",
+        "--set",
+        "accuracy.delta_rad=0.06",
+        paper.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{o:?}");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("warning: `bea` cannot run")
+            && stdout.contains("dropped from part `main`, the other methods run"),
+        "{stdout}"
+    );
     let o = coilc(&["run", "--payload", "-1", "--quiet"]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);

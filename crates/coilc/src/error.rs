@@ -158,7 +158,7 @@ impl fmt::Display for Error {
                 required,
             } => write!(
                 f,
-                "desired trajectory is not admissible for {method}: output {} at t = {time:.4} s \
+                "desired trajectory is not admissible for {method}: joint {} at t = {time:.4} s \
                  is {margin:.4} from its nearer bound; {method} requires {required:.4}",
                 output + 1
             ),

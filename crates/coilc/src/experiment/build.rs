@@ -114,6 +114,20 @@ pub struct Plan {
     /// Physical-consistency findings of the arm model (published parameter
     /// sets have some; `coilc check` lists them).
     pub model_warnings: Vec<String>,
+    /// Methods left out because the trajectory is not admissible for them
+    /// while other methods of their part can run (also in `warnings`).
+    pub dropped_methods: Vec<DroppedMethod>,
+}
+
+/// A method [`build`] left out of a part (see [`Plan::dropped_methods`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DroppedMethod {
+    /// The part's key.
+    pub part: String,
+    /// The method.
+    pub method: Method,
+    /// Why, with the setting that would make it admissible.
+    pub reason: String,
 }
 
 impl Plan {
@@ -655,6 +669,26 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         }
     }
 
+    // Can the arm follow y_d at all (torque, speed, start pose)?
+    feasibility_checks(
+        ck,
+        &mut warnings,
+        &Feasible {
+            truth: &truth,
+            estimate: &estimate,
+            reference: &reference,
+            torque: &torque,
+            torque_in_file: lim.torque_nm.is_some(),
+            velocity: if lim.coilc_stops_on_velocity {
+                velocity.as_deref()
+            } else {
+                None
+            },
+            kp: &controller.kp,
+            mu,
+        },
+    );
+
     // Parts and jobs.
     if exp.parts.is_empty() {
         resolved.parts = vec![PartSpec {
@@ -681,6 +715,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         reference: &reference,
     };
     let main_law = law(ck, &kp!("law"), &exp.law, &ctx);
+    let mut refused: Vec<Refusal> = Vec::new();
     for (pi, part) in resolved.parts.clone().iter().enumerate() {
         let pk = KeyPath::default().key("part").index(pi);
         let valid_key = !part.key.is_empty()
@@ -806,16 +841,41 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
                     } else {
                         e.to_string()
                     };
-                    let rule = match m.0 {
-                        Method::Bea => {
-                            " (paper eq. 11: y_d stays at least ε inside every position bound)"
-                        }
-                        _ => " (paper eq. 13: y_d stays more than μ inside every position bound)",
+                    let margin = admissibility::position_margin(&reference, &position_box)
+                        .map_or(0.0, |w| w.margin);
+                    let (rule, fix) = match m.0 {
+                        Method::Bea => (
+                            " (paper eq. 11: y_d stays at least ε inside every position bound)",
+                            format!(
+                                "; a BEA margin `accuracy.delta_rad` ≤ {:.4} rad would be admissible (ε ≤ {margin:.4} rad)",
+                                margin - mu
+                            ),
+                        ),
+                        _ => (
+                            " (paper eq. 13: y_d stays more than μ inside every position bound)",
+                            format!(
+                                "; `accuracy.mu_rad` < {margin:.4} rad would be admissible, or keep y_d further inside the box"
+                            ),
+                        ),
                     };
-                    ck.err(
-                        mkey.clone(),
-                        format!("cannot run this trajectory: {what}{rule}"),
-                    );
+                    refused.push(Refusal {
+                        part: index,
+                        method: m.0,
+                        // A part the file does not write has no key of its
+                        // own: name the setting the user wrote instead.
+                        key: if exp.parts.is_empty() {
+                            match m.0 {
+                                Method::Bea => kp!("accuracy", "delta_rad"),
+                                _ => kp!("accuracy", "mu_rad"),
+                            }
+                        } else {
+                            mkey.clone()
+                        },
+                        message: format!(
+                            "`{}` cannot run this trajectory: {what}{rule}{fix}",
+                            m.0.as_str()
+                        ),
+                    });
                     continue;
                 }
                 match IlcSettings::new(rule, part_law.clone(), bounds.clone(), mu, trials) {
@@ -832,6 +892,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
             }
         }
     }
+    let dropped_methods = drop_or_refuse(ck, &mut warnings, &parts, &jobs, refused);
     resolved.accuracy = AccuracySpec {
         mu_rad: mu,
         delta_rad: Some(delta),
@@ -855,7 +916,46 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         jobs,
         warnings,
         model_warnings,
+        dropped_methods,
     })
+}
+
+/// A method the trajectory is not admissible for (paper eqs. 11, 13).
+struct Refusal {
+    part: usize,
+    method: Method,
+    key: KeyPath,
+    message: String,
+}
+
+/// A part keeps the methods that can run: an inadmissible method is
+/// dropped with a warning when another method of its part runs, and is an
+/// error otherwise (a part with nothing to run). Returns what was dropped.
+fn drop_or_refuse(
+    ck: &mut Ck,
+    warnings: &mut Vec<String>,
+    parts: &[PlanPart],
+    jobs: &[Job],
+    refused: Vec<Refusal>,
+) -> Vec<DroppedMethod> {
+    let mut dropped = Vec::new();
+    for r in refused {
+        if jobs.iter().any(|j| j.part == r.part) {
+            let part = parts[r.part].key.clone();
+            warnings.push(format!(
+                "{}; it is dropped from part `{part}`, the other methods run",
+                r.message
+            ));
+            dropped.push(DroppedMethod {
+                part,
+                method: r.method,
+                reason: r.message,
+            });
+        } else {
+            ck.err(r.key, r.message);
+        }
+    }
+    dropped
 }
 
 /// What a law's gains and checks depend on.
@@ -1348,6 +1448,96 @@ fn grid(ck: &mut Ck, key: KeyPath, h: f64, duration: f64) -> Option<TimeGrid> {
                 ),
             );
             None
+        }
+    }
+}
+
+/// What the feasibility checks look at.
+struct Feasible<'a> {
+    truth: &'a Model,
+    estimate: &'a Model,
+    reference: &'a Reference,
+    torque: &'a [Option<f64>],
+    /// `limits.torque_nm` was written (else the limits are the model's).
+    torque_in_file: bool,
+    /// Velocity limits where COILC stops on them.
+    velocity: Option<&'a [f64]>,
+    kp: &'a [f64],
+    mu: f64,
+}
+
+/// Torque of `y_d` on the simulated arm and the estimate against the
+/// limits, desired speeds against velocity limits COILC stops on, and the
+/// start pose's sag under the unmodelled load (see [`super::feasibility`]).
+fn feasibility_checks(ck: &mut Ck, warnings: &mut Vec<String>, f: &Feasible) {
+    use super::feasibility::{
+        speed_peak, start_sag, torque_peak, SPEED_WARNING_FRACTION, TORQUE_WARNING_FRACTION,
+    };
+    let limit_key = if f.torque_in_file {
+        "`limits.torque_nm`"
+    } else {
+        "the arm model's torque limit"
+    };
+    if let Some(p) = torque_peak(f.truth, f.reference, f.torque) {
+        let what = format!(
+            "needs {:.1} N·m on joint {} at t = {:.3} s on the simulated arm (payload included), {:.0} % of {limit_key} {:.1} N·m",
+            p.needed.abs(),
+            p.joint + 1,
+            p.time,
+            100.0 * p.fraction(),
+            p.allowed
+        );
+        if p.fraction() > 1.0 {
+            ck.err(
+                kp!("trajectory"),
+                format!(
+                    "{what}: no law can track it; slow the trajectory down or lighten the payload"
+                ),
+            );
+        } else if p.fraction() > TORQUE_WARNING_FRACTION {
+            warnings.push(format!(
+                "the trajectory {what}: little torque is left for the feedback, expect saturation"
+            ));
+        }
+    }
+    if let Some(p) = torque_peak(f.estimate, f.reference, f.torque) {
+        if p.fraction() > TORQUE_WARNING_FRACTION {
+            warnings.push(format!(
+                "the controller's model commands {:.1} N·m on joint {} at t = {:.3} s for the trajectory, {:.0} % of {limit_key} {:.1} N·m: its feedforward saturates before learning",
+                p.needed.abs(),
+                p.joint + 1,
+                p.time,
+                100.0 * p.fraction(),
+                p.allowed
+            ));
+        }
+    }
+    if let Some(v) = f.velocity {
+        if let Some((j, t, speed, lim)) = speed_peak(f.reference, v) {
+            if speed.abs() > SPEED_WARNING_FRACTION * lim {
+                warnings.push(format!(
+                    "desired speed {:.3} rad/s is {:.0} % of the limit {lim:.3} rad/s at t = {t:.3} s, joint {}: COILC stops on velocity limits (`limits.coilc_stops_on_velocity`) and its trials will stall there; slow the trajectory down or stop on positions only",
+                    speed.abs(),
+                    100.0 * speed.abs() / lim,
+                    j + 1
+                ));
+            }
+        }
+    }
+    if let Some(sag) = start_sag(f.truth, f.estimate, f.kp, f.reference.q().sample(0)) {
+        if let Some((j, e)) = sag
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        {
+            if e.abs() > f.mu {
+                warnings.push(format!(
+                    "the feedback holds the start pose against the unmodelled load only with a sag of {:.4} rad on joint {} (more than μ = {} rad): trial 0 starts with that error, and learning must remove it",
+                    e.abs(),
+                    j + 1,
+                    f.mu
+                ));
+            }
         }
     }
 }

@@ -51,6 +51,7 @@
 mod build;
 mod csv;
 mod examples;
+pub mod feasibility;
 #[doc(hidden)]
 pub mod fuzz;
 pub(crate) mod load;
@@ -61,7 +62,9 @@ pub mod tune;
 
 use std::path::Path;
 
-pub use build::{build, Job, Plan, PlanPart, MAIN_PART, MAX_INTERVALS, MAX_SUBSTEPS};
+pub use build::{
+    build, DroppedMethod, Job, Plan, PlanPart, MAIN_PART, MAX_INTERVALS, MAX_SUBSTEPS,
+};
 pub use csv::{read_trajectory_csv, sha256_hex};
 pub use examples::{example, examples, Example};
 pub use load::{parse, KeyPath, Problem, Problems, Seg, Source};

@@ -318,7 +318,21 @@ impl Sweep {
                 redraws,
             };
             let plan = parse_with_values(&self.origin, &self.text, &self.overrides, &values)
-                .and_then(|(e, s)| build(&e, &s, &self.base_dir));
+                .and_then(|(e, s)| build(&e, &s, &self.base_dir))
+                .and_then(|p| {
+                    // Every scenario runs the base's methods (the journal
+                    // has one row per method): a draw that would drop one
+                    // is refused like an inadmissible draw.
+                    match p.dropped_methods.first() {
+                        None => Ok(p),
+                        Some(d) => Err(Problems(vec![Problem {
+                            origin: self.origin.clone(),
+                            location: None,
+                            key: None,
+                            message: d.reason.clone(),
+                        }])),
+                    }
+                });
             match plan {
                 Err(p) if !self.spec.random.is_empty() && redraws < self.spec.max_redraws => {
                     let _ = p;
