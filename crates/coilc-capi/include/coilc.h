@@ -2,9 +2,12 @@
  * coilc.h — the robot side of coilc (iterative learning control for
  * constrained robot arms: standard ILC, BEA, COILC) behind a C ABI.
  *
- * Link: the static library libcoilc_capi.a (plus -lpthread -ldl -lm) or the
- * shared library libcoilc_capi.so, both built by `cargo build -p coilc-capi
- * --release` into target/release/.
+ * Install: `scripts/install-capi.sh PREFIX` builds the library and installs
+ * PREFIX/include/coilc.h, PREFIX/lib/libcoilc.so (soname libcoilc.so.0) and
+ * libcoilc.a, PREFIX/lib/pkgconfig/coilc.pc (`pkg-config --cflags --libs
+ * coilc`) and PREFIX/lib/cmake/coilc (`find_package(coilc)`, targets
+ * coilc::coilc and coilc::coilc_static). The static library needs
+ * -lpthread -ldl -lm. The header compiles as C99 and as C++17.
  *
  * Units: SI and radians throughout — positions rad, velocities rad/s,
  * accelerations rad/s^2, torques N*m, times s. Arrays of samples are
@@ -49,6 +52,15 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/* ---- ABI version ----------------------------------------------------- */
+
+/** The C ABI's version: the major number of the shared library's soname
+ *  (libcoilc.so.0). It is raised when a change breaks programs compiled
+ *  against an older header (a removed or retyped function, a changed
+ *  struct or code), so such a program never loads an incompatible
+ *  library. */
+#define COILC_ABI_VERSION 0
 
 /* ---- status codes ---------------------------------------------------- */
 

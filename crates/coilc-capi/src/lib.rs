@@ -35,6 +35,18 @@ pub mod ffi;
 pub mod session;
 pub mod status;
 
+use std::os::raw::c_int;
+
+/// Version of the C ABI (`COILC_ABI_VERSION` in `coilc.h`): raised when a
+/// change breaks programs compiled against an older header (a removed or
+/// retyped function, a changed struct or code). It is the major number of
+/// the shared library's soname, `libcoilc.so.0` (set by `build.rs`), so a
+/// program linked against one ABI never loads another.
+pub const COILC_ABI_VERSION: c_int = 0;
+
+/// The shared library's soname, `libcoilc.so.<COILC_ABI_VERSION>`.
+pub const SONAME: &str = env!("COILC_SONAME");
+
 pub use ffi::{CoilcTrialInfo, CoilcVerdict};
 pub use session::{Session, TrialSummary, MAX_VALUES};
 pub use status::{last_error, Fail};
