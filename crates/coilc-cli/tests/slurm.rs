@@ -527,8 +527,15 @@ fn a_slurm_array_killed_requeued_and_merged_equals_one_run() {
         .unwrap();
     cluster.run("scancel", &[&task1]);
     cluster
-        .wait_for("task 1 to be cancelled", || {
+        .wait_for("task 1 to be cancelled and cleaned up", || {
+            // Gone from squeue, i.e. no longer COMPLETING on the node: a
+            // requeue while the old step is still torn down fails at launch.
             cluster.job_state(&task1) == "CANCELLED"
+                && cluster
+                    .cmd("squeue")
+                    .args(["-h", "-j", &task1])
+                    .output()
+                    .is_ok_and(|o| o.status.success() && o.stdout.is_empty())
         })
         .unwrap();
     let before = journal_rows(&shard1);
@@ -558,10 +565,12 @@ fn a_slurm_array_killed_requeued_and_merged_equals_one_run() {
         .unwrap();
     for (task, restarts) in [(format!("{job}_0"), "0"), (task1.clone(), "1")] {
         let f = cluster.job_fields(&task);
+        let log = std::fs::read_to_string(study.join(format!("slurm-{task}.out")));
         assert_eq!(
             f["JobState"],
             "COMPLETED",
-            "{task}: {f:?}{}",
+            "{task}: {f:?}\n--- its output\n{}{}",
+            log.unwrap_or_default(),
             cluster.logs()
         );
         assert_eq!(f["ExitCode"], "0:0", "{task}: {f:?}");
