@@ -51,8 +51,9 @@ const METHODS: usize = 3;
 const NOT_COMPARED: &[&str] = &["provenance.json"];
 /// The README's Slurm script: the `sh` block after this text.
 const README_MARK: &str = "Slurm job array";
-/// Deadline for each wait on the cluster.
-const WAIT: Duration = Duration::from_secs(120);
+/// Deadline for each wait on the cluster: generous, the whole test takes
+/// ~35 s on this 2-core machine and ~60 s at a load average of 28.
+const WAIT: Duration = Duration::from_secs(300);
 
 /// Ends the test: a skip with a message, or a failure under
 /// `COILC_REQUIRE_SLURM=1`.
