@@ -21,12 +21,12 @@ use serde_json::{json, Value};
 
 pub use crate::outdir::write_atomic;
 use crate::plot::{
-    self, render_panels, Band, HLine, Panel, Series, Style, FIGURE_WIDTH, GREEN, STALL,
+    self, Band, Figure, HLine, Panel, Series, Shape, Style, FIGURE_WIDTH, INK, LIMIT,
     WIDE_FIGURE_WIDTH,
 };
-use coilc_cli::report::html::{Figure, HtmlReport, Section};
+use coilc_cli::report::html::{self, HtmlReport, Section};
 use coilc_cli::report::table::Table;
-use plotters::style::{RGBColor, BLACK};
+use plotters::style::RGBColor;
 
 /// What the writers draw from.
 pub struct Ctx<'a> {
@@ -575,10 +575,7 @@ pub fn write_all(dir: &Path, ctx: &Ctx) -> Result<()> {
         &dir.join("resolved.toml"),
         coilc::experiment::to_toml(&p.resolved).as_bytes(),
     )?;
-    let figures = figures(ctx)?;
-    for (name, _, svg) in &figures {
-        write_atomic(&dir.join(name), svg.as_bytes())?;
-    }
+    let figures = write_figures(dir, &figures(ctx))?;
     let html = report_html(ctx, &figures);
     write_atomic(&dir.join("report.html"), html.as_bytes())
 }
@@ -604,265 +601,350 @@ fn stopping_joint(rs: &[&RunResult], dof: usize) -> usize {
     }
 }
 
-/// `(file name, caption, svg)` of every figure.
-fn figures(ctx: &Ctx) -> Result<Vec<(String, String, String)>> {
+/// Whether the run is one of the paper's experiments (`paper`, `paper-pd`
+/// by name): only those carry the paper's figure numbers in their figure
+/// titles and file names (`fig5_link2_trajectories.svg`); every other run
+/// gets descriptive ones (`joint2_trajectories.svg`), so a report about a
+/// user's arm does not claim to be the paper's figure.
+pub fn is_paper(plan: &Plan) -> bool {
+    matches!(plan.resolved.name.as_str(), "paper" | "paper-pd")
+}
+
+/// `(paper name, descriptive name)` chosen by [`is_paper`].
+fn pick<'a>(paper: bool, numbered: &'a str, plain: &'a str) -> &'a str {
+    if paper {
+        numbered
+    } else {
+        plain
+    }
+}
+
+/// The trials of `rs` that stopped before T, at `(x(l, m), y(m))`: a
+/// stopped trial's error covers `[0, S_l]` only, so every figure with
+/// per-trial values rings them (a dip below μ is not accuracy).
+fn stopped(
+    rs: &[&RunResult],
+    x: impl Fn(&RunResult, usize) -> f64,
+    y: impl Fn(&TrialMetrics) -> f64,
+) -> Option<Series> {
+    let pts: Vec<(f64, f64)> = rs
+        .iter()
+        .flat_map(|r| {
+            trial_rows(r)
+                .filter(|(_, m)| !m.reason.is_completed())
+                .map(|(l, m)| (x(r, l), y(m)))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    (!pts.is_empty()).then(|| {
+        Series::new("stopped before T", pts, Style::Markers)
+            .color(INK)
+            .shape(Shape::Ring)
+    })
+}
+
+/// `x(r, l)` for a per-trial axis: the trial index.
+fn trial_x(_: &RunResult, l: usize) -> f64 {
+    l as f64
+}
+
+/// A panel with `f(metrics)` per trial of every run in `rs`, stopped
+/// trials ringed; `name` labels each run's series.
+fn per_trial_panel(
+    panel: Panel,
+    rs: &[&RunResult],
+    name: impl Fn(&RunResult) -> String,
+    color: impl Fn(&RunResult) -> Option<RGBColor>,
+    f: impl Fn(&TrialMetrics) -> f64 + Copy,
+) -> Panel {
+    let mut panel = panel.integer_x();
+    for r in rs {
+        let s = Series::new(name(r), per_trial(r, f), Style::LineMarkers);
+        panel = panel.series(match color(r) {
+            Some(c) => s.color(c),
+            None => s,
+        });
+    }
+    match stopped(rs, trial_x, f) {
+        Some(s) => panel.series(s),
+        None => panel,
+    }
+}
+
+fn err_floor(m: &TrialMetrics) -> f64 {
+    m.max_error_norm.max(LOG_FLOOR)
+}
+
+fn method_name(r: &RunResult) -> String {
+    r.method.as_str().to_string()
+}
+
+fn method_col(r: &RunResult) -> Option<RGBColor> {
+    Some(method_color(r.method))
+}
+
+/// The transient-growth figure (the paper's Fig. 1).
+fn transient_figure(ctx: &Ctx, pi: usize, paper: bool) -> Figure {
     let p = ctx.plan;
-    let mut out = Vec::new();
-    let mu = p.mu;
-    // Fig. 1: transient growth.
-    if let Some(pi) = p.parts.iter().position(|x| x.key == "transient_growth") {
-        let tg = runs_of(ctx, pi);
-        let mut a = Panel::new("sup ‖e‖ per trial", "trial", "max tracking error (rad)").log_y();
-        let mut b = Panel::new(
+    let tg = runs_of(ctx, pi);
+    let a = per_trial_panel(
+        Panel::new("sup ‖e‖ per trial", "trial", "max tracking error (rad)")
+            .log_y()
+            .hline(HLine::new(p.mu, "μ", INK, true)),
+        &tg,
+        method_name,
+        method_col,
+        err_floor,
+    );
+    let b = per_trial_panel(
+        Panel::new(
             "closest approach to a limit",
             "trial",
             "min distance to bound (rad)",
         )
-        .hline(HLine::new(0.0, "limit", STALL, false));
-        for r in &tg {
-            let pts = per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR));
-            a = a.series(
-                Series::new(r.method.as_str(), pts, Style::LineMarkers)
-                    .color(method_color(r.method)),
-            );
-            let pts = per_trial(r, |m| m.min_bound_distance);
-            b = b.series(
-                Series::new(r.method.as_str(), pts, Style::LineMarkers)
-                    .color(method_color(r.method)),
-            );
-        }
-        // A stopped trial's error is over [0, S_l] only: mark those trials,
-        // so that a curve dipping below μ is not read as accuracy.
-        let stopped: Vec<(f64, f64)> = tg
-            .iter()
-            .flat_map(|r| {
-                r.outcome
-                    .trials
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, m)| !m.reason.is_completed())
-                    .map(|(l, m)| (l as f64, m.max_error_norm.max(LOG_FLOOR)))
-            })
-            .collect();
-        if !stopped.is_empty() {
-            a = a.series(Series::new("stopped before T", stopped, Style::Markers).color(BLACK));
-        }
-        a = a.hline(HLine::new(mu, "μ", BLACK, true));
-        let svg = render_panels(
-            &format!(
-                "Fig. 1 — transient growth with {}",
-                law_name(&p.parts[pi].law)
-            ),
-            &[a, b],
-            2,
-            FIGURE_WIDTH,
-        )?;
-        out.push((
-            "fig1_transient_growth.svg".into(),
-            "Fig. 1 — the aggressive learning gain: standard ILC's error grows and the arm leaves the box (negative distance); BEA and COILC stop the trials and stay inside. Black markers: trials stopped before T (their error covers [0, S_l] only, so they are never accurate).".into(),
-            svg,
-        ));
-    }
-    // Fig. 3: a δ study.
-    for (pi, part) in p.parts.iter().enumerate().filter(|(_, x)| x.delta_study) {
-        let mut rs = runs_of(ctx, pi);
-        rs.sort_by(|a, b| a.eps.total_cmp(&b.eps));
-        let mut a = Panel::new("max tracking error", "trial", "sup ‖e‖ (rad)")
+        .hline(HLine::new(0.0, "limit", LIMIT, false)),
+        &tg,
+        method_name,
+        method_col,
+        |m| m.min_bound_distance,
+    );
+    let title = format!(
+        "{}ransient growth with {}",
+        pick(paper, "Fig. 1 — t", "T"),
+        law_name(&p.parts[pi].law)
+    );
+    Figure::new(
+        pick(paper, "fig1_transient_growth", "transient_growth"),
+        title,
+        format!("{}the aggressive learning gain: standard ILC's error grows and the arm leaves the box (negative distance); BEA and COILC stop the trials and stay inside. Black rings: trials stopped before T (their error covers [0, S_l] only, so they are never accurate).", pick(paper, "Fig. 1 — ", "")),
+        vec![a, b],
+        2,
+        FIGURE_WIDTH,
+    )
+}
+
+/// A δ study (the paper's Fig. 3): error and duration per trial per ε.
+fn delta_figure(ctx: &Ctx, pi: usize, part: &PlanPart, paper: bool) -> Figure {
+    let mu = ctx.plan.mu;
+    let mut rs = runs_of(ctx, pi);
+    rs.sort_by(|a, b| a.eps.total_cmp(&b.eps));
+    let name = |r: &RunResult| format!("{} ε = {:.3}", r.method.as_str(), r.eps);
+    // A stopped BEA trial ends with its error at ε, so an automatic range
+    // would put the largest ε on the frame; leave room above it.
+    let top = rs.iter().map(|r| r.eps).fold(mu, f64::max);
+    let bottom = rs
+        .iter()
+        .flat_map(|r| r.outcome.trials.iter().map(err_floor))
+        .fold(top, f64::min);
+    let a = per_trial_panel(
+        Panel::new("max tracking error", "trial", "sup ‖e‖ (rad)")
             .log_y()
-            .hline(HLine::new(mu, "μ", BLACK, true));
-        let mut b = Panel::new("trial duration", "trial", "S_l (s)");
-        for r in &rs {
-            let name = format!("{} ε = {:.3}", r.method.as_str(), r.eps);
-            a = a.series(Series::new(
-                name.clone(),
-                per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR)),
-                Style::LineMarkers,
-            ));
-            b = b.series(Series::new(
-                name,
-                per_trial(r, |m| m.stop_time),
-                Style::LineMarkers,
-            ));
+            .hline(HLine::new(mu, "μ", INK, true))
+            .y_range(bottom * 0.7, top * 1.6),
+        &rs,
+        name,
+        |_| None,
+        err_floor,
+    );
+    let b = per_trial_panel(
+        Panel::new("trial duration", "trial", "S_l (s)"),
+        &rs,
+        name,
+        |_| None,
+        |m| m.stop_time,
+    );
+    let stem = match (paper, part.key.as_str()) {
+        (true, "epsilon_study") => "fig3_bea_epsilon".to_string(),
+        (true, k) => format!("fig3_{k}"),
+        (false, k) => k.to_string(),
+    };
+    let num = pick(paper, "Fig. 3 — ", "");
+    Figure::new(
+        stem,
+        format!("{num}{}", part.title),
+        format!("{num}{}: (a) max error per trial, (b) trial duration; black rings: trials stopped before T.", part.title),
+        vec![a, b],
+        2,
+        FIGURE_WIDTH,
+    )
+}
+
+/// Joint `j`'s trajectories in the kept trials, one panel per method (the
+/// paper's Fig. 5), with the limits, the tube y_d ± ε and the stops.
+fn joint_figure(ctx: &Ctx, main: &[&RunResult], j: usize, paper: bool) -> Figure {
+    let p = ctx.plan;
+    let eps = p.eps();
+    let b = &p.bounds;
+    let grid = p.reference.grid();
+    let yd: Vec<(f64, f64)> = (0..grid.samples())
+        .map(|k| (grid.time(k), p.reference.q().get(k, j)))
+        .collect();
+    let mut panels = Vec::new();
+    for r in main {
+        let mut c = Panel::new(
+            r.method.as_str(),
+            "t (s)",
+            format!("q{} (rad, model coordinates)", j + 1),
+        )
+        .band(Band::tube("y_d ± ε", &yd, eps))
+        .series(
+            Series::new("y_d", yd.clone(), Style::Line)
+                .color(INK)
+                .dashed(),
+        )
+        .hline(HLine::new(b.q_min()[j], "link limits", LIMIT, false))
+        .hline(HLine::new(b.q_max()[j], "", LIMIT, false));
+        if let Some((lo, hi)) = &p.desired_limits {
+            c = c
+                .hline(HLine::new(lo[j], "y_d limits", LIMIT, true))
+                .hline(HLine::new(hi[j], "", LIMIT, true));
         }
-        // A stopped BEA trial ends with its error at ε, so an automatic
-        // range would put the largest ε on the frame; leave room above it.
-        let top = rs.iter().map(|r| r.eps).fold(mu, f64::max);
-        let bottom = rs
+        let mut stops = Vec::new();
+        for k in r
+            .kept
             .iter()
-            .flat_map(|r| {
-                r.outcome
-                    .trials
-                    .iter()
-                    .map(|m| m.max_error_norm.max(LOG_FLOOR))
-            })
-            .fold(top, f64::min);
-        a = a.y_range(bottom * 0.7, top * 1.6);
-        let name = if part.key == "epsilon_study" {
-            "fig3_bea_epsilon.svg".to_string()
-        } else {
-            format!("fig3_{}.svg", part.key)
-        };
-        out.push((
-            name,
-            format!(
-                "Fig. 3 — {}: (a) max error per trial, (b) trial duration.",
-                part.title
-            ),
-            render_panels(
-                &format!("Fig. 3 — {}", part.title),
-                &[a, b],
-                2,
-                FIGURE_WIDTH,
-            )?,
-        ));
+            .filter(|t| matches!(t.trial, 0 | 1 | 2 | 5 | 10))
+        {
+            let rec = &k.record;
+            let pts: Vec<(f64, f64)> = (0..rec.len())
+                .map(|i| (rec.t()[i], rec.q().get(i, j)))
+                .collect();
+            let stop = k
+                .trial
+                .checked_sub(r.outcome.first_trial)
+                .and_then(|i| r.outcome.trials.get(i))
+                .is_some_and(|m| !m.reason.is_completed());
+            if let (true, Some(last)) = (stop, pts.last()) {
+                stops.push(*last);
+            }
+            c = c.series(Series::new(format!("trial {}", k.trial), pts, Style::Line));
+        }
+        if !stops.is_empty() {
+            c = c.series(
+                Series::new("stop (trial ended before T)", stops, Style::Markers)
+                    .color(INK)
+                    .shape(Shape::Cross),
+            );
+        }
+        // Zoom on the data and the tube: a limit farther than the data's
+        // span beyond it is drawn as an arrow at the edge with its value,
+        // not stretched onto the axis (it would squash the curves).
+        // The time axis ends at T (nice ticks would round 3.2 s up to 4).
+        panels.push(c.rule_reach(1.0).x_range(0.0, grid.duration()));
+    }
+    let stem = match (paper, j) {
+        (true, 1) => "fig5_link2_trajectories".to_string(),
+        (true, _) => format!("fig5_joint{}_trajectories", j + 1),
+        (false, _) => format!("joint{}_trajectories", j + 1),
+    };
+    let num = pick(paper, "Fig. 5 — ", "");
+    Figure::new(
+        stem,
+        format!("{num}Joint {} in selected trials", j + 1),
+        format!(
+            "{num}Joint {} trajectories of selected trials (model coordinates) with the link limits (vermillion, solid), the desired-trajectory limits (vermillion, dashed, where given) and the BEA tube y_d ± ε; black crosses: where a trial stopped before T; a limit beyond the plotted range is an arrow at the edge with its value.",
+            j + 1
+        ),
+        panels,
+        3,
+        WIDE_FIGURE_WIDTH,
+    )
+}
+
+/// Every figure of a run.
+fn figures(ctx: &Ctx) -> Vec<Figure> {
+    let p = ctx.plan;
+    let paper = is_paper(p);
+    let mut out = Vec::new();
+    if let Some(pi) = p.parts.iter().position(|x| x.key == "transient_growth") {
+        out.push(transient_figure(ctx, pi, paper));
+    }
+    for (pi, part) in p.parts.iter().enumerate().filter(|(_, x)| x.delta_study) {
+        out.push(delta_figure(ctx, pi, part, paper));
     }
     let Some(mi) = main_part(p) else {
-        return Ok(out);
+        return out;
     };
     let main = runs_of(ctx, mi);
-    // Fig. 5: joint 2's trajectories in selected trials (and the joint the
-    // COILC trials stopped on).
+    // Joint 2 (the paper's link 2) and the joint the COILC trials stopped on.
     let dof = p.dof();
     let mut joints = vec![1.min(dof - 1)];
     let js = stopping_joint(&main, dof);
     if js != joints[0] {
         joints.push(js);
     }
-    let eps = p.eps();
-    let b = &p.bounds;
     for j in joints {
-        let yd: Vec<(f64, f64)> = (0..p.reference.grid().samples())
-            .map(|k| (p.reference.grid().time(k), p.reference.q().get(k, j)))
-            .collect();
-        let mut panels = Vec::new();
-        for r in &main {
-            let mut c = Panel::new(
-                r.method.as_str(),
-                "t (s)",
-                format!("q{} (rad, model coordinates)", j + 1),
-            )
-            .band(Band::tube("y_d ± ε", &yd, eps))
-            .series(
-                Series::new("y_d", yd.clone(), Style::Line)
-                    .color(BLACK)
-                    .dashed(),
-            )
-            .hline(HLine::new(b.q_min()[j], "link limits", STALL, false))
-            .hline(HLine::new(b.q_max()[j], "", STALL, false));
-            if let Some((lo, hi)) = &p.desired_limits {
-                c = c
-                    .hline(HLine::new(lo[j], "y_d limits", GREEN, true))
-                    .hline(HLine::new(hi[j], "", GREEN, true));
-            }
-            // Zoom on the data and the tube, with each limit shown when it
-            // is near (a far limit would squash the curves to a line).
-            let (mut lo, mut hi) = yd
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                    (a.min(p.1 - eps), b.max(p.1 + eps))
-                });
-            for k in r
-                .kept
-                .iter()
-                .filter(|t| matches!(t.trial, 0 | 1 | 2 | 5 | 10))
-            {
-                let rec = &k.record;
-                let pts: Vec<(f64, f64)> = (0..rec.len())
-                    .map(|i| (rec.t()[i], rec.q().get(i, j)))
-                    .collect();
-                for pt in &pts {
-                    lo = lo.min(pt.1);
-                    hi = hi.max(pt.1);
-                }
-                c = c.series(Series::new(format!("trial {}", k.trial), pts, Style::Line));
-            }
-            if b.q_max()[j] - hi < 0.5 {
-                hi = hi.max(b.q_max()[j]);
-            }
-            if lo - b.q_min()[j] < 0.5 {
-                lo = lo.min(b.q_min()[j]);
-            }
-            let pad = 0.05 * (hi - lo);
-            // The time axis ends at T (nice ticks would round 3.2 s up to 4).
-            panels.push(
-                c.y_range(lo - pad, hi + pad)
-                    .x_range(0.0, p.reference.grid().duration()),
-            );
-        }
-        let name = if j == 1 {
-            "fig5_link2_trajectories.svg".to_string()
-        } else {
-            format!("fig5_joint{}_trajectories.svg", j + 1)
-        };
-        let svg = render_panels(
-            &format!("Fig. 5 — joint {} in selected trials", j + 1),
-            &panels,
-            3,
-            WIDE_FIGURE_WIDTH,
-        )?;
-        out.push((
-            name,
-            format!(
-                "Fig. 5 — joint {} trajectories of selected trials (model coordinates) with the link limits (red), the desired-trajectory limits (green, where given) and the BEA tube y_d ± ε.",
-                j + 1
-            ),
-            svg,
-        ));
+        out.push(joint_figure(ctx, &main, j, paper));
     }
-    // Fig. 6 and 7: S_l and max error per trial; error against robot time.
-    let mut a = Panel::new("trial duration S_l", "trial", "S_l (s)");
-    let mut bb = Panel::new("max tracking error", "trial", "sup ‖e‖ (rad)")
-        .log_y()
-        .hline(HLine::new(mu, "μ", BLACK, true));
+    let mu = p.mu;
+    let a = per_trial_panel(
+        Panel::new("trial duration S_l", "trial", "S_l (s)"),
+        &main,
+        method_name,
+        method_col,
+        |m| m.stop_time,
+    );
+    let bb = per_trial_panel(
+        Panel::new("max tracking error", "trial", "sup ‖e‖ (rad)")
+            .log_y()
+            .hline(HLine::new(mu, "μ", INK, true)),
+        &main,
+        method_name,
+        method_col,
+        err_floor,
+    );
+    let cum = |r: &RunResult, l: usize| -> f64 {
+        trial_rows(r)
+            .take_while(|(k, _)| *k <= l)
+            .map(|(_, m)| m.stop_time)
+            .sum()
+    };
     let mut c7 = Panel::new("tracking process", "robot time Σ S_l (s)", "sup ‖e‖ (rad)")
         .log_y()
-        .hline(HLine::new(mu, "μ", BLACK, true));
+        .hline(HLine::new(mu, "μ", INK, true));
     for r in &main {
-        let col = method_color(r.method);
-        a = a.series(
-            Series::new(
-                r.method.as_str(),
-                per_trial(r, |m| m.stop_time),
-                Style::LineMarkers,
-            )
-            .color(col),
-        );
-        bb = bb.series(
-            Series::new(
-                r.method.as_str(),
-                per_trial(r, |m| m.max_error_norm.max(LOG_FLOOR)),
-                Style::LineMarkers,
-            )
-            .color(col),
-        );
-        let mut acc = 0.0;
-        let tp: Vec<(f64, f64)> = r
-            .outcome
-            .trials
-            .iter()
-            .map(|m| {
-                acc += m.stop_time;
-                (acc, m.max_error_norm.max(LOG_FLOOR))
-            })
+        let tp: Vec<(f64, f64)> = trial_rows(r)
+            .map(|(l, m)| (cum(r, l), err_floor(m)))
             .collect();
-        c7 = c7.series(Series::new(r.method.as_str(), tp, Style::LineMarkers).color(col));
+        c7 = c7.series(
+            Series::new(r.method.as_str(), tp, Style::LineMarkers).color(method_color(r.method)),
+        );
     }
-    out.push((
-        "fig6_duration_and_error.svg".into(),
-        "Fig. 6 — (a) trial duration S_l per trial, (b) max tracking error per trial (log scale)."
-            .into(),
-        render_panels(
-            "Fig. 6 — trial duration and error per trial",
-            &[a, bb],
-            2,
-            FIGURE_WIDTH,
-        )?,
+    if let Some(s) = stopped(&main, cum, err_floor) {
+        c7 = c7.series(s);
+    }
+    let n6 = pick(paper, "Fig. 6 — ", "");
+    out.push(Figure::new(
+        pick(paper, "fig6_duration_and_error", "duration_and_error_per_trial"),
+        format!("{n6}Trial duration and error per trial"),
+        format!("{n6}(a) trial duration S_l per trial, (b) max tracking error per trial (log scale); black rings: trials stopped before T."),
+        vec![a, bb],
+        2,
+        FIGURE_WIDTH,
     ));
-    out.push((
-        "fig7_tracking_process.svg".into(),
-        "Fig. 7 — the tracking process compared: max error of each trial against the robot time spent so far.".into(),
-        render_panels("Fig. 7 — tracking process", &[c7], 1, FIGURE_WIDTH)?,
+    let n7 = pick(paper, "Fig. 7 — ", "");
+    out.push(Figure::new(
+        pick(paper, "fig7_tracking_process", "error_vs_robot_time"),
+        format!("{n7}Tracking process"),
+        format!("{n7}The tracking process compared: max error of each trial against the robot time spent so far; black rings: trials stopped before T."),
+        vec![c7],
+        1,
+        FIGURE_WIDTH,
     ));
+    out
+}
+
+/// Writes each figure as `STEM.svg` and `STEM.vl.json` into `dir` and
+/// returns `(caption, svg)` for the report.
+pub fn write_figures(dir: &Path, figs: &[Figure]) -> Result<Vec<(String, String)>> {
+    let mut out = Vec::new();
+    for f in figs {
+        let svg = f.svg()?;
+        write_atomic(&dir.join(format!("{}.svg", f.stem)), svg.as_bytes())?;
+        let vl = serde_json::to_string_pretty(&f.vega_lite())?;
+        write_atomic(&dir.join(format!("{}.vl.json", f.stem)), vl.as_bytes())?;
+        out.push((f.caption.clone(), svg));
+    }
     Ok(out)
 }
 
@@ -870,7 +952,7 @@ fn list(v: &Option<Vec<f64>>) -> String {
     v.as_ref().map_or("none".into(), |v| fmt_vec(v))
 }
 
-fn report_html(ctx: &Ctx, figures: &[(String, String, String)]) -> String {
+fn report_html(ctx: &Ctx, figures: &[(String, String)]) -> String {
     let p = ctx.plan;
     let e = &p.resolved;
     let l = &e.limits;
@@ -979,8 +1061,8 @@ fn report_html(ctx: &Ctx, figures: &[(String, String, String)]) -> String {
         rep = rep.section(Section::new(format!("Summary — {}", part.title)).table(t));
     }
     let mut f = Section::new("Figures");
-    for (_, caption, svg) in figures {
-        f = f.figure(Figure::new(caption.clone(), svg.clone()));
+    for (caption, svg) in figures {
+        f = f.figure(html::Figure::new(caption.clone(), svg.clone()));
     }
     rep = rep.section(f);
     for (pi, part) in p.parts.iter().enumerate() {

@@ -337,7 +337,7 @@ pub fn example(args: ExampleArgs, out: &mut dyn Write) -> Result<()> {
 }
 
 /// The command line as typed (for the report).
-fn command_line() -> String {
+pub(crate) fn command_line() -> String {
     std::env::args()
         .map(|a| {
             if a.is_empty() || a.contains(|c: char| c.is_whitespace() || c == '"' || c == '\'') {
@@ -352,7 +352,7 @@ fn command_line() -> String {
 
 /// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ` (civil-from-days,
 /// Howard Hinnant's algorithm; no time-zone database needed).
-fn utc_now() -> String {
+pub(crate) fn utc_now() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs()) as i64;

@@ -494,11 +494,18 @@ fn finish(
     let table = sweep_report::Journal::from_text(&journal_text(head, rows))?;
     let summary = sweep_report::summary(&table, name, scenarios, id);
     write_atomic(&dir.join("summary.json"), pretty(&summary).as_bytes())?;
-    let figs = sweep_report::figures(&table)?;
-    for (file, _, svg) in &figs {
-        write_atomic(&dir.join(file), svg.as_bytes())?;
-    }
-    let html = sweep_report::report_html(&table, &summary, &figs);
+    let resolved_path = dir.join("resolved.toml");
+    let resolved = fs::read_to_string(&resolved_path)
+        .with_context(|| format!("reading {}", resolved_path.display()))?;
+    let (budget, settings) = sweep_report::settings(&resolved)
+        .with_context(|| format!("reading {}", resolved_path.display()))?;
+    let figs = crate::results::write_figures(dir, &sweep_report::figures(&table, budget))?;
+    let head = sweep_report::Header {
+        command: crate::run_cmd::command_line(),
+        date: crate::run_cmd::utc_now(),
+        settings,
+    };
+    let html = sweep_report::report_html(&table, &summary, &figs, &head);
     write_atomic(&dir.join("report.html"), html.as_bytes())?;
     Ok(())
 }

@@ -5,13 +5,12 @@
 use std::collections::BTreeMap;
 
 use anyhow::{bail, Result};
-use plotters::prelude::*;
 use serde_json::{json, Value};
 
-use coilc_cli::report::html::{Figure, HtmlReport, Section};
+use coilc_cli::report::html::{self, HtmlReport, Section};
 use coilc_cli::report::table::Table;
 
-use crate::plot::{color, err, FIGURE_WIDTH, STALL};
+use crate::plot::{color, Figure, HLine, Panel, Series, Shape, Style, FIGURE_WIDTH, INK};
 use crate::sweep_cmd::split_csv;
 
 /// One journal row, parsed.
@@ -194,68 +193,111 @@ fn pairs(j: &Journal, a: &str, b: &str) -> Vec<(usize, usize, f64)> {
         .collect()
 }
 
-/// The distribution of the first accurate trial per method.
-fn trials_figure(j: &Journal) -> Result<String> {
+/// What a run's first accurate trial says, for the figures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reached {
+    /// Accurate first at this trial.
+    At(usize),
+    /// Not accurate within the trial budget.
+    Never,
+    /// Diverged or failed (its `status` is not `ok`).
+    Diverged,
+}
+
+impl Row {
+    fn reached(&self) -> Reached {
+        if self.status != "ok" {
+            Reached::Diverged
+        } else {
+            self.first.map_or(Reached::Never, Reached::At)
+        }
+    }
+}
+
+/// Where the two categories sit on a trial axis: `budget + g` (never) and
+/// `budget + 2g` (diverged), `g` wide enough that their labels stay apart.
+fn category_positions(budget: usize) -> (f64, f64) {
+    let g = budget.div_ceil(8).max(2) as f64;
+    (budget as f64 - 1.0 + g, budget as f64 - 1.0 + 2.0 * g)
+}
+
+/// Per method: `(accurate, never, diverged)` run counts.
+fn counts(j: &Journal, m: &str) -> (usize, usize, usize) {
+    j.of(m).fold((0, 0, 0), |(a, n, d), r| match r.reached() {
+        Reached::At(_) => (a + 1, n, d),
+        Reached::Never => (a, n + 1, d),
+        Reached::Diverged => (a, n, d + 1),
+    })
+}
+
+/// A method's legend entry with its counts.
+fn counted(j: &Journal, m: &str) -> String {
+    let (a, n, d) = counts(j, m);
+    format!("{m}: {a} accurate, {n} never, {d} diverged")
+}
+
+/// The y (or x) of a run on a trial axis with the two categories.
+fn trial_value(r: &Row, budget: usize) -> f64 {
+    let (never, diverged) = category_positions(budget);
+    match r.reached() {
+        Reached::At(k) => k as f64,
+        Reached::Never => never,
+        Reached::Diverged => diverged,
+    }
+}
+
+/// The trial axis' category labels.
+fn never_label(budget: usize) -> String {
+    format!("never in {budget}")
+}
+
+/// The distribution of the first accurate trial per method: a histogram
+/// with one bar per method in every integer bin, never-accurate and
+/// diverged runs as their own bins right of the budget.
+fn trials_figure(j: &Journal, budget: usize) -> Figure {
     let methods = j.methods();
-    let max = j.rows.iter().filter_map(|r| r.first).max().unwrap_or(1) + 1;
-    let mut counts: Vec<Vec<usize>> = vec![vec![0; max + 1]; methods.len()];
-    for (m, c) in methods.iter().zip(&mut counts) {
+    let (never, diverged) = category_positions(budget);
+    let w = 0.8 / methods.len().max(1) as f64;
+    let mut p = Panel::new(
+        "scenarios per first accurate trial",
+        format!("first accurate trial (from 0; budget {budget} trials)"),
+        "scenarios",
+    )
+    .integer_x()
+    .integer_y()
+    .x_category(never, never_label(budget))
+    .x_category(diverged, "diverged");
+    for (i, m) in methods.iter().enumerate() {
+        let mut bins: BTreeMap<i64, usize> = BTreeMap::new();
         for r in j.of(m) {
-            if let Some(f) = r.first {
-                c[f] += 1;
-            }
+            *bins
+                .entry((trial_value(r, budget) * 2.0) as i64)
+                .or_default() += 1;
         }
+        let off = (i as f64 - (methods.len() as f64 - 1.0) / 2.0) * w;
+        let pts: Vec<(f64, f64)> = bins
+            .iter()
+            .map(|(k, n)| (*k as f64 / 2.0 + off, *n as f64))
+            .collect();
+        p = p.series(
+            Series::new(counted(j, m), pts, Style::Bars)
+                .color(color(m))
+                .bar_width(w),
+        );
     }
-    let ymax = counts.iter().flatten().copied().max().unwrap_or(1).max(1);
-    let mut s = String::new();
-    {
-        let root = SVGBackend::with_string(&mut s, (FIGURE_WIDTH, 420)).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
-        let mut ch = ChartBuilder::on(&root)
-            .caption("Trials to accuracy", ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(50)
-            .build_cartesian_2d(-0.5f64..max as f64 + 0.5, 0f64..ymax as f64 * 1.1)
-            .map_err(err)?;
-        ch.configure_mesh()
-            .x_desc("first accurate trial (from 0)")
-            .y_desc("scenarios")
-            .draw()
-            .map_err(err)?;
-        for (m, c) in methods.iter().zip(&counts) {
-            let col = color(m);
-            let pts: Vec<(f64, f64)> = c
-                .iter()
-                .enumerate()
-                .map(|(k, n)| (k as f64, *n as f64))
-                .collect();
-            ch.draw_series(LineSeries::new(pts.clone(), col.stroke_width(2)))
-                .map_err(err)?
-                .label(m.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
-                });
-            ch.draw_series(
-                pts.iter()
-                    .filter(|p| p.1 > 0.0)
-                    .map(|&p| Circle::new(p, 3, col.filled())),
-            )
-            .map_err(err)?;
-        }
-        ch.configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
-        root.present().map_err(err)?;
-    }
-    Ok(s)
+    Figure::new(
+        "trials",
+        "Trials to accuracy",
+        format!("How many scenarios first reached the accuracy μ at each trial, per method (one bar per method and trial); runs not accurate within the budget of {budget} trials and runs that diverged or failed are the two bins on the right; the legend counts each."),
+        vec![p],
+        1,
+        FIGURE_WIDTH,
+    )
 }
 
 /// The COILC / BEA robot-time ratio, one point per scenario (stalled COILC
-/// runs in red).
-fn ratio_figure(j: &Journal) -> Result<String> {
+/// runs crossed).
+fn ratio_figure(j: &Journal) -> Figure {
     let bea: BTreeMap<usize, &Row> = j.of("bea").map(|r| (r.scenario, r)).collect();
     let pts: Vec<(f64, f64, bool)> = j
         .of("coilc")
@@ -264,62 +306,41 @@ fn ratio_figure(j: &Journal) -> Result<String> {
             Some((c.scenario as f64, c.robot_time? / b.robot_time?, c.stalled))
         })
         .collect();
-    let ymax = pts.iter().map(|p| p.1).fold(1.0f64, f64::max) * 1.1;
-    let xmax = j.rows.iter().map(|r| r.scenario).max().unwrap_or(0) as f64 + 1.0;
-    let mut s = String::new();
-    {
-        let root = SVGBackend::with_string(&mut s, (FIGURE_WIDTH, 420)).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
-        let mut ch = ChartBuilder::on(&root)
-            .caption("COILC / BEA robot time", ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(50)
-            .build_cartesian_2d(-1f64..xmax, 0f64..ymax)
-            .map_err(err)?;
-        ch.configure_mesh()
-            .x_desc("scenario")
-            .y_desc("robot-time ratio COILC / BEA")
-            .draw()
-            .map_err(err)?;
-        let c = color("coilc");
-        ch.draw_series(
-            pts.iter()
-                .filter(|p| !p.2)
-                .map(|p| Circle::new((p.0, p.1), 3, c.filled())),
-        )
-        .map_err(err)?
-        .label("both reach mu")
-        .legend(move |(x, y)| Circle::new((x + 10, y), 3, c.filled()));
-        ch.draw_series(
-            pts.iter()
-                .filter(|p| p.2)
-                .map(|p| Cross::new((p.0, p.1), 5, STALL.stroke_width(2))),
-        )
-        .map_err(err)?
-        .label("COILC stalled")
-        .legend(|(x, y)| Cross::new((x + 10, y), 5, STALL.stroke_width(2)));
-        ch.draw_series(LineSeries::new(
-            vec![(-1.0, 1.0), (xmax, 1.0)],
-            BLACK.stroke_width(1),
-        ))
-        .map_err(err)?
-        .label("ratio 1")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
-        ch.configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
-        root.present().map_err(err)?;
+    let ok: Vec<(f64, f64)> = pts.iter().filter(|p| !p.2).map(|p| (p.0, p.1)).collect();
+    let st: Vec<(f64, f64)> = pts.iter().filter(|p| p.2).map(|p| (p.0, p.1)).collect();
+    let mut p = Panel::new(
+        "COILC / BEA robot time",
+        "scenario",
+        "robot-time ratio COILC / BEA",
+    )
+    .integer_x()
+    .series(
+        Series::new(format!("both reach μ ({})", ok.len()), ok, Style::Markers)
+            .color(color("coilc")),
+    )
+    .hline(HLine::new(1.0, "ratio 1", INK, false));
+    if !st.is_empty() {
+        p = p.series(
+            Series::new(format!("COILC stalled ({})", st.len()), st, Style::Markers)
+                .color(INK)
+                .shape(Shape::Cross),
+        );
     }
-    Ok(s)
+    Figure::new(
+        "ratio",
+        "COILC / BEA robot time",
+        "COILC's robot time until accuracy divided by BEA's, per scenario where both reached μ; black crosses: COILC stalled.",
+        vec![p],
+        1,
+        FIGURE_WIDTH,
+    )
 }
 
-/// The first accurate trial against swept parameter `p`: per method the
-/// median with a band from the first to the third quartile (grid values as
-/// they are, random values in 8 bins); stalled runs marked.
-fn param_figure(j: &Journal, p: usize) -> Result<Option<String>> {
+/// The first accurate trial against swept parameter `p`: every run as a
+/// point (never-accurate and diverged runs in their own rows above the
+/// budget), and per method the median over each grid value (random values
+/// in 8 bins) counting those runs at their row; stalled runs ringed.
+fn param_figure(j: &Journal, p: usize, budget: usize) -> Option<Figure> {
     let xs: Vec<f64> = j
         .rows
         .iter()
@@ -327,7 +348,7 @@ fn param_figure(j: &Journal, p: usize) -> Result<Option<String>> {
         .filter(|x| x.is_finite())
         .collect();
     if xs.is_empty() {
-        return Ok(None);
+        return None;
     }
     let (lo, hi) = xs
         .iter()
@@ -348,128 +369,148 @@ fn param_figure(j: &Journal, p: usize) -> Result<Option<String>> {
             lo + (b + 0.5) * (hi - lo) / bins as f64
         }
     };
-    let methods = j.methods();
-    let budget = j.rows.iter().filter_map(|r| r.first).max().unwrap_or(1) as f64 + 1.0;
-    let pad = if hi > lo {
-        (hi - lo) * 0.05
-    } else {
-        lo.abs().max(1e-3) * 0.1
-    };
-    let mut s = String::new();
-    {
-        let root = SVGBackend::with_string(&mut s, (FIGURE_WIDTH, 440)).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
-        let mut ch = ChartBuilder::on(&root)
-            .caption(
-                format!("First accurate trial against {}", j.columns[p]),
-                ("sans-serif", 18),
-            )
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(50)
-            .build_cartesian_2d(lo - pad..hi + pad, 0f64..budget * 1.1)
-            .map_err(err)?;
-        ch.configure_mesh()
-            .x_desc(j.columns[p].as_str())
-            .y_desc("first accurate trial (median, quartile band)")
-            .draw()
-            .map_err(err)?;
-        for m in &methods {
-            let col = color(m);
-            let mut groups: BTreeMap<i64, (f64, Vec<f64>)> = BTreeMap::new();
-            for r in j.of(m) {
-                let x = r.params[p];
-                if let (true, Some(f)) = (x.is_finite(), r.first) {
-                    let k = key(x);
-                    groups
-                        .entry((k * 1e9).round() as i64)
-                        .or_insert((k, Vec::new()))
-                        .1
-                        .push(f as f64);
-                }
-            }
-            let mut med = Vec::new();
-            let mut band_lo = Vec::new();
-            let mut band_hi = Vec::new();
-            for (_, (x, mut v)) in groups {
-                v.sort_by(f64::total_cmp);
-                med.push((x, quantile(&v, 0.5).unwrap_or(0.0)));
-                band_lo.push((x, quantile(&v, 0.25).unwrap_or(0.0)));
-                band_hi.push((x, quantile(&v, 0.75).unwrap_or(0.0)));
-            }
-            let mut poly = band_hi.clone();
-            poly.extend(band_lo.iter().rev());
-            if poly.len() >= 3 {
-                ch.draw_series(std::iter::once(Polygon::new(poly, col.mix(0.18).filled())))
-                    .map_err(err)?;
-            }
-            ch.draw_series(LineSeries::new(med.clone(), col.stroke_width(2)))
-                .map_err(err)?
-                .label(m.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
-                });
-            ch.draw_series(med.iter().map(|&q| Circle::new(q, 3, col.filled())))
-                .map_err(err)?;
+    let (never, diverged) = category_positions(budget);
+    let mut panel = Panel::new(
+        format!("first accurate trial against {}", j.columns[p]),
+        j.columns[p].as_str(),
+        "first accurate trial",
+    )
+    .integer_y()
+    .y_category(never, never_label(budget))
+    .y_category(diverged, "diverged");
+    for m in j.methods() {
+        let mut groups: BTreeMap<i64, (f64, Vec<f64>)> = BTreeMap::new();
+        let mut pts = Vec::new();
+        for r in j.of(&m).filter(|r| r.params[p].is_finite()) {
+            let y = trial_value(r, budget);
+            pts.push((r.params[p], y));
+            let k = key(r.params[p]);
+            groups
+                .entry((k * 1e9).round() as i64)
+                .or_insert((k, Vec::new()))
+                .1
+                .push(y);
         }
-        let stalls: Vec<(f64, f64)> = j
-            .rows
-            .iter()
-            .filter(|r| r.stalled && r.params[p].is_finite())
-            .map(|r| (r.params[p], r.first.map_or(budget, |f| f as f64)))
+        let med: Vec<(f64, f64)> = groups
+            .into_values()
+            .map(|(x, mut v)| {
+                v.sort_by(f64::total_cmp);
+                (x, quantile(&v, 0.5).unwrap_or(f64::NAN))
+            })
             .collect();
-        ch.draw_series(
-            stalls
-                .iter()
-                .map(|&q| Cross::new(q, 5, STALL.stroke_width(2))),
-        )
-        .map_err(err)?
-        .label("stalled run (at the budget when never accurate)")
-        .legend(|(x, y)| Cross::new((x + 10, y), 5, STALL.stroke_width(2)));
-        ch.configure_series_labels()
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
-        root.present().map_err(err)?;
+        panel = panel
+            .series(Series::new(counted(j, &m), pts, Style::Markers).color(color(&m)))
+            .series(Series::new(format!("{m} median"), med, Style::Line).color(color(&m)));
     }
-    Ok(Some(s))
+    let stalls: Vec<(f64, f64)> = j
+        .rows
+        .iter()
+        .filter(|r| r.stalled && r.params[p].is_finite())
+        .map(|r| (r.params[p], trial_value(r, budget)))
+        .collect();
+    if !stalls.is_empty() {
+        panel = panel.series(
+            Series::new(
+                format!("stalled run ({})", stalls.len()),
+                stalls,
+                Style::Markers,
+            )
+            .color(INK)
+            .shape(Shape::Ring),
+        );
+    }
+    let name: String = j.columns[p]
+        .chars()
+        .map(|c| {
+            if c.is_alphanumeric() || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    Some(Figure::new(
+        format!("vs_{name}"),
+        format!("First accurate trial against {}", j.columns[p]),
+        format!("First accurate trial against `{}`: every run as a point; runs not accurate within the budget of {budget} trials and runs that diverged or failed in their own rows at the top; lines: the median per method over each value (random values in 8 bins), counting those runs at their row; black rings: stalled runs.", j.columns[p]),
+        vec![panel],
+        1,
+        FIGURE_WIDTH,
+    ))
 }
 
-/// Every figure: `(file, caption, svg)`.
-pub fn figures(j: &Journal) -> Result<Vec<(String, String, String)>> {
-    let mut v = vec![(
-        "trials.svg".to_string(),
-        "How many scenarios reached the accuracy μ at each trial, per method (scenarios that never did are not drawn).".to_string(),
-        trials_figure(j)?,
-    )];
+/// Every figure of a sweep whose runs had `budget` trials each.
+pub fn figures(j: &Journal, budget: usize) -> Vec<Figure> {
+    // A swept budget: the largest one (the category bins sit beyond it).
+    let budget = match j.columns.iter().position(|c| c == "run.trials") {
+        Some(c) => j
+            .rows
+            .iter()
+            .map(|r| r.params[c])
+            .filter(|x| x.is_finite())
+            .fold(budget as f64, f64::max) as usize,
+        None => budget,
+    };
+    let mut v = vec![trials_figure(j, budget)];
     if j.methods().iter().any(|m| m == "coilc") && j.methods().iter().any(|m| m == "bea") {
-        v.push((
-            "ratio.svg".into(),
-            "COILC's robot time until accuracy divided by BEA's, per scenario where both reached μ; red crosses: COILC stalled.".into(),
-            ratio_figure(j)?,
-        ));
+        v.push(ratio_figure(j));
     }
     for p in 0..j.columns.len().min(4) {
-        if let Some(svg) = param_figure(j, p)? {
-            let name: String = j.columns[p]
-                .chars()
-                .map(|c| {
-                    if c.is_alphanumeric() || c == '_' {
-                        c
-                    } else {
-                        '_'
-                    }
-                })
-                .collect();
-            v.push((
-                format!("vs_{name}.svg"),
-                format!("First accurate trial against `{}`: median per method with the band from the first to the third quartile; red crosses: stalled runs.", j.columns[p]),
-                svg,
-            ));
+        v.extend(param_figure(j, p, budget));
+    }
+    v
+}
+
+/// What the report's header says about the run that wrote it.
+#[derive(Debug, Clone, Default)]
+pub struct Header {
+    /// The command line.
+    pub command: String,
+    /// When the report was written (UTC).
+    pub date: String,
+    /// The study's settings as `(key, value)`.
+    pub settings: Vec<(String, String)>,
+}
+
+/// The trial budget (`run.trials`) and the settings shown in the report,
+/// from a sweep's `resolved.toml` text.
+pub fn settings(resolved: &str) -> Result<(usize, Vec<(String, String)>)> {
+    let t: toml::Table = resolved
+        .parse()
+        .map_err(|e| anyhow::anyhow!("resolved.toml: {e}"))?;
+    let budget = t
+        .get("run")
+        .and_then(|r| r.get("trials"))
+        .and_then(toml::Value::as_integer)
+        .and_then(|n| usize::try_from(n).ok())
+        .ok_or_else(|| anyhow::anyhow!("resolved.toml: no integer `run.trials`"))?;
+    let mut v = vec![("trials per run".to_string(), budget.to_string())];
+    if let Some(mu) = t.get("accuracy") {
+        v.push(("accuracy".into(), inline(mu)));
+    }
+    if let Some(toml::Value::Table(sw)) = t.get("sweep") {
+        for (k, x) in sw {
+            v.push((format!("sweep.{k}"), inline(x)));
         }
     }
-    Ok(v)
+    Ok((budget, v))
+}
+
+/// A TOML value on one line.
+fn inline(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Table(t) => format!(
+            "{{ {} }}",
+            t.iter()
+                .map(|(k, x)| format!("{k} = {}", inline(x)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        toml::Value::Array(a) => {
+            format!("[{}]", a.iter().map(inline).collect::<Vec<_>>().join(", "))
+        }
+        other => other.to_string(),
+    }
 }
 
 fn f(v: &Value) -> String {
@@ -480,7 +521,7 @@ fn f(v: &Value) -> String {
 }
 
 /// `report.html`: the summary tables, then the figures.
-pub fn report_html(j: &Journal, s: &Value, figs: &[(String, String, String)]) -> String {
+pub fn report_html(j: &Journal, s: &Value, figs: &[(String, String)], head: &Header) -> String {
     let mut t = Table::new([
         "method",
         "scenarios",
@@ -533,11 +574,17 @@ pub fn report_html(j: &Journal, s: &Value, figs: &[(String, String, String)]) ->
         ));
     }
     let mut figsec = Section::new("Figures");
-    for (_, cap, svg) in figs {
-        figsec = figsec.figure(Figure::new(cap.clone(), svg.clone()));
+    for (cap, svg) in figs {
+        figsec = figsec.figure(html::Figure::new(cap.clone(), svg.clone()));
     }
     HtmlReport::new(format!("Sweep `{}`", s["name"].as_str().unwrap_or("")))
-        .subtitle("Results of every scenario: scenarios.csv; numbers: summary.json")
+        .subtitle(format!(
+            "coilc {} · {} · {} — results of every scenario: scenarios.csv; numbers: summary.json",
+            env!("CARGO_PKG_VERSION"),
+            head.date,
+            head.command
+        ))
+        .section(Section::new("Settings").settings(head.settings.clone()))
         .section(sec)
         .section(figsec)
         .render()

@@ -141,10 +141,12 @@ fn rows_do_not_depend_on_threads_or_shards() {
             "report.html",
             "trials.svg",
             "ratio.svg",
+            "trials.vl.json",
+            "ratio.vl.json",
         ] {
             assert_eq!(
-                read(&merged.join(file)),
-                read(&one.join(file)),
+                without_header(&read(&merged.join(file))),
+                without_header(&read(&one.join(file))),
                 "{file} after merging {n} shards"
             );
         }
@@ -406,6 +408,53 @@ fn check_reads_the_sweep_section() {
     assert!(e.contains("mass") && e.contains("unknown field"), "{e}");
 }
 
+/// A report without its header line (the version, date and command line:
+/// provenance, which differs between a merge and a single run).
+fn without_header(text: &str) -> String {
+    text.lines()
+        .filter(|l| !l.starts_with("<p class=\"subtitle\">"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The texts of an SVG document.
+fn svg_texts(text: &str, what: &std::path::Path) -> Vec<String> {
+    let doc =
+        roxmltree::Document::parse(text).unwrap_or_else(|e| panic!("{}: {e}", what.display()));
+    doc.descendants()
+        .filter(|n| n.is_text())
+        .map(|n| n.text().unwrap().trim().to_string())
+        .collect()
+}
+
+/// `STEM.vl.json` beside `STEM.svg` parses as a Vega-Lite spec, and every
+/// series in it is named in the SVG (the same series in both).
+fn check_vega_lite(svg: &std::path::Path, texts: &[String]) {
+    let stem = svg.file_stem().unwrap().to_string_lossy().to_string();
+    let vl = svg.with_file_name(format!("{stem}.vl.json"));
+    let v: serde_json::Value =
+        serde_json::from_str(&read(&vl)).unwrap_or_else(|e| panic!("{}: {e}", vl.display()));
+    assert!(v["$schema"].as_str().unwrap().contains("vega-lite"));
+    let charts = v["concat"].as_array().unwrap();
+    assert!(!charts.is_empty(), "{}", vl.display());
+    let mut names = 0;
+    for c in charts {
+        for layer in c["layer"].as_array().unwrap() {
+            for row in layer["data"]["values"].as_array().into_iter().flatten() {
+                if let Some(n) = row["series"].as_str() {
+                    names += 1;
+                    assert!(
+                        texts.iter().any(|t| t == n),
+                        "{}: series {n} not in the SVG",
+                        vl.display()
+                    );
+                }
+            }
+        }
+    }
+    assert!(names > 0, "{}: no series", vl.display());
+}
+
 #[test]
 fn a_shortened_robustness_study_runs_and_its_figures_are_labelled_svg() {
     let d = tmp("figures");
@@ -432,6 +481,18 @@ fn a_shortened_robustness_study_runs_and_its_figures_are_labelled_svg() {
     // The guarantee: BEA and COILC never leave the box.
     assert_eq!(s["methods"]["bea"]["violations"], 0);
     assert_eq!(s["methods"]["coilc"]["violations"], 0);
+    let journal = read(&out.join("scenarios.csv"));
+    let html = read(&out.join("report.html"));
+    // The header names the version, the command and the date; the
+    // settings come from resolved.toml.
+    assert!(
+        html.contains(concat!("coilc ", env!("CARGO_PKG_VERSION"))),
+        "version"
+    );
+    assert!(
+        html.contains("sweep.draws=4") && html.contains("trials per run"),
+        "command, settings"
+    );
     for f in [
         "scenario_000000/coilc_q_rad.npy",
         "scenario_000000/coilc_last_trial.csv",
@@ -455,34 +516,71 @@ fn a_shortened_robustness_study_runs_and_its_figures_are_labelled_svg() {
                 .parse()
                 .unwrap();
             assert!(w <= 1200.0, "{}: {w} px", p.display());
-            let texts: Vec<String> = doc
-                .descendants()
-                .filter(|n| n.is_text())
-                .map(|n| n.text().unwrap().trim().to_string())
-                .collect();
+            let texts = svg_texts(&text, &p);
+            check_vega_lite(&p, &texts);
             let has = |s: &str| texts.iter().any(|t| t.contains(s));
             let name = p.file_name().unwrap().to_string_lossy().to_string();
+            // Every method's accurate / never / diverged counts, from the
+            // journal, appear in the legend of each distribution figure.
+            let counted = || {
+                for m in ["standard", "bea", "coilc"] {
+                    let (a, n, dv) = counts(&journal, m);
+                    let want = format!("{m}: {a} accurate, {n} never, {dv} diverged");
+                    assert!(
+                        texts.iter().any(|t| t == &want),
+                        "{name}: {want} not in {texts:?}"
+                    );
+                }
+                assert!(has("never in 12") && has("diverged"), "{name}: {texts:?}");
+            };
             match name.as_str() {
-                "trials.svg" => assert!(
-                    has("first accurate trial")
-                        && has("scenarios")
-                        && has("standard")
-                        && has("bea")
-                        && has("coilc"),
-                    "{name}: {texts:?}"
-                ),
+                "trials.svg" => {
+                    assert!(
+                        has("first accurate trial") && has("scenarios"),
+                        "{name}: {texts:?}"
+                    );
+                    counted();
+                }
                 "ratio.svg" => assert!(
-                    has("scenario") && has("robot-time ratio") && has("COILC stalled"),
+                    has("scenario") && has("robot-time ratio") && has("both reach μ"),
                     "{name}: {texts:?}"
                 ),
-                _ => assert!(
-                    has("first accurate trial") && has("coilc") && has("stalled run"),
-                    "{name}: {texts:?}"
-                ),
+                _ => {
+                    assert!(
+                        has("first accurate trial") && has("coilc median"),
+                        "{name}: {texts:?}"
+                    );
+                    counted();
+                }
             }
         }
     }
     assert!(svgs >= 3, "{svgs} figures");
+}
+
+/// `(accurate, never, diverged)` runs of `method` in a journal's text
+/// (diverged: any status but `ok`), counted here from the CSV.
+fn counts(journal: &str, method: &str) -> (usize, usize, usize) {
+    let mut lines = journal.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (m, f, st) = (col("method"), col("first_accurate_trial"), col("status"));
+    let mut c = (0, 0, 0);
+    for l in lines {
+        // The status (an error text) is last and may hold commas.
+        let v: Vec<&str> = l.splitn(head.len(), ',').collect();
+        if v[m] != method {
+            continue;
+        }
+        if v[st] != "ok" {
+            c.2 += 1;
+        } else if v[f].is_empty() {
+            c.1 += 1;
+        } else {
+            c.0 += 1;
+        }
+    }
+    c
 }
 
 #[test]
@@ -512,6 +610,7 @@ fn every_figure_of_a_run_is_well_formed_labelled_and_at_most_1200_px_wide() {
                 .parse()
                 .unwrap();
             assert!(w <= 1200.0, "{}: {w} px", p.display());
+            check_vega_lite(&p, &svg_texts(&text, &p));
             let texts: String = doc
                 .descendants()
                 .filter(|n| n.is_text())
@@ -529,7 +628,11 @@ fn every_figure_of_a_run_is_well_formed_labelled_and_at_most_1200_px_wide() {
                     "{name}"
                 );
             }
-            if name.starts_with("fig1") {
+            // Every figure of per-trial values marks the stopped trials.
+            if ["fig1", "fig3", "fig6", "fig7"]
+                .iter()
+                .any(|f| name.starts_with(f))
+            {
                 assert!(
                     texts.contains("stopped before T") && texts.contains("coilc"),
                     "{name}"
@@ -538,4 +641,49 @@ fn every_figure_of_a_run_is_well_formed_labelled_and_at_most_1200_px_wide() {
         }
     }
     assert!(n >= 4, "{n} figures");
+}
+
+#[test]
+fn a_run_of_another_experiment_gets_descriptive_figure_names_and_titles() {
+    let d = tmp("planar-figures");
+    ok(&coilc(&[
+        "example",
+        "planar-2link",
+        "--out",
+        d.to_str().unwrap(),
+    ]));
+    let out = d.join("out");
+    ok(&coilc(&[
+        "run",
+        d.join("planar-2link.toml").to_str().unwrap(),
+        "--quiet",
+        "--trials",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.ends_with(".svg"))
+        .collect();
+    names.sort();
+    for want in [
+        "joint2_trajectories.svg",
+        "duration_and_error_per_trial.svg",
+        "error_vs_robot_time.svg",
+    ] {
+        assert!(names.iter().any(|n| n == want), "{want} not in {names:?}");
+    }
+    for n in &names {
+        assert!(!n.starts_with("fig"), "{n}");
+        let p = out.join(n);
+        let text = read(&p);
+        let texts = svg_texts(&text, &p);
+        assert!(!texts.iter().any(|t| t.contains("Fig.")), "{n}: {texts:?}");
+        check_vega_lite(&p, &texts);
+    }
+    let html = read(&out.join("report.html"));
+    assert!(!html.contains("Fig. "), "the report names paper figures");
 }
