@@ -254,6 +254,7 @@ struct Axis {
     integer: bool,
     range: Option<(f64, f64)>,
     categories: Vec<(f64, String)>,
+    numeric_max: Option<f64>,
 }
 
 /// One chart panel: title, axes, series, reference lines, bands.
@@ -315,6 +316,18 @@ impl Panel {
     /// A named tick on y at `at`.
     pub fn y_category(mut self, at: f64, name: impl Into<String>) -> Self {
         self.y.categories.push((at, name.into()));
+        self
+    }
+
+    /// Numeric x ticks only up to `v` (beyond it sit the categories).
+    pub fn x_ticks_upto(mut self, v: f64) -> Self {
+        self.x.numeric_max = Some(v);
+        self
+    }
+
+    /// Numeric y ticks only up to `v`.
+    pub fn y_ticks_upto(mut self, v: f64) -> Self {
+        self.y.numeric_max = Some(v);
         self
     }
 
@@ -954,13 +967,27 @@ fn num_label(v: f64, decimals: usize) -> String {
     }
 }
 
-/// The ticks of an axis over `[lo, hi]`.
-fn ticks(a: &Axis, lo: f64, hi: f64) -> Vec<Tick> {
+/// The ticks of an axis over `[lo, hi]`, `px` pixels long.
+fn ticks(a: &Axis, lo: f64, hi: f64, px: f64) -> Vec<Tick> {
     let mut t: Vec<Tick> = Vec::new();
     if a.log {
         let (k0, k1) = (lo.log10().ceil() as i32, hi.log10().floor() as i32);
         let decades: Vec<i32> = (k0..=k1).collect();
-        let mantissas: &[u32] = if decades.len() >= 3 { &[1] } else { &[1, 2, 5] };
+        // Fewer than three decades: 1-2-5 in each; a range inside one
+        // decade octave (0.04 … 0.17) gets every digit, so it has labels.
+        let within = |ms: &[u32]| {
+            (lo.log10().floor() as i32..=hi.log10().ceil() as i32)
+                .flat_map(|k| ms.iter().map(move |m| f64::from(*m) * 10f64.powi(k)))
+                .filter(|v| *v >= lo && *v <= hi)
+                .count()
+        };
+        let mantissas: &[u32] = if decades.len() >= 3 {
+            &[1]
+        } else if within(&[1, 2, 5]) >= 3 {
+            &[1, 2, 5]
+        } else {
+            &[1, 2, 3, 4, 5, 6, 7, 8, 9]
+        };
         let step = decades.len().div_ceil(8).max(1);
         for k in (lo.log10().floor() as i32)..=(hi.log10().ceil() as i32) {
             if decades.len() >= 3 && (k - k0).rem_euclid(step as i32) != 0 {
@@ -987,7 +1014,14 @@ fn ticks(a: &Axis, lo: f64, hi: f64) -> Vec<Tick> {
         }
     } else {
         let span = (hi - lo).abs().max(f64::MIN_POSITIVE);
-        let raw = span / 6.0;
+        // About six labels; an integer axis one per 45 px, at most 12 (its
+        // step is rounded up to 1, 2, 5, … so it rarely gets that many).
+        let raw = span
+            / if a.integer {
+                (px / 45.0).clamp(2.0, 12.0)
+            } else {
+                6.0
+            };
         let mag = 10f64.powf(raw.log10().floor());
         let mut step = [1.0, 2.0, 5.0, 10.0]
             .iter()
@@ -1009,7 +1043,7 @@ fn ticks(a: &Axis, lo: f64, hi: f64) -> Vec<Tick> {
                 .categories
                 .iter()
                 .any(|(c, _)| (c - v).abs() < 0.6 * step && (c - v).abs() < 1.0);
-            if !near_category {
+            if !near_category && a.numeric_max.is_none_or(|m| v <= m) {
                 t.push(Tick {
                     value: if v == 0.0 { 0.0 } else { v },
                     label: num_label(v, decimals),
@@ -1039,7 +1073,7 @@ fn axis_layout(a: &Axis, lo: f64, hi: f64, px: (f64, f64)) -> AxisLayout {
         hi,
         log: a.log,
         px,
-        ticks: ticks(a, lo, hi),
+        ticks: ticks(a, lo, hi, (px.1 - px.0).abs()),
     }
 }
 
@@ -1541,13 +1575,19 @@ mod tests {
 
     #[test]
     fn log_axes_have_distinct_decimal_labels_at_major_ticks_only() {
-        for (lo, hi) in [(1e-4, 2.0), (0.05, 0.3), (0.02, 0.12), (1e-12, 10.0)] {
+        for (lo, hi) in [
+            (1e-4, 2.0),
+            (0.05, 0.3),
+            (0.02, 0.12),
+            (0.04, 0.17),
+            (1e-12, 10.0),
+        ] {
             let p = Panel::new("p", "trial", "e (rad)")
                 .log_y()
                 .series(Series::new("a", vec![(0.0, lo), (1.0, hi)], Style::Line));
             let l = fig(vec![p]).layout();
             let t = &l.panels[0].y.ticks;
-            assert!(t.len() >= 2, "{lo} {hi}: {t:?}");
+            assert!(t.len() >= 3, "{lo} {hi}: {t:?}");
             let mut labels: Vec<&str> = t.iter().map(|t| t.label.as_str()).collect();
             labels.sort();
             labels.dedup();
@@ -1556,10 +1596,7 @@ mod tests {
                 let v: f64 = x.label.parse().unwrap();
                 assert!((v - x.value).abs() <= 1e-12 * x.value, "{x:?}");
                 let m = x.value / 10f64.powf(x.value.log10().floor());
-                assert!(
-                    [1.0, 2.0, 5.0].iter().any(|c| (m - c).abs() < 1e-9),
-                    "{x:?}"
-                );
+                assert!((m - m.round()).abs() < 1e-9, "{x:?}");
             }
         }
     }

@@ -266,7 +266,9 @@ fn trials_figure(j: &Journal, budget: usize) -> Figure {
     .integer_x()
     .integer_y()
     .x_category(never, never_label(budget))
-    .x_category(diverged, "diverged");
+    .x_category(diverged, "diverged")
+    .x_ticks_upto(budget as f64 - 1.0)
+    .x_range(-0.6, diverged + 0.6);
     for (i, m) in methods.iter().enumerate() {
         let mut bins: BTreeMap<i64, usize> = BTreeMap::new();
         for r in j.of(m) {
@@ -377,13 +379,19 @@ fn param_figure(j: &Journal, p: usize, budget: usize) -> Option<Figure> {
     )
     .integer_y()
     .y_category(never, never_label(budget))
-    .y_category(diverged, "diverged");
-    for m in j.methods() {
+    .y_category(diverged, "diverged")
+    .y_ticks_upto(budget as f64 - 1.0)
+    .y_range(-0.6, diverged + 0.6);
+    let methods = j.methods();
+    for (i, m) in methods.iter().enumerate() {
+        // Each method's points sit a fixed fraction of a trial off its row
+        // (the same for every point), so coinciding runs stay visible.
+        let dodge = (i as f64 - (methods.len() as f64 - 1.0) / 2.0) * 0.22;
         let mut groups: BTreeMap<i64, (f64, Vec<f64>)> = BTreeMap::new();
         let mut pts = Vec::new();
-        for r in j.of(&m).filter(|r| r.params[p].is_finite()) {
+        for r in j.of(m).filter(|r| r.params[p].is_finite()) {
             let y = trial_value(r, budget);
-            pts.push((r.params[p], y));
+            pts.push((r.params[p], y + dodge));
             let k = key(r.params[p]);
             groups
                 .entry((k * 1e9).round() as i64)
@@ -399,8 +407,8 @@ fn param_figure(j: &Journal, p: usize, budget: usize) -> Option<Figure> {
             })
             .collect();
         panel = panel
-            .series(Series::new(counted(j, &m), pts, Style::Markers).color(color(&m)))
-            .series(Series::new(format!("{m} median"), med, Style::Line).color(color(&m)));
+            .series(Series::new(counted(j, m), pts, Style::Markers).color(color(m)))
+            .series(Series::new(format!("{m} median"), med, Style::Line).color(color(m)));
     }
     let stalls: Vec<(f64, f64)> = j
         .rows
@@ -432,7 +440,7 @@ fn param_figure(j: &Journal, p: usize, budget: usize) -> Option<Figure> {
     Some(Figure::new(
         format!("vs_{name}"),
         format!("First accurate trial against {}", j.columns[p]),
-        format!("First accurate trial against `{}`: every run as a point; runs not accurate within the budget of {budget} trials and runs that diverged or failed in their own rows at the top; lines: the median per method over each value (random values in 8 bins), counting those runs at their row; black rings: stalled runs.", j.columns[p]),
+        format!("First accurate trial against `{}`: every run as a point (each method's points a fifth of a trial above or below its row, so coinciding runs stay visible); runs not accurate within the budget of {budget} trials and runs that diverged or failed in their own rows at the top; lines: the median per method over each value (random values in 8 bins), counting those runs at their row; black rings: stalled runs.", j.columns[p]),
         vec![panel],
         1,
         FIGURE_WIDTH,
@@ -588,4 +596,89 @@ pub fn report_html(j: &Journal, s: &Value, figs: &[(String, String)], head: &Hea
         .section(sec)
         .section(figsec)
         .render()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::Placement;
+
+    /// Three scenarios, budget 25: standard accurate at 3, 4 and never;
+    /// BEA accurate at 10, diverged, never; COILC accurate at 2, 2, 7.
+    const JOURNAL: &str = "\
+scenario,k,redraws,method,first_accurate_trial,robot_time_s,violations,velocity_violations,early_stops,final_max_error_rad,stalled,status
+0,1.0,0,standard,3,9.6,10,0,0,0.01,false,ok
+0,1.0,0,bea,10,20.0,0,0,4,0.01,false,ok
+0,1.0,0,coilc,2,5.0,0,0,2,0.01,false,ok
+1,2.0,0,standard,4,12.8,0,0,0,0.01,false,ok
+1,2.0,0,bea,,,0,0,9,5.0,false,diverged: the last trial's error 5 rad is more than 10 times trial 0's
+1,2.0,0,coilc,2,6.0,0,0,2,0.01,true,ok
+2,3.0,0,standard,,,40,0,0,0.5,false,ok
+2,3.0,0,bea,,,0,0,25,0.2,false,ok
+2,3.0,0,coilc,7,9.0,0,0,5,0.01,false,ok
+";
+
+    #[test]
+    fn never_accurate_and_diverged_runs_are_counted_and_binned_right_of_the_budget() {
+        let j = Journal::from_text(JOURNAL).unwrap();
+        let figs = figures(&j, 25);
+        let stems: Vec<&str> = figs.iter().map(|f| f.stem.as_str()).collect();
+        assert_eq!(stems, ["trials", "ratio", "vs_k"]);
+        let (never, diverged) = category_positions(25);
+        assert!(never > 24.0 && diverged > never, "{never} {diverged}");
+        for f in [&figs[0], &figs[2]] {
+            let l = f.layout();
+            let pl = &l.panels[0];
+            let legend: Vec<&str> = pl.legend.iter().map(|i| i.label.as_str()).collect();
+            for want in [
+                "standard: 2 accurate, 1 never, 0 diverged",
+                "bea: 1 accurate, 1 never, 1 diverged",
+                "coilc: 3 accurate, 0 never, 0 diverged",
+            ] {
+                assert!(legend.contains(&want), "{}: {legend:?}", f.stem);
+            }
+            let axis = if f.stem == "trials" { &pl.x } else { &pl.y };
+            let cat: Vec<(f64, &str)> = axis
+                .ticks
+                .iter()
+                .filter(|t| t.category)
+                .map(|t| (t.value, t.label.as_str()))
+                .collect();
+            assert_eq!(cat, [(never, "never in 25"), (diverged, "diverged")]);
+            for t in axis.ticks.iter().filter(|t| !t.category) {
+                assert!(t.label.parse::<i64>().is_ok() && t.value < never, "{t:?}");
+            }
+        }
+        // The histogram's counts are integers; the spec carries the legend.
+        let v = figs[0].vega_lite();
+        let text = v.to_string();
+        assert!(text.contains("bea: 1 accurate, 1 never, 1 diverged"));
+        let l = figs[0].layout();
+        let y = &l.panels[0].y;
+        assert!(
+            y.ticks.iter().all(|t| t.label.parse::<i64>().is_ok()),
+            "{:?}",
+            y.ticks
+        );
+        // The ratio's reference line is at 1 exactly.
+        let l = figs[1].layout();
+        let r = &l.panels[0].rules[0];
+        match r.place {
+            Placement::At(px) => assert!((l.panels[0].y.unmap(px) - 1.0).abs() < 1e-9),
+            p => panic!("{p:?}"),
+        }
+    }
+
+    #[test]
+    fn the_settings_come_from_resolved_toml() {
+        let (b, s) =
+            settings("name = \"x\"\n[run]\ntrials = 17\n[sweep]\ndraws = 4\nseed = 9\n").unwrap();
+        assert_eq!(b, 17);
+        assert!(
+            s.contains(&("sweep.draws".to_string(), "4".to_string())),
+            "{s:?}"
+        );
+        let e = settings("[run]\n").unwrap_err().to_string();
+        assert!(e.contains("run.trials"), "{e}");
+    }
 }

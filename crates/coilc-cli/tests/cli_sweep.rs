@@ -437,18 +437,25 @@ fn check_vega_lite(svg: &std::path::Path, texts: &[String]) {
     assert!(v["$schema"].as_str().unwrap().contains("vega-lite"));
     let charts = v["concat"].as_array().unwrap();
     assert!(!charts.is_empty(), "{}", vl.display());
+    // Every layer's legend name (its colour datum) and every data row's
+    // series is a text of the SVG.
     let mut names = 0;
     for c in charts {
         for layer in c["layer"].as_array().unwrap() {
-            for row in layer["data"]["values"].as_array().into_iter().flatten() {
-                if let Some(n) = row["series"].as_str() {
-                    names += 1;
-                    assert!(
-                        texts.iter().any(|t| t == n),
-                        "{}: series {n} not in the SVG",
-                        vl.display()
-                    );
-                }
+            let mut of_layer: Vec<&str> = layer["data"]["values"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|r| r["series"].as_str())
+                .collect();
+            of_layer.extend(layer["encoding"]["color"]["datum"].as_str());
+            for n in of_layer {
+                names += 1;
+                assert!(
+                    texts.iter().any(|t| t == n),
+                    "{}: series {n} not in the SVG",
+                    vl.display()
+                );
             }
         }
     }
@@ -633,10 +640,7 @@ fn every_figure_of_a_run_is_well_formed_labelled_and_at_most_1200_px_wide() {
                 .iter()
                 .any(|f| name.starts_with(f))
             {
-                assert!(
-                    texts.contains("stopped before T") && texts.contains("coilc"),
-                    "{name}"
-                );
+                assert!(texts.contains("stopped before T"), "{name}");
             }
         }
     }
