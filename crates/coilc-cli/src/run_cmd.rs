@@ -10,11 +10,11 @@ use std::sync::Arc;
 use anyhow::{anyhow, bail, Context, Result};
 use coilc::experiment::{self, Experiment, Plan, Problems, RunOptions, Source};
 use coilc::Error;
+use coilc_report::outdir::Staging;
+use coilc_report::results::{self, command_line, utc_now};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::cli::{CheckArgs, ExampleArgs, RunArgs, MAX_OVERRIDES};
-use crate::outdir::Staging;
-use crate::results;
 
 /// The built-in default experiment.
 pub const DEFAULT_EXAMPLE: &str = "paper";
@@ -167,7 +167,8 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     let save = |job: usize, state: &coilc::ilc::LearningState| -> Result<(), String> {
         let dir = args.save_state.as_deref().unwrap_or(Path::new("."));
         let path = dir.join(format!("{}.json", experiment::job_key(&plan, job)));
-        crate::outdir::write_atomic(&path, state.to_json().as_bytes()).map_err(|e| format!("{e:#}"))
+        coilc_report::outdir::write_atomic(&path, state.to_json().as_bytes())
+            .map_err(|e| format!("{e:#}"))
     };
     let opts = RunOptions {
         threads: args.threads,
@@ -324,52 +325,14 @@ pub fn example(args: ExampleArgs, out: &mut dyn Write) -> Result<()> {
         Some(dir) => {
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
             let path = dir.join(format!("{}.toml", ex.name));
-            crate::outdir::write_atomic(&path, ex.toml.as_bytes())?;
+            coilc_report::outdir::write_atomic(&path, ex.toml.as_bytes())?;
             writeln!(out, "{}", path.display())?;
             for (file, text) in ex.files {
                 let p = dir.join(file);
-                crate::outdir::write_atomic(&p, text.as_bytes())?;
+                coilc_report::outdir::write_atomic(&p, text.as_bytes())?;
                 writeln!(out, "{}", p.display())?;
             }
         }
     }
     Ok(())
-}
-
-/// The command line as typed (for the report).
-pub(crate) fn command_line() -> String {
-    std::env::args()
-        .map(|a| {
-            if a.is_empty() || a.contains(|c: char| c.is_whitespace() || c == '"' || c == '\'') {
-                format!("'{}'", a.replace('\'', "'\\''"))
-            } else {
-                a
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-/// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ` (civil-from-days,
-/// Howard Hinnant's algorithm; no time-zone database needed).
-pub(crate) fn utc_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs()) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
 }

@@ -7,11 +7,11 @@ use std::collections::BTreeMap;
 use anyhow::{bail, Result};
 use serde_json::{json, Value};
 
-use coilc_cli::report::html::{self, HtmlReport, Section};
-use coilc_cli::report::table::Table;
+use crate::report::html::{self, HtmlReport, Section};
+use crate::report::table::Table;
 
 use crate::plot::{color, Figure, HLine, Panel, Series, Shape, Style, FIGURE_WIDTH, INK};
-use crate::sweep_cmd::split_csv;
+use crate::sweep_dir::split_csv;
 
 /// One journal row, parsed.
 #[derive(Debug, Clone)]

@@ -60,8 +60,8 @@ const CHAR_W: f64 = 7.0;
 pub const MAX_VEGA_POINTS: usize = 400;
 
 /// The Okabe–Ito colour-blind-safe palette (Okabe & Ito 2008), whole
-/// (orange is kept for reference although nothing draws with it).
-#[allow(dead_code)]
+/// (orange is listed although nothing draws with it: next to vermillion it
+/// reads as a limit).
 pub mod okabe_ito {
     use plotters::style::RGBColor;
     /// Black.
@@ -531,8 +531,6 @@ impl AxisLayout {
     }
 
     /// The value at pixel `p` (the inverse of [`AxisLayout::map`]).
-    // Read by the tests: a rule's pixel maps back to its value.
-    #[cfg_attr(not(test), allow(dead_code))]
     pub fn unmap(&self, p: f64) -> f64 {
         let f = (p - self.px.0) / (self.px.1 - self.px.0);
         if self.log {
@@ -563,8 +561,6 @@ pub struct Rect {
 
 impl Rect {
     /// Whether the two rectangles share interior area.
-    // Read by the tests: no legend box overlaps the plot or a data point.
-    #[cfg_attr(not(test), allow(dead_code))]
     pub fn overlaps(&self, o: &Rect) -> bool {
         self.x0 < o.x1 && o.x0 < self.x1 && self.y0 < o.y1 && o.y0 < self.y1
     }
@@ -633,8 +629,6 @@ pub struct LegendItem {
 }
 
 /// One resolved panel.
-// `legend_box` and `points` are geometry for the tests, not the drawing.
-#[cfg_attr(not(test), allow(dead_code))]
 #[derive(Debug, Clone)]
 pub struct PanelLayout {
     /// Panel title.
