@@ -938,7 +938,7 @@ fn figures(ctx: &Ctx) -> Vec<Figure> {
             .map(|(_, m)| m.stop_time)
             .sum()
     };
-    let mut c7 = Panel::new("tracking process", "robot time Σ S_l (s)", "sup ‖e‖ (rad)")
+    let mut c7 = Panel::new("", "robot time Σ S_l (s)", "sup ‖e‖ (rad)")
         .log_y()
         .hline(HLine::new(mu, "μ", INK, true));
     for r in &main {

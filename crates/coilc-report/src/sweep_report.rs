@@ -310,17 +310,14 @@ fn ratio_figure(j: &Journal) -> Figure {
         .collect();
     let ok: Vec<(f64, f64)> = pts.iter().filter(|p| !p.2).map(|p| (p.0, p.1)).collect();
     let st: Vec<(f64, f64)> = pts.iter().filter(|p| p.2).map(|p| (p.0, p.1)).collect();
-    let mut p = Panel::new(
-        "COILC / BEA robot time",
-        "scenario",
-        "robot-time ratio COILC / BEA",
-    )
-    .integer_x()
-    .series(
-        Series::new(format!("both reach μ ({})", ok.len()), ok, Style::Markers)
-            .color(color("coilc")),
-    )
-    .hline(HLine::new(1.0, "ratio 1", INK, false));
+    // One panel under the figure's title: no second title.
+    let mut p = Panel::new("", "scenario", "robot-time ratio COILC / BEA")
+        .integer_x()
+        .series(
+            Series::new(format!("both reach μ ({})", ok.len()), ok, Style::Markers)
+                .color(color("coilc")),
+        )
+        .hline(HLine::new(1.0, "ratio 1", INK, false));
     if !st.is_empty() {
         p = p.series(
             Series::new(format!("COILC stalled ({})", st.len()), st, Style::Markers)
@@ -372,16 +369,12 @@ fn param_figure(j: &Journal, p: usize, budget: usize) -> Option<Figure> {
         }
     };
     let (never, diverged) = category_positions(budget);
-    let mut panel = Panel::new(
-        format!("first accurate trial against {}", j.columns[p]),
-        j.columns[p].as_str(),
-        "first accurate trial",
-    )
-    .integer_y()
-    .y_category(never, never_label(budget))
-    .y_category(diverged, "diverged")
-    .y_ticks_upto(budget as f64 - 1.0)
-    .y_range(-0.6, diverged + 0.6);
+    let mut panel = Panel::new("", j.columns[p].as_str(), "first accurate trial")
+        .integer_y()
+        .y_category(never, never_label(budget))
+        .y_category(diverged, "diverged")
+        .y_ticks_upto(budget as f64 - 1.0)
+        .y_range(-0.6, diverged + 0.6);
     let methods = j.methods();
     for (i, m) in methods.iter().enumerate() {
         // Each method's points sit a fixed fraction of a trial off its row
