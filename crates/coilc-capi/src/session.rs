@@ -6,8 +6,6 @@
 //! [`Session::input_at`]) allocate nothing, also when they fail: their
 //! error messages go to a fixed thread-local buffer.
 
-use std::fs;
-use std::io::Read as _;
 use std::os::raw::c_int;
 use std::path::Path;
 
@@ -697,16 +695,15 @@ impl Session {
         let law = self.law()?;
         let limit = STATE_FILE_SLACK + 64 * self.u.as_slice().len() as u64;
         let io = |e: std::io::Error| fail(COILC_ERR_IO, format_args!("{}: {e}", path.display()));
-        let file = fs::File::open(path).map_err(io)?;
-        let mut bytes = Vec::new();
-        file.take(limit + 1).read_to_end(&mut bytes).map_err(io)?;
-        if bytes.len() as u64 > limit {
-            bail!(
+        // The library's one capped reader, with this session's tighter cap.
+        let bytes = match coilc::persist::read_capped(path, limit.min(coilc::persist::MAX_INPUT_BYTES)) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::InvalidData => bail!(
                 COILC_ERR_INCOMPATIBLE,
-                "{}: larger than {limit} bytes, too large for this session's state",
-                path.display()
-            );
-        }
+                "{e}: too large for this session's state"
+            ),
+            Err(e) => return Err(io(e)),
+        };
         let incompatible = |e: coilc::Error| {
             fail(
                 COILC_ERR_INCOMPATIBLE,

@@ -240,10 +240,7 @@ fn resume_states(
             if !path.exists() {
                 return Ok(None);
             }
-            let text = std::fs::read_to_string(&path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            let state = coilc::ilc::LearningState::from_json(&text)
-                .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+            let state = coilc::ilc::LearningState::read_file(&path).map_err(|e| anyhow!("{e}"))?;
             let job = &plan.jobs[j];
             state
                 .check_compatible(job.settings.law(), plan.reference.grid(), plan.dof())

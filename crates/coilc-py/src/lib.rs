@@ -1207,9 +1207,13 @@ impl Learner {
     /// Loads a learning state saved by `save` (refused when it belongs to
     /// another law, grid or arm); the next trial continues from it.
     fn load(&mut self, path: PathBuf) -> PyResult<()> {
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display()))
-        })?;
+        // The library's capped reader: a path to /dev/zero is refused at
+        // the cap instead of growing memory.
+        let bytes = coilc::persist::read_capped(&path, coilc::persist::MAX_INPUT_BYTES).map_err(
+            |e| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display())),
+        )?;
+        let text = String::from_utf8(bytes)
+            .map_err(|e| value_err(format!("{}: not UTF-8 text: {e}", path.display())))?;
         let st =
             LState::from_json(&text).map_err(|e| value_err(format!("{}: {e}", path.display())))?;
         st.check_compatible(&self.law, self.grid(), self.plan.dof())

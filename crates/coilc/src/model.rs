@@ -841,7 +841,12 @@ impl ModelBuilder {
                 what: "internal: joint origins and links differ in number".into(),
             });
         }
-        for (k, f) in self.frames.iter().enumerate() {
+        // Names seen so far (links first): a set, so that a model with many
+        // named frames (a long URDF chain of fixed links) is checked in
+        // linear time rather than by comparing every pair.
+        let mut names: std::collections::HashSet<&str> =
+            self.links.iter().map(|l| l.name.as_str()).collect();
+        for f in &self.frames {
             if let Some(p) = f.parent {
                 if p >= self.links.len() {
                     return Err(Error::InvalidModel {
@@ -856,9 +861,7 @@ impl ModelBuilder {
                 }
             }
             check_transform(&format!("frame `{}`", f.name), &f.transform)?;
-            let dup = self.links.iter().any(|l| l.name == f.name)
-                || self.frames[..k].iter().any(|g| g.name == f.name);
-            if dup {
+            if !names.insert(f.name.as_str()) {
                 return Err(Error::InvalidModel {
                     link: None,
                     what: format!("frame name `{}` is used twice", f.name),

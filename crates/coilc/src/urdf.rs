@@ -67,12 +67,12 @@ pub struct UrdfOptions {
 /// computed from it cannot overflow.
 const MAX_ABS: f64 = 1e9;
 
-/// Reads `path` and loads it with [`load_str`]; the file name is used in
-/// error messages.
+/// Reads `path` (at most [`crate::persist::MAX_INPUT_BYTES`]) and loads it
+/// with [`load_str`]; the file name is used in error messages.
 pub fn load_file(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<Model> {
     let path = path.as_ref();
     let file = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| Error::Urdf {
+    let bytes = crate::persist::read_capped(path, crate::persist::MAX_INPUT_BYTES).map_err(|e| Error::Urdf {
         file: file.clone(),
         element: "file".into(),
         what: format!("cannot be read: {e}"),
@@ -108,7 +108,11 @@ pub fn load_str(text: &str, file: &str, options: &UrdfOptions) -> Result<Model> 
             "expected the root element <robot>".into(),
         ));
     }
-    let p = Parser { doc: &doc, file };
+    let p = Parser {
+        doc: std::marker::PhantomData,
+        file,
+        lines: LineIndex::new(text),
+    };
     let desc = p.robot(robot)?;
     desc.into_model(file, options)
 }
@@ -168,15 +172,46 @@ struct Description {
 }
 
 struct Parser<'a, 'i> {
-    doc: &'a roxmltree::Document<'i>,
+    /// The nodes parsed borrow the document.
+    doc: std::marker::PhantomData<&'a roxmltree::Document<'i>>,
     file: &'a str,
+    lines: LineIndex,
+}
+
+/// Where each line of a text starts, so that an element's line number is a
+/// binary search. (`roxmltree::Document::text_pos_at` counts the lines
+/// from the start of the text on every call: the loader asks once per link
+/// and joint, which made it quadratic in the file's size — 32,000 links
+/// took half a minute.)
+struct LineIndex {
+    /// Byte offset of the first byte of every line; `starts[0] = 0`.
+    starts: Vec<usize>,
+}
+
+impl LineIndex {
+    fn new(text: &str) -> Self {
+        let mut starts = vec![0];
+        starts.extend(
+            text.bytes()
+                .enumerate()
+                .filter(|&(_, b)| b == b'\n')
+                .map(|(i, _)| i + 1),
+        );
+        Self { starts }
+    }
+
+    /// The 1-based line of byte offset `pos` (as `text_pos_at`'s row).
+    fn line(&self, pos: usize) -> u32 {
+        let row = self.starts.partition_point(|&s| s <= pos);
+        u32::try_from(row).unwrap_or(u32::MAX)
+    }
 }
 
 type Node<'a, 'i> = roxmltree::Node<'a, 'i>;
 
 impl<'a, 'i> Parser<'a, 'i> {
     fn line(&self, n: Node) -> u32 {
-        self.doc.text_pos_at(n.range().start).row
+        self.lines.line(n.range().start)
     }
 
     /// `<tag name="…">` at line N, for messages.
@@ -859,5 +894,29 @@ impl Description {
             Error::InvalidModel { link: None, what } => err("<robot>".into(), what),
             other => other,
         })
+    }
+}
+
+#[cfg(test)]
+mod line_tests {
+    use super::LineIndex;
+
+    #[test]
+    fn line_numbers_agree_with_roxmltree() {
+        // A second algorithm: roxmltree's own (linear per call) count.
+        let text = "<robot name=\"r\">\n\n  <link name=\"a\"/>\r\n<link\nname=\"b\"/>\n</robot>";
+        let doc = roxmltree::Document::parse(text).unwrap();
+        let idx = LineIndex::new(text);
+        for pos in 0..text.len() {
+            if text.is_char_boundary(pos) {
+                assert_eq!(idx.line(pos), doc.text_pos_at(pos).row, "byte {pos}");
+            }
+        }
+        for n in doc.descendants() {
+            assert_eq!(
+                idx.line(n.range().start),
+                doc.text_pos_at(n.range().start).row
+            );
+        }
     }
 }

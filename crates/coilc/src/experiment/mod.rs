@@ -70,13 +70,10 @@ pub use run::{
 pub use spec::*;
 pub use sweep::{run_scenario, stalled, MethodRow, ScenarioInfo, ScenarioResult, Sweep};
 
-/// Largest experiment file read, bytes (a file of this size is not an
-/// experiment; reading it whole would only waste memory).
-pub const MAX_FILE_BYTES: usize = 16 << 20;
-
 /// Reads and parses the experiment file at `path` with `overrides`
-/// (`key.path=value`). A missing, empty, binary or oversized file gets its
-/// own message naming the file.
+/// (`key.path=value`). A missing, empty, binary or oversized file (more
+/// than [`crate::persist::MAX_INPUT_BYTES`]) gets its own message naming
+/// the file.
 pub fn load_file(path: &Path, overrides: &[String]) -> Result<(Experiment, Source), Problems> {
     let origin = path.display().to_string();
     let one = |m: String| {
@@ -91,13 +88,11 @@ pub fn load_file(path: &Path, overrides: &[String]) -> Result<(Experiment, Sourc
     if meta.is_dir() {
         return Err(one("is a folder, not an experiment file".into()));
     }
-    if meta.len() > MAX_FILE_BYTES as u64 {
-        return Err(one(format!(
-            "is {} bytes; an experiment file is at most {MAX_FILE_BYTES}",
-            meta.len()
-        )));
-    }
-    let bytes = std::fs::read(path).map_err(|e| one(format!("cannot read the file: {e}")))?;
+    // Read through the one capped reader (crate::persist::read_capped): a
+    // device such as /dev/zero states no length, so the cap is enforced on
+    // the bytes read, not on the metadata.
+    let bytes = crate::persist::read_capped(path, crate::persist::MAX_INPUT_BYTES)
+        .map_err(|e| one(format!("cannot read the file: {e}")))?;
     let text = text_of(&bytes).map_err(one)?;
     parse(&origin, text, overrides)
 }

@@ -250,7 +250,7 @@ impl Sweep {
     /// Reads and checks the sweep file at `path`.
     pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<Self, Problems> {
         let origin = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| {
+        let bytes = crate::persist::read_capped(path, crate::persist::MAX_INPUT_BYTES).map_err(|e| {
             Problems(vec![Problem {
                 origin: origin.clone(),
                 location: None,

@@ -909,6 +909,22 @@ impl LearningState {
         serde_json::to_string(self).unwrap_or_default()
     }
 
+    /// Reads the state file at `path` (written from
+    /// [`LearningState::to_json`]; at most
+    /// [`crate::persist::MAX_INPUT_BYTES`], UTF-8) with
+    /// [`LearningState::from_json`]. Errors name the file.
+    pub fn read_file(path: &std::path::Path) -> Result<Self> {
+        let bad = |reason: String| Error::InvalidParameter {
+            name: format!("learning state file {}", path.display()),
+            reason,
+        };
+        let bytes = crate::persist::read_capped(path, crate::persist::MAX_INPUT_BYTES)
+            .map_err(|e| bad(format!("cannot be read: {e}")))?;
+        let text = std::str::from_utf8(&bytes)
+            .map_err(|e| bad(format!("is not UTF-8 text: {e}")))?;
+        Self::from_json(text).map_err(|e| bad(e.to_string()))
+    }
+
     /// Reads a state written by [`LearningState::to_json`]. Refuses
     /// another format or version, unknown or missing keys, a `u` whose
     /// length is not `intervals·dof`, a non-finite value (naming the sample
