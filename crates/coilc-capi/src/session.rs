@@ -696,14 +696,15 @@ impl Session {
         let limit = STATE_FILE_SLACK + 64 * self.u.as_slice().len() as u64;
         let io = |e: std::io::Error| fail(COILC_ERR_IO, format_args!("{}: {e}", path.display()));
         // The library's one capped reader, with this session's tighter cap.
-        let bytes = match coilc::persist::read_capped(path, limit.min(coilc::persist::MAX_INPUT_BYTES)) {
-            Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::InvalidData => bail!(
-                COILC_ERR_INCOMPATIBLE,
-                "{e}: too large for this session's state"
-            ),
-            Err(e) => return Err(io(e)),
-        };
+        let bytes =
+            match coilc::persist::read_capped(path, limit.min(coilc::persist::MAX_INPUT_BYTES)) {
+                Ok(b) => b,
+                Err(e) if e.kind() == std::io::ErrorKind::InvalidData => bail!(
+                    COILC_ERR_INCOMPATIBLE,
+                    "{e}: too large for this session's state"
+                ),
+                Err(e) => return Err(io(e)),
+            };
         let incompatible = |e: coilc::Error| {
             fail(
                 COILC_ERR_INCOMPATIBLE,

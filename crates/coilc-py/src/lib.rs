@@ -1209,9 +1209,10 @@ impl Learner {
     fn load(&mut self, path: PathBuf) -> PyResult<()> {
         // The library's capped reader: a path to /dev/zero is refused at
         // the cap instead of growing memory.
-        let bytes = coilc::persist::read_capped(&path, coilc::persist::MAX_INPUT_BYTES).map_err(
-            |e| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display())),
-        )?;
+        let bytes =
+            coilc::persist::read_capped(&path, coilc::persist::MAX_INPUT_BYTES).map_err(|e| {
+                pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display()))
+            })?;
         let text = String::from_utf8(bytes)
             .map_err(|e| value_err(format!("{}: not UTF-8 text: {e}", path.display())))?;
         let st =

@@ -1,10 +1,11 @@
 //! COILC against its braking-safe form on the paper experiment: first
 //! accurate trial, robot time `Σ S_l` until then, and — for every trial the
 //! braking rule stopped — what the simulated arm did when braked from the
-//! stop state by the simulator's braking controller, once with the model
-//! the deceleration bound was derived from (the simulated arm: the case the
-//! bound guarantees) and once on the controller's estimate (the AKB set
-//! without the 2.5 kg payload: model error the bound does not cover). Run:
+//! stop state by the simulator's braking controller, once with a controller
+//! that knows the simulated arm exactly and once on the controller's
+//! estimate (the AKB set without the 2.5 kg payload — what a real
+//! controller has; the bound covers payloads of 0–6 kg, the paper's stated
+//! `[uncertainty]`). Run:
 //! `cargo run --release -p coilc --example braking_vs_coilc`.
 
 use coilc::ilc::{Method, StopReason, StopRule};
@@ -64,7 +65,7 @@ fn main() -> coilc::Result<()> {
                 estimate_runs.push(b?);
             }
             for (label, runs) in [
-                ("braked on the simulated arm's model", &exact_runs),
+                ("braked knowing the simulated arm", &exact_runs),
                 ("braked on the controller's estimate", &estimate_runs),
             ] {
                 let worst = runs

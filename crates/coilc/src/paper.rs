@@ -10,7 +10,9 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use crate::error::Result;
-use crate::ilc::{ConstraintBox, LearningLaw, LearningSignal, Method, StopRule, Weighting};
+use crate::ilc::{
+    ConstraintBox, LearningLaw, LearningSignal, Method, ModelUncertainty, StopRule, Weighting,
+};
 use crate::model::{CoulombLaw, JointLimits, Model};
 use crate::models;
 use crate::signal::{Reference, Signal, TimeGrid};
@@ -129,6 +131,13 @@ pub struct PaperExperiment {
     /// length, which is the lever of the payload about the wrist pitch axis
     /// (≈4.9 N·m at 2.5 kg with the tool horizontal).
     pub payload_offset: [f64; 3],
+    /// What the controller states it does not know about the arm, the
+    /// braking-safe rule's deceleration bound covers every arm in it
+    /// ([`crate::ilc::deceleration_bound`]). Default
+    /// [`paper_uncertainty`]: a payload of 0 to 6 kg (up to 2.4 times the
+    /// rated 2.5 kg) anywhere in a box of the last link frame around the
+    /// approach axis; the estimate's links as they are.
+    pub uncertainty: ModelUncertainty,
     /// Smoothing velocity of the simulated Coulomb friction, rad/s (0.01:
     /// stable with RK4 at 1 ms down to about 3e-3 on joint 1).
     pub coulomb_vs: f64,
@@ -177,6 +186,24 @@ pub struct PaperExperiment {
 /// braking distance; example `braking_vs_coilc`).
 pub const BRAKING_MARGIN: f64 = 0.01;
 
+/// The paper experiment's stated uncertainty (the `[uncertainty]` of
+/// `experiments/paper.toml`): payload mass 0–6 kg, its centre in
+/// `[−0.01, 0.01] × [−0.01, 0.01] × [0, 0.2]` m of the last DH link frame
+/// (a tool up to 0.2 m long on the approach axis, a little off it); link
+/// scales 1. (At 6 kg on a 0.25 m tool the wrist's 25 N·m no longer cover
+/// the payload's weight over the whole box: the bound refuses it.)
+pub fn paper_uncertainty() -> ModelUncertainty {
+    ModelUncertainty::payload(PAPER_PAYLOAD_KG, PAPER_PAYLOAD_POSITION_M)
+        .expect("the paper's uncertainty is valid")
+}
+
+/// Payload mass range of [`paper_uncertainty`], kg.
+pub const PAPER_PAYLOAD_KG: [f64; 2] = [0.0, 6.0];
+
+/// Payload position box of [`paper_uncertainty`] (`[min, max]`, last DH
+/// link frame), m.
+pub const PAPER_PAYLOAD_POSITION_M: [[f64; 3]; 2] = [[-0.01, -0.01, 0.0], [0.01, 0.01, 0.2]];
+
 /// The main law's D-type gain as a multiple of `K_d` (see
 /// [`PaperExperiment::law`]).
 pub const MAIN_GAIN_RATIO: f64 = 1.5;
@@ -212,6 +239,7 @@ impl Default for PaperExperiment {
             trials: 50,
             payload_kg: 2.5,
             payload_offset: [0.0, 0.0, 0.2],
+            uncertainty: paper_uncertainty(),
             coulomb_vs: 0.01,
             omega_n,
             zeta,
@@ -311,6 +339,23 @@ impl PaperExperiment {
         models::puma560_akb_mapped()
     }
 
+    /// What the controller knows of the arm: the estimate with Table 1's
+    /// torque and velocity limits (the actuators' datasheet values).
+    pub fn controller_model(&self) -> Result<Model> {
+        let est = self.estimate();
+        let limits: Vec<JointLimits> = est
+            .links()
+            .iter()
+            .enumerate()
+            .map(|(j, l)| JointLimits {
+                torque: Some(self.table.torque[j]),
+                velocity: Some(self.table.velocity[j]),
+                ..l.limits
+            })
+            .collect();
+        est.with_limits(&limits)
+    }
+
     /// Computed-torque gains from `omega_n`, `zeta`.
     pub fn controller(&self) -> Result<ComputedTorque> {
         ComputedTorque::from_bandwidth(&self.omega_n, &self.zeta)
@@ -338,15 +383,23 @@ impl PaperExperiment {
     /// position box, and velocity limits are a reported check for it and
     /// for standard ILC. Every trial is measured against the full box.
     /// [`Method::CoilcBraking`] stops on the full box with
-    /// [`StopRule::braking_for`] (the simulated arm, [`BRAKING_MARGIN`]).
+    /// [`StopRule::braking_for`] on what the controller knows: the
+    /// estimate with Table 1's torque and velocity limits, the stated
+    /// [`PaperExperiment::uncertainty`], [`BRAKING_MARGIN`].
     pub fn settings(&self, method: Method, aggressive: bool) -> Result<IlcSettings> {
         let bounds = self.table.full_box()?;
         let rule: StopRule = match method {
-            // The deceleration bound comes from the simulated arm's Table 1
-            // torque limits and its model over the full box.
-            Method::CoilcBraking => {
-                StopRule::braking_for(&self.truth()?, &bounds, BRAKING_MARGIN, None)?
-            }
+            // The deceleration bound comes from the controller's model, its
+            // actuators' Table 1 limits and the stated uncertainty — never
+            // from the simulated arm (payload included), which a real
+            // controller does not have.
+            Method::CoilcBraking => StopRule::braking_for(
+                &self.controller_model()?,
+                &self.uncertainty,
+                &bounds,
+                BRAKING_MARGIN,
+                None,
+            )?,
             _ => method.stop_rule(&bounds, self.eps())?,
         };
         let law = if aggressive {

@@ -72,11 +72,14 @@ const MAX_ABS: f64 = 1e9;
 pub fn load_file(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<Model> {
     let path = path.as_ref();
     let file = path.display().to_string();
-    let bytes = crate::persist::read_capped(path, crate::persist::MAX_INPUT_BYTES).map_err(|e| Error::Urdf {
-        file: file.clone(),
-        element: "file".into(),
-        what: format!("cannot be read: {e}"),
-    })?;
+    let bytes =
+        crate::persist::read_capped(path, crate::persist::MAX_INPUT_BYTES).map_err(|e| {
+            Error::Urdf {
+                file: file.clone(),
+                element: "file".into(),
+                what: format!("cannot be read: {e}"),
+            }
+        })?;
     load_bytes(&bytes, &file, options)
 }
 

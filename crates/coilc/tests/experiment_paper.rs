@@ -73,8 +73,10 @@ fn the_paper_file_reproduces_the_built_in_experiment_bit_for_bit() {
 }
 
 /// `coilc_braking` in a file builds the same rule as the hand-built
-/// experiment: the deceleration bound from the simulated arm's model and
-/// torque limits, the default margin.
+/// experiment: the deceleration bound from the controller's model (the
+/// estimate with Table 1's limits) and the file's `[uncertainty]` (the
+/// hand-built `paper_uncertainty`), the default margin — and the rule does
+/// not move when only the simulated arm's payload changes.
 #[test]
 fn coilc_braking_in_the_paper_file_is_the_built_in_rule() {
     let ex = example("paper").unwrap();
@@ -97,4 +99,100 @@ fn coilc_braking_in_the_paper_file_is_the_built_in_rule() {
         &job.settings,
         &old.settings(Method::CoilcBraking, false).unwrap()
     );
+    // The simulated arm's payload is not what the controller knows.
+    let heavier = [
+        set[0].clone(),
+        set[1].clone(),
+        "arm.payload.mass_kg=5.5".to_string(),
+    ];
+    let (exp, src) = parse("paper.toml", ex.toml, &heavier).unwrap();
+    let plan2 = build(&exp, &src, Path::new(".")).unwrap();
+    let job2 = plan2
+        .jobs
+        .iter()
+        .find(|j| j.method == Method::CoilcBraking)
+        .unwrap();
+    assert_ne!(plan2.truth, plan.truth);
+    assert_eq!(job2.settings.rule(), job.settings.rule());
+    // The stated uncertainty does move it: a narrower payload range gives
+    // every joint at least the deceleration of the wider one.
+    let narrower = [
+        set[0].clone(),
+        set[1].clone(),
+        "uncertainty.payload_mass_kg=[0.0, 3.0]".to_string(),
+    ];
+    let (exp, src) = parse("paper.toml", ex.toml, &narrower).unwrap();
+    let plan3 = build(&exp, &src, Path::new(".")).unwrap();
+    let job3 = plan3
+        .jobs
+        .iter()
+        .find(|j| j.method == Method::CoilcBraking)
+        .unwrap();
+    let a = |r: &coilc::ilc::StopRule| match r {
+        coilc::ilc::StopRule::Braking { a_max, .. } => a_max.clone(),
+        _ => panic!("not a braking rule"),
+    };
+    let (wide, narrow) = (a(job.settings.rule()), a(job3.settings.rule()));
+    assert!(
+        wide.iter().zip(&narrow).all(|(w, n)| n >= w) && narrow != wide,
+        "wide {wide:?} narrow {narrow:?}"
+    );
+}
+
+/// The `[uncertainty]` section: unknown keys, a mass without a position and
+/// a bad range are problems naming the key.
+#[test]
+fn uncertainty_problems_name_the_key() {
+    let ex = example("paper").unwrap();
+    for (set, key) in [
+        ("uncertainty.payload_mass=[0, 1]", "uncertainty"),
+        (
+            "uncertainty.payload_mass_kg=[2.0, 1.0]",
+            "uncertainty.payload_mass_kg",
+        ),
+        (
+            "uncertainty.payload_mass_kg=[-1.0, 1.0]",
+            "uncertainty.payload_mass_kg",
+        ),
+        (
+            "uncertainty.payload_position_m={min=[0,0,0], max=[0,0]}",
+            "uncertainty.payload_position_m",
+        ),
+        (
+            "uncertainty.link_mass_scale=[1.1, 0.9]",
+            "uncertainty.link_mass_scale",
+        ),
+        (
+            "uncertainty.link_mass_scale={min=[0.9], max=[1.1]}",
+            "uncertainty.link_mass_scale.min",
+        ),
+    ] {
+        let msg = match parse("paper.toml", ex.toml, &[set.to_string()]) {
+            Err(p) => p.to_string(),
+            Ok((exp, src)) => build(&exp, &src, Path::new("."))
+                .err()
+                .map(|p| p.to_string())
+                .unwrap_or_default(),
+        };
+        assert!(msg.contains(key), "{set}: {msg}");
+    }
+    // A mass range without a position is refused, naming the missing key.
+    let doc = ex.toml.replace(
+        "payload_position_m = { min = [-0.01, -0.01, 0.0], max = [0.01, 0.01, 0.2] }\n",
+        "",
+    );
+    assert_ne!(doc, ex.toml);
+    let (exp, src) = parse("paper.toml", &doc, &[]).unwrap();
+    let msg = build(&exp, &src, Path::new(".")).unwrap_err().to_string();
+    assert!(msg.contains("uncertainty.payload_position_m"), "{msg}");
+    // A point position and per-link scales are accepted, and round-trip.
+    let set = [
+        "uncertainty.payload_position_m=[0.0, 0.0, 0.1]".to_string(),
+        "uncertainty.link_mass_scale={min=[1,1,0.9,1,1,1], max=[1,1,1.1,1,1,1]}".to_string(),
+    ];
+    let (exp, src) = parse("paper.toml", ex.toml, &set).unwrap();
+    build(&exp, &src, Path::new(".")).unwrap();
+    let text = toml::to_string(&exp).unwrap();
+    let (again, _) = parse("resolved.toml", &text, &[]).unwrap();
+    assert_eq!(again.uncertainty, exp.uncertainty);
 }

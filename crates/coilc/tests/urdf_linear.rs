@@ -15,7 +15,11 @@ fn chain(links: usize, moving_every: usize) -> String {
         ));
     }
     for i in 1..links {
-        let kind = if i % moving_every == 0 { "revolute" } else { "fixed" };
+        let kind = if i % moving_every == 0 {
+            "revolute"
+        } else {
+            "fixed"
+        };
         s.push_str(&format!(
             "  <joint name=\"j{i}\" type=\"{kind}\">\n    <parent link=\"l{}\"/>\n    <child link=\"l{i}\"/>\n    <origin xyz=\"0 0 0.1\"/>\n    <axis xyz=\"0 0 1\"/>\n    <limit lower=\"-1\" upper=\"1\" effort=\"10\" velocity=\"1\"/>\n  </joint>\n",
             i - 1

@@ -14,8 +14,8 @@ use crate::arm::ArmTable;
 use crate::error::Error;
 use crate::ilc::diagnostics::{acceleration_diagnostic, linearised_loop_diagnostic, Diagnostic};
 use crate::ilc::{
-    admissibility, AfterStop, ConstraintBox, LearningLaw, LearningSignal, Method, QFilter,
-    StopRule, Weighting, MAX_LEAD,
+    admissibility, AfterStop, ConstraintBox, LearningLaw, LearningSignal, Method, ModelUncertainty,
+    QFilter, StopRule, Weighting, MAX_LEAD,
 };
 use crate::model::{CoulombLaw, JointLimits, Model};
 use crate::models;
@@ -480,6 +480,28 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     if let Some(p) = &e.perturb {
         estimate = perturb(ck, &estimate, p)?;
     }
+    // What the controller knows for the braking bound: its estimate, its
+    // actuators' limits (the file's, else the arm model's datasheet values:
+    // a controller knows its torque limits) and the stated uncertainty —
+    // never the simulated arm's inertial parameters or payload.
+    let known_limits: Vec<JointLimits> = estimate
+        .links()
+        .iter()
+        .zip(truth.links())
+        .map(|(e, t)| JointLimits {
+            torque: t.limits.torque,
+            velocity: t.limits.velocity,
+            ..e.limits
+        })
+        .collect();
+    let controller_model = match estimate.with_limits(&known_limits) {
+        Ok(m) => m,
+        Err(e) => {
+            ck.lib(est_key, e);
+            return None;
+        }
+    };
+    let uncertainty = uncertainty(ck, exp.uncertainty.as_ref(), dof)?;
 
     // The time grid and the trajectory.
     let sim = &exp.simulation;
@@ -777,7 +799,9 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
                     Method::Standard => Ok(StopRule::Never),
                     Method::Bea => Method::Bea.stop_rule(&bounds, eps),
                     Method::Coilc => Method::Coilc.stop_rule(&coilc_box, eps),
-                    Method::CoilcBraking => braking_rule(ck, &pk, part, &coilc_box, &truth),
+                    Method::CoilcBraking => {
+                        braking_rule(ck, &pk, part, &coilc_box, &controller_model, &uncertainty)
+                    }
                 };
                 let rule = match rule {
                     Ok(r) => r,
@@ -1063,15 +1087,17 @@ fn signal_name(s: SignalKind) -> &'static str {
 }
 
 /// The braking-safe rule of a part ([`StopRule::braking_for`]): the
-/// deceleration per joint is the file's `a_max_rad_s2`, or bounded from the
-/// simulated arm's model and torque limits over the box; the margin is the
+/// deceleration per joint is the file's `a_max_rad_s2`, or bounded from
+/// what the controller knows — its model (the estimate with the actuators'
+/// limits) and the stated `[uncertainty]` — over the box; the margin is the
 /// file's (default [`crate::paper::BRAKING_MARGIN`]).
 fn braking_rule(
     ck: &mut Ck,
     pk: &KeyPath,
     part: &PartSpec,
     bounds: &ConstraintBox,
-    truth: &Model,
+    known: &Model,
+    uncertainty: &ModelUncertainty,
 ) -> crate::error::Result<StopRule> {
     let dof = bounds.dof();
     let b = part.braking.clone().unwrap_or_default();
@@ -1087,7 +1113,59 @@ fn braking_rule(
         ),
     };
     let margin = b.margin_rad.unwrap_or(crate::paper::BRAKING_MARGIN);
-    StopRule::braking_for(truth, bounds, margin, a_max)
+    StopRule::braking_for(known, uncertainty, bounds, margin, a_max)
+}
+
+/// The `[uncertainty]` section as a checked [`ModelUncertainty`] (none when
+/// absent); problems name the key.
+fn uncertainty(
+    ck: &mut Ck,
+    spec: Option<&UncertaintySpec>,
+    dof: usize,
+) -> Option<ModelUncertainty> {
+    let Some(u) = spec else {
+        return Some(ModelUncertainty::none());
+    };
+    let key = kp!("uncertainty");
+    let (mass, position) = match (u.payload_mass_kg, &u.payload_position_m) {
+        (None, None) => ([0.0, 0.0], [[0.0; 3]; 2]),
+        (Some(m), Some(p)) => (m, p.bounds()),
+        (Some(_), None) => {
+            ck.err(
+                key.key("payload_position_m"),
+                "is needed with `payload_mass_kg`: where the payload may sit, a point [x, y, z] or { min = [..], max = [..] } (m, last link frame)",
+            );
+            return None;
+        }
+        (None, Some(_)) => {
+            ck.err(
+                key.key("payload_mass_kg"),
+                "is needed with `payload_position_m`: the payload's mass range [min, max] (kg)",
+            );
+            return None;
+        }
+    };
+    let scales = match &u.link_mass_scale {
+        None => Vec::new(),
+        Some(ScaleSpan::All(r)) => vec![*r],
+        Some(ScaleSpan::Each { min, max }) => {
+            let lo = ck.vec(key.key("link_mass_scale").key("min"), min, dof)?;
+            let hi = ck.vec(key.key("link_mass_scale").key("max"), max, dof)?;
+            lo.into_iter().zip(hi).map(|(a, b)| [a, b]).collect()
+        }
+    };
+    match ModelUncertainty::new(mass, position, scales) {
+        Ok(u) => Some(u),
+        Err(e) => {
+            let name = match &e {
+                Error::InvalidParameter { name, .. } => name.clone(),
+                _ => String::new(),
+            };
+            let k = if name.is_empty() { key } else { key.key(&name) };
+            ck.lib(k, e);
+            None
+        }
+    }
 }
 
 /// The arm with a payload (point mass plus its own inertia).
@@ -1269,7 +1347,7 @@ fn trajectory(
         }
         (false, Some(path)) => {
             let full = base_dir.join(path);
-            let bytes = match std::fs::read(&full) {
+            let bytes = match crate::persist::read_capped(&full, crate::persist::MAX_INPUT_BYTES) {
                 Ok(b) => b,
                 Err(e) => {
                     ck.err(

@@ -117,6 +117,11 @@ pub struct Experiment {
     /// Iteration budget and termination.
     #[serde(default)]
     pub run: RunSpec,
+    /// What the controller states it does not know about the arm (ranges
+    /// around `[estimate]`); the braking-safe rule's deceleration bound
+    /// covers every arm in it. Absent: the estimate is taken as exact.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<UncertaintySpec>,
     /// The parts of the experiment; none means one part `main` with
     /// standard ILC, BEA and COILC.
     #[serde(default, rename = "part", skip_serializing_if = "Vec::is_empty")]
@@ -624,6 +629,167 @@ pub struct BrakingSpec {
     /// limits and the model).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub a_max_rad_s2: Option<PerJoint>,
+}
+
+/// The `[uncertainty]` section: ranges around the controller's model
+/// (`[estimate]`), in the units and under the names of the arm keys they
+/// range over (`arm.payload.mass_kg`, `arm.payload.position_m`,
+/// `estimate.perturb.mass_scale`), so that the same ranges can later drive
+/// sweep draws. A range is `[min, max]`; a per-element range is
+/// `{ min = [..], max = [..] }`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UncertaintySpec {
+    /// Payload mass range `[min, max]`, kg (`0 ≤ min ≤ max`; needs
+    /// `payload_position_m`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload_mass_kg: Option<[f64; 2]>,
+    /// Where the payload's centre may be, last link frame, m: a point
+    /// `[x, y, z]` or a box `{ min = [x, y, z], max = [x, y, z] }`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload_position_m: Option<Span<3>>,
+    /// Per-link scale of the estimate's inertial parameters (mass, first
+    /// moment and inertia together): `[min, max]` for every link, or
+    /// `{ min = [..], max = [..] }` with one entry per link (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_mass_scale: Option<ScaleSpan>,
+}
+
+/// A point of `N` numbers (`[x, y, z]`) or a box of them
+/// (`{ min = [..], max = [..] }`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Span<const N: usize> {
+    /// One known value.
+    Point([f64; N]),
+    /// Anywhere with `min[i] ≤ v[i] ≤ max[i]`.
+    Range {
+        /// Lower corner.
+        min: [f64; N],
+        /// Upper corner.
+        max: [f64; N],
+    },
+}
+
+impl<const N: usize> Span<N> {
+    /// `[min, max]` (a point is its own min and max).
+    pub fn bounds(&self) -> [[f64; N]; 2] {
+        match self {
+            Span::Point(p) => [*p, *p],
+            Span::Range { min, max } => [*min, *max],
+        }
+    }
+}
+
+/// A scale range for every link (`[min, max]`) or per link
+/// (`{ min = [..], max = [..] }`, one entry per link).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ScaleSpan {
+    /// The same range on every link.
+    All([f64; 2]),
+    /// One range per link, link 1 first.
+    Each {
+        /// Lower scales.
+        min: Vec<f64>,
+        /// Upper scales.
+        max: Vec<f64>,
+    },
+}
+
+/// The `{ min = .., max = .. }` form of a span (unknown keys refused).
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MinMax<T> {
+    min: T,
+    max: T,
+}
+
+impl<const N: usize> Serialize for Span<N> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Span::Point(p) => p.as_slice().serialize(s),
+            Span::Range { min, max } => MinMax {
+                min: min.as_slice(),
+                max: max.as_slice(),
+            }
+            .serialize(s),
+        }
+    }
+}
+
+fn array_of<const N: usize, E: de::Error>(v: Vec<f64>) -> Result<[f64; N], E> {
+    let k = v.len();
+    v.try_into()
+        .map_err(|_| E::custom(format!("expected {N} numbers, got {k}")))
+}
+
+impl<'de, const N: usize> Deserialize<'de> for Span<N> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V<const N: usize>;
+        impl<'de, const N: usize> Visitor<'de> for V<N> {
+            type Value = Span<N>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(
+                    f,
+                    "{N} numbers, or a table {{ min = [{N} numbers], max = [{N} numbers] }}"
+                )
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Span<N>, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element::<f64>()? {
+                    v.push(x);
+                }
+                Ok(Span::Point(array_of(v)?))
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<Span<N>, A::Error> {
+                let m: MinMax<Vec<f64>> =
+                    Deserialize::deserialize(de::value::MapAccessDeserializer::new(map))?;
+                Ok(Span::Range {
+                    min: array_of(m.min)?,
+                    max: array_of(m.max)?,
+                })
+            }
+        }
+        d.deserialize_any(V::<N>)
+    }
+}
+
+impl Serialize for ScaleSpan {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            ScaleSpan::All(r) => r.serialize(s),
+            ScaleSpan::Each { min, max } => MinMax { min, max }.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for ScaleSpan {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = ScaleSpan;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str(
+                    "[min, max] for every link, or a table { min = [one per link], max = [one per link] }",
+                )
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<ScaleSpan, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element::<f64>()? {
+                    v.push(x);
+                }
+                Ok(ScaleSpan::All(array_of(v)?))
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<ScaleSpan, A::Error> {
+                let m: MinMax<Vec<f64>> =
+                    Deserialize::deserialize(de::value::MapAccessDeserializer::new(map))?;
+                Ok(ScaleSpan::Each {
+                    min: m.min,
+                    max: m.max,
+                })
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// One part of an experiment: which methods run, with which law.

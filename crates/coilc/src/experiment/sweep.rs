@@ -250,14 +250,15 @@ impl Sweep {
     /// Reads and checks the sweep file at `path`.
     pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<Self, Problems> {
         let origin = path.display().to_string();
-        let bytes = crate::persist::read_capped(path, crate::persist::MAX_INPUT_BYTES).map_err(|e| {
-            Problems(vec![Problem {
-                origin: origin.clone(),
-                location: None,
-                key: None,
-                message: format!("cannot read the file: {e}"),
-            }])
-        })?;
+        let bytes =
+            crate::persist::read_capped(path, crate::persist::MAX_INPUT_BYTES).map_err(|e| {
+                Problems(vec![Problem {
+                    origin: origin.clone(),
+                    location: None,
+                    key: None,
+                    message: format!("cannot read the file: {e}"),
+                }])
+            })?;
         let text = super::text_of(&bytes).map_err(|m| {
             Problems(vec![Problem {
                 origin: origin.clone(),

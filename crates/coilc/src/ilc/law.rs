@@ -920,8 +920,8 @@ impl LearningState {
         };
         let bytes = crate::persist::read_capped(path, crate::persist::MAX_INPUT_BYTES)
             .map_err(|e| bad(format!("cannot be read: {e}")))?;
-        let text = std::str::from_utf8(&bytes)
-            .map_err(|e| bad(format!("is not UTF-8 text: {e}")))?;
+        let text =
+            std::str::from_utf8(&bytes).map_err(|e| bad(format!("is not UTF-8 text: {e}")))?;
         Self::from_json(text).map_err(|e| bad(e.to_string()))
     }
 

@@ -15,7 +15,7 @@ pub mod metrics;
 mod record;
 mod stop;
 
-pub use braking::{deceleration_bound, BURDEN_FACTOR};
+pub use braking::{deceleration_bound, ModelUncertainty, BURDEN_FACTOR};
 pub use law::{
     AfterStop, LawWorkspace, LearningLaw, LearningSignal, LearningState, QFilter, TrialStop,
     Weighting, LEARNING_STATE_VERSION, MAX_LEAD, MAX_STATE_VALUES,

@@ -1,7 +1,9 @@
 //! The braking controller used after a braking-safe stop
 //! ([`crate::ilc::StopRule::Braking`]): per joint a commanded deceleration
-//! opposing the velocity, through the controller's model, saturated at the
-//! torque limits.
+//! opposing the velocity, through the controller's model — the estimate,
+//! never the simulated arm: what a real controller has — with a one-step
+//! disturbance observer for the model error, saturated at the torque
+//! limits.
 
 use super::Simulator;
 use crate::dynamics::rnea_unchecked;
@@ -16,10 +18,18 @@ pub const REST_SPEED: f64 = 1e-6;
 pub const MAX_BRAKE_STEPS: usize = 10_000_000;
 
 /// Gain of the braking controller's one-step disturbance observer, in
-/// `(0, 1]`: `d̂ ← d̂ + β (d_measured − d̂)`. Below 1 it damps the
-/// step-to-step alternation a mass-matrix error would otherwise sustain
-/// with the dead-beat speed law.
+/// `(0, 1]`: `d̂ ← d̂ + β (d_measured − d̂)` (after the first step, which
+/// takes its measurement whole). Below 1 it damps the step-to-step
+/// alternation a mass-matrix error would otherwise sustain with the
+/// dead-beat speed law.
 pub const OBSERVER_GAIN: f64 = 0.5;
+
+/// How far above `a_max` the braking controller may command to catch up
+/// with its braking profile ([`Simulator::brake`]): the bound `a_max` holds
+/// over the worst case of the box and the stated uncertainty, so the arm
+/// at hand usually has the torque to spare; where it has not, the torque
+/// saturates at the limit, which is still the largest deceleration there.
+pub const CATCH_UP: f64 = 2.0;
 
 /// What one braking manoeuvre did ([`Simulator::brake`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,7 +56,10 @@ impl Simulator {
     /// running every `h` s (torque held over each step, integrated with the
     /// configured RK4 sub-steps):
     ///
-    /// `q̈_des,j = −clamp(q̇_j/h, −a_max,j, a_max,j)`,
+    /// `q̈_des,j = −clamp(q̇_j/h, −a_j, a_j)` with `a_j` the deceleration
+    /// that stops joint `j` at the point `a_max,j` would have stopped it
+    /// from the start (`q_j + q̇_j|q̇_j|/(2a_max,j)`), between `a_max,j` and
+    /// [`CATCH_UP`]`·a_max,j`,
     /// `τ = sat(M̂(q̄) (q̈_des − d̂) + ĉ(q̄, v̄) + ĝ(q̄) + τ̂_f(v̄))`, `d̂` the
     /// last step's acceleration error (measured `Δq̇/h` minus commanded,
     /// 0 at the start: a one-step disturbance observer for model error) (one RNEA of the
@@ -97,6 +110,11 @@ impl Simulator {
         self.v.copy_from_slice(qd);
         // The acceleration error of the last step, d̂ (rad/s²).
         self.e.fill(0.0);
+        // Where each joint stops at a_max: the stop the braking rule
+        // counted on (`yd_dot` is free outside a trial).
+        for j in 0..n {
+            self.yd_dot[j] = q[j] + qd[j] * qd[j].abs() / (2.0 * a_max[j]);
+        }
         let mut out = BrakingOutcome {
             time_to_rest: max_time,
             at_rest: false,
@@ -142,7 +160,8 @@ impl Simulator {
             // error that changes slowly — an unmodelled payload — is taken
             // out one step after it shows.
             for j in 0..n {
-                let a = -(self.v[j] / h).clamp(-a_max[j], a_max[j]);
+                let cap = self.catch_up(j, a_max[j]);
+                let a = -(self.v[j] / h).clamp(-cap, cap);
                 self.qdd_ref[j] = a - self.e[j];
                 self.q_try[j] = self.q[j] + 0.5 * h * self.v[j] + 0.125 * h * h * a;
                 self.v_try[j] = self.v[j] + 0.5 * h * a;
@@ -168,9 +187,13 @@ impl Simulator {
                 std::mem::swap(&mut self.q, &mut self.q_try);
                 std::mem::swap(&mut self.v, &mut self.v_try);
             }
+            // The first measurement replaces the uninformed start d̂ = 0
+            // whole (gain 1): every step the observer lags costs braking
+            // distance; afterwards the gain damps the alternation.
+            let gain = if step == 0 { 1.0 } else { OBSERVER_GAIN };
             for j in 0..n {
                 let measured = (self.v[j] - self.yd[j]) / h - self.qdd_ref[j];
-                self.e[j] += OBSERVER_GAIN * (measured - self.e[j]);
+                self.e[j] += gain * (measured - self.e[j]);
             }
             if self.q.iter().chain(&self.v).any(|x| !x.is_finite()) {
                 return Err(Error::NonFiniteState {
@@ -180,6 +203,23 @@ impl Simulator {
             }
         }
         Ok(out)
+    }
+
+    /// The deceleration joint `j` needs to stop at its planned stop point
+    /// from the current state, `v²/(2d)`, at least `a_max` and at most
+    /// [`CATCH_UP`]`·a_max` (the whole cap once the point is passed): a
+    /// joint that fell behind its braking profile (the observer's lag under
+    /// model error) catches up instead of stopping late.
+    fn catch_up(&self, j: usize, a_max: f64) -> f64 {
+        let v = self.v[j];
+        let left = (self.yd_dot[j] - self.q[j]) * v.signum();
+        if v == 0.0 {
+            return a_max;
+        }
+        if left <= 0.0 {
+            return CATCH_UP * a_max;
+        }
+        (v * v / (2.0 * left)).clamp(a_max, CATCH_UP * a_max)
     }
 
     /// The simulated state `(q, q̇)` left by the last trial or braking
