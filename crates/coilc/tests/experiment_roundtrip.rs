@@ -121,6 +121,7 @@ prop_compose! {
         trials in 1usize..100,
         seed in 0u64..(i64::MAX as u64),
         payload in prop::option::of(0.0..5.0f64),
+        uncertainty in prop::option::of((0.0..3.0f64, 0.0..3.0f64, any::<bool>(), any::<bool>())),
     ) -> Experiment {
         let dof = links.len();
         let lim_lo: Vec<f64> = links.iter().zip(&offset).map(|(l, o)| l.limits.position_rad.unwrap()[0] + o).collect();
@@ -183,6 +184,21 @@ prop_compose! {
                 braking: None,
             }],
             sweep: None,
+            // Every form of every [uncertainty] key: a point or a box, one
+            // scale range or one per link.
+            uncertainty: uncertainty.map(|(m, w, point, each)| UncertaintySpec {
+                payload_mass_kg: Some([m, m + w]),
+                payload_position_m: Some(if point {
+                    Span::Point([0.0, 0.0, w])
+                } else {
+                    Span::Range { min: [-w, -w, 0.0], max: [w, w, 2.0 * w] }
+                }),
+                link_mass_scale: Some(if each {
+                    ScaleSpan::Each { min: vec![0.9; dof], max: vec![1.0 + w; dof] }
+                } else {
+                    ScaleSpan::All([1.0, 1.0 + w])
+                }),
+            }),
         }
     }
 }
