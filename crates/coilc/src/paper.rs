@@ -134,8 +134,8 @@ pub struct PaperExperiment {
     /// What the controller states it does not know about the arm, the
     /// braking-safe rule's deceleration bound covers every arm in it
     /// ([`crate::ilc::deceleration_bound`]). Default
-    /// [`paper_uncertainty`]: a payload of 0 to 6 kg (up to 2.4 times the
-    /// rated 2.5 kg) anywhere in a box of the last link frame around the
+    /// [`paper_uncertainty`]: a payload of 0 to 3 kg (the rated 2.5 kg and
+    /// a fifth more) anywhere in a box of the last link frame around the
     /// approach axis; the estimate's links as they are.
     pub uncertainty: ModelUncertainty,
     /// Smoothing velocity of the simulated Coulomb friction, rad/s (0.01:
@@ -187,7 +187,10 @@ pub struct PaperExperiment {
 pub const BRAKING_MARGIN: f64 = 0.01;
 
 /// The paper experiment's stated uncertainty (the `[uncertainty]` of
-/// `experiments/paper.toml`): payload mass 0–6 kg, its centre in
+/// `experiments/paper.toml`): payload mass 0–3 kg (the rated 2.5 kg and a
+/// fifth more; at 0–6 kg the bound leaves joint 2 only 0.42 rad/s², whose
+/// braking distance at its desired speed exceeds its 0.105 rad clearance,
+/// so no trial reaches T), its centre in
 /// `[−0.01, 0.01] × [−0.01, 0.01] × [0, 0.2]` m of the last DH link frame
 /// (a tool up to 0.2 m long on the approach axis, a little off it); link
 /// scales 1. (At 6 kg on a 0.25 m tool the wrist's 25 N·m no longer cover
@@ -198,7 +201,7 @@ pub fn paper_uncertainty() -> ModelUncertainty {
 }
 
 /// Payload mass range of [`paper_uncertainty`], kg.
-pub const PAPER_PAYLOAD_KG: [f64; 2] = [0.0, 6.0];
+pub const PAPER_PAYLOAD_KG: [f64; 2] = [0.0, 3.0];
 
 /// Payload position box of [`paper_uncertainty`] (`[min, max]`, last DH
 /// link frame), m.

@@ -274,14 +274,35 @@ fn braked_puma560_comes_to_rest_inside_the_box_on_the_estimate() {
     let exp = PaperExperiment::default();
     let bounds = exp.table.full_box().unwrap();
     let mut rng = Rng::new(560);
+    for u in [exp.uncertainty.clone(), six_kg()] {
+        check_brakes_inside(
+            &paper_known(&exp),
+            &u,
+            &bounds,
+            BRAKING_MARGIN,
+            &mut rng,
+            50,
+        );
+    }
     check_brakes_inside(
         &paper_known(&exp),
-        &exp.uncertainty,
+        &ModelUncertainty::new(
+            [0.0, 2.0],
+            coilc::paper::PAPER_PAYLOAD_POSITION_M,
+            vec![[0.9, 1.1]],
+        )
+        .unwrap(),
         &bounds,
         BRAKING_MARGIN,
         &mut rng,
         100,
     );
+}
+
+/// The held-out check's stated uncertainty: 0–6 kg in the paper's position
+/// box (wider than the paper experiment's own 0–3 kg).
+fn six_kg() -> ModelUncertainty {
+    ModelUncertainty::payload([0.0, 6.0], coilc::paper::PAPER_PAYLOAD_POSITION_M).unwrap()
 }
 
 /// Payloads the controller does not know, each braked from the braking
@@ -291,7 +312,10 @@ fn braked_puma560_comes_to_rest_inside_the_box_on_the_estimate() {
 /// no payload), the bound from the stated uncertainty 0–6 kg. Returns
 /// (exits, closest approach to a bound in rad, stops braked).
 fn held_out(payloads: usize, seed: u64) -> (usize, f64, usize) {
-    let base = PaperExperiment::default();
+    let base = PaperExperiment {
+        uncertainty: six_kg(),
+        ..PaperExperiment::default()
+    };
     let mut rng = Rng::new(seed);
     let (mut exits, mut closest, mut braked) = (0, f64::INFINITY, 0);
     let settings = base

@@ -119,7 +119,7 @@ fn coilc_braking_in_the_paper_file_is_the_built_in_rule() {
     let narrower = [
         set[0].clone(),
         set[1].clone(),
-        "uncertainty.payload_mass_kg=[0.0, 3.0]".to_string(),
+        "uncertainty.payload_mass_kg=[0.0, 1.5]".to_string(),
     ];
     let (exp, src) = parse("paper.toml", ex.toml, &narrower).unwrap();
     let plan3 = build(&exp, &src, Path::new(".")).unwrap();

@@ -150,10 +150,12 @@ fn coilc_braking_stops_earlier_and_stays_in_the_box() {
 }
 
 /// Regression check (pinned figures, not a property): the default
-/// experiment's braking-safe COILC is first accurate at trial 15 after
-/// 33.909 s of robot time (COILC: 12, 29.506 s). Changes to the simulator,
-/// the law or the deceleration bound move these numbers; update them
-/// deliberately, with the lead.
+/// experiment's braking-safe COILC — its deceleration bound from the
+/// controller's estimate and the stated 0–3 kg payload uncertainty, not
+/// from the simulated arm — is first accurate at trial 14 after 32.427 s of
+/// robot time (COILC: 12, 29.506 s). Changes to the simulator, the law, the
+/// deceleration bound or the stated uncertainty move these numbers; update
+/// them deliberately, with the lead.
 #[test]
 fn regression_check_coilc_braking_on_the_paper_experiment() {
     let exp = PaperExperiment::default();
@@ -161,8 +163,8 @@ fn regression_check_coilc_braking_on_the_paper_experiment() {
     let brake = run(&exp, Method::CoilcBraking, false);
     assert_eq!(coilc.summary.first_accurate_trial, Some(12));
     assert!((coilc.summary.robot_time_s.unwrap() - 29.506).abs() < 5e-4);
-    assert_eq!(brake.summary.first_accurate_trial, Some(15));
-    assert!((brake.summary.robot_time_s.unwrap() - 33.909).abs() < 5e-4);
+    assert_eq!(brake.summary.first_accurate_trial, Some(14));
+    assert!((brake.summary.robot_time_s.unwrap() - 32.427).abs() < 5e-4);
 }
 
 /// After trial 0's braking stop, the arm braked by the simulator's braking
