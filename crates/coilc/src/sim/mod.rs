@@ -28,7 +28,7 @@ mod braking;
 mod controller;
 mod experiment;
 
-pub use braking::{BrakingOutcome, MAX_BRAKE_STEPS, REST_SPEED};
+pub use braking::{BrakingOutcome, CATCH_UP, MAX_BRAKE_STEPS, REST_SPEED};
 pub use controller::ComputedTorque;
 pub use experiment::{run_ilc, run_ilc_with, IlcOutcome, IlcSettings, RunHooks, MAX_TRIALS};
 
