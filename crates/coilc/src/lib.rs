@@ -49,6 +49,7 @@ pub use error::{Error, Result};
 pub use signal::{Reference, Signal, TimeGrid};
 pub mod models;
 pub mod persist;
+pub mod robot;
 
 mod convenience;
 mod data;

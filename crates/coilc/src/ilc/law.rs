@@ -223,8 +223,10 @@ impl LearningLaw {
     ///
     /// A non-finite value in `u0` or `u` is refused before anything
     /// changes ([`Error::NonFiniteSample`] names it), as is a learning
-    /// signal that overflows. Allocation-free except on the error path. On
-    /// error `u` may be partly updated.
+    /// signal that overflows, or an updated input that overflows
+    /// ([`Error::NonFiniteSample`] with argument `"updated input"`).
+    /// Allocation-free except on the error path. On error `u` may be partly
+    /// updated ([`crate::robot::Session`] rolls it back).
     pub fn update(
         &self,
         record: &TrialRecord,
@@ -370,6 +372,16 @@ impl LearningLaw {
                     *v = v.clamp(-l, *l);
                 }
             }
+        }
+        // Postcondition: the input handed to the robot is finite. Finite
+        // corrections can still overflow when added to a large input
+        // (`1e308 + 1e308 = ∞`), and the Q-filter can spread one.
+        if let Some(i) = u.as_slice().iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFiniteSample {
+                argument: "updated input",
+                sample: i / dof,
+                joint: i % dof,
+            });
         }
         Ok(())
     }

@@ -26,6 +26,13 @@ pub enum StopReason {
     /// Hardware-safe COILC: joint `j` came within braking distance of a
     /// position bound (the hardware form of COILC).
     Braking(usize),
+    /// Joint `j`'s measured position or velocity was NaN or infinite: the
+    /// stop monitor stops every rule on a state it cannot judge.
+    NonFinite(usize),
+    /// The driver ended the trial before `T` without a stop verdict (an
+    /// operator stop, a fault upstream): the trial ends at its last pushed
+    /// sample and is never accurate ([`crate::robot::Session::finish`]).
+    EndedByDriver,
 }
 
 impl StopReason {
@@ -41,8 +48,9 @@ impl StopReason {
             | StopReason::PositionMax(j)
             | StopReason::VelocityMin(j)
             | StopReason::VelocityMax(j)
-            | StopReason::Braking(j) => Some(j),
-            StopReason::Completed | StopReason::ErrorBound => None,
+            | StopReason::Braking(j)
+            | StopReason::NonFinite(j) => Some(j),
+            StopReason::Completed | StopReason::ErrorBound | StopReason::EndedByDriver => None,
         }
     }
 }
@@ -57,6 +65,8 @@ impl fmt::Display for StopReason {
             StopReason::VelocityMin(j) => write!(f, "velocity_min:{}", j + 1),
             StopReason::VelocityMax(j) => write!(f, "velocity_max:{}", j + 1),
             StopReason::Braking(j) => write!(f, "braking:{}", j + 1),
+            StopReason::NonFinite(j) => write!(f, "non_finite:{}", j + 1),
+            StopReason::EndedByDriver => f.write_str("ended_by_driver"),
         }
     }
 }
@@ -363,7 +373,8 @@ impl std::str::FromStr for StopReason {
     type Err = Error;
     /// Parses the [`Display`](fmt::Display) form: `completed`,
     /// `error_bound`, `position_min:J`, `position_max:J`, `velocity_min:J`,
-    /// `velocity_max:J`, `braking:J` with `J ≥ 1`.
+    /// `velocity_max:J`, `braking:J`, `non_finite:J` with `J ≥ 1`,
+    /// `ended_by_driver`.
     fn from_str(s: &str) -> Result<Self> {
         let bad = || Error::InvalidParameter {
             name: "stop_reason".into(),
@@ -374,6 +385,7 @@ impl std::str::FromStr for StopReason {
         match s {
             "completed" => return Ok(StopReason::Completed),
             "error_bound" => return Ok(StopReason::ErrorBound),
+            "ended_by_driver" => return Ok(StopReason::EndedByDriver),
             _ => {}
         }
         let (kind, joint) = s.split_once(':').ok_or_else(bad)?;
@@ -385,6 +397,7 @@ impl std::str::FromStr for StopReason {
             "velocity_min" => Ok(StopReason::VelocityMin(j)),
             "velocity_max" => Ok(StopReason::VelocityMax(j)),
             "braking" => Ok(StopReason::Braking(j)),
+            "non_finite" => Ok(StopReason::NonFinite(j)),
             _ => Err(bad()),
         }
     }
@@ -408,6 +421,8 @@ mod tests {
             StopReason::VelocityMin(2),
             StopReason::VelocityMax(1),
             StopReason::Braking(5),
+            StopReason::NonFinite(2),
+            StopReason::EndedByDriver,
         ] {
             assert_eq!(r.to_string().parse::<StopReason>().unwrap(), r);
         }

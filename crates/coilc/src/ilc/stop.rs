@@ -444,16 +444,91 @@ impl StopMonitor {
 
     /// Continue or stop at grid sample `k`, given the measured output `y`
     /// (rad) and its velocity `ydot` (rad/s), both len `dof`: stop when the
-    /// margin is `≤ 0` (or NaN). Allocation-free.
+    /// margin is `≤ 0` (or NaN). A non-finite entry of `y` or `ydot` stops
+    /// under every rule ([`StopReason::NonFinite`] naming the joint): a
+    /// state the monitor cannot judge never lets the arm go on (BEA's norm,
+    /// a position-only box or a braking distance would otherwise ignore a
+    /// NaN velocity). Allocation-free.
     #[inline]
     pub fn check(&self, k: usize, y: &[f64], ydot: &[f64]) -> Result<Verdict> {
         let (m, reason) = self.margin(k, y, ydot)?;
+        if let Some(j) = first_non_finite(y, ydot) {
+            return Ok(Verdict::Stop(StopReason::NonFinite(j)));
+        }
         Ok(if m > 0.0 {
             Verdict::Continue
         } else {
             Verdict::Stop(reason)
         })
     }
+
+    /// [`StopMonitor::check`] for a sampled loop that must stop *before* a
+    /// measured sample leaves the box: for the COILC and braking rules it
+    /// also stops when the state predicted one step `h` (s) ahead,
+    /// `y + h·ẏ + ½h²·ÿ` and `ẏ + h·ÿ`, would reach the rule's boundary
+    /// (the reason is the predicted crossing's). `yddot` (rad/s², len
+    /// `dof`) is the last measured or estimated acceleration; `ahead`
+    /// (len `2·dof`) is scratch. Standard ILC and BEA ignore the
+    /// prediction. A non-finite `yddot` (or prediction) stops.
+    /// Allocation-free.
+    #[inline]
+    pub fn check_ahead(
+        &self,
+        k: usize,
+        y: &[f64],
+        ydot: &[f64],
+        yddot: &[f64],
+        h: f64,
+        ahead: &mut [f64],
+    ) -> Result<Verdict> {
+        let now = self.check(k, y, ydot)?;
+        let n = self.dof();
+        if now != Verdict::Continue
+            || !matches!(
+                self.rule,
+                StopRule::OutputConstraint { .. } | StopRule::Braking { .. }
+            )
+        {
+            return Ok(now);
+        }
+        if yddot.len() != n {
+            return Err(Error::DimensionMismatch {
+                argument: "yddot",
+                expected: n,
+                found: yddot.len(),
+            });
+        }
+        if ahead.len() != 2 * n {
+            return Err(Error::DimensionMismatch {
+                argument: "ahead",
+                expected: 2 * n,
+                found: ahead.len(),
+            });
+        }
+        let (py, pv) = ahead.split_at_mut(n);
+        for j in 0..n {
+            py[j] = y[j] + h * ydot[j] + 0.5 * h * h * yddot[j];
+            pv[j] = ydot[j] + h * yddot[j];
+        }
+        let (py, pv) = (&*py, &*pv);
+        if let Some(j) = first_non_finite(py, pv) {
+            return Ok(Verdict::Stop(StopReason::NonFinite(j)));
+        }
+        let (m, reason) = self.margin(k, py, pv)?;
+        Ok(if m > 0.0 {
+            Verdict::Continue
+        } else {
+            Verdict::Stop(reason)
+        })
+    }
+}
+
+/// The first joint whose `y` or `ẏ` is NaN or infinite.
+#[inline]
+fn first_non_finite(y: &[f64], ydot: &[f64]) -> Option<usize> {
+    y.iter()
+        .zip(ydot)
+        .position(|(a, b)| !(a.is_finite() && b.is_finite()))
 }
 
 /// The learning methods: the paper's three and the braking-safe form of
@@ -705,7 +780,7 @@ mod tests {
         ));
         assert_eq!(
             m.check(0, &[f64::NAN], &[0.0]).unwrap(),
-            Verdict::Stop(StopReason::ErrorBound),
+            Verdict::Stop(StopReason::NonFinite(0)),
             "a NaN state stops the arm"
         );
         let bad = StopRule::ErrorBound { eps: -1.0 };
