@@ -26,20 +26,30 @@
  * thread-local and must not be freed.
  *
  * Threads: a session may be used by one thread at a time (any thread; hand
- * it over with the usual synchronisation). Different sessions may be used
- * on different threads at the same time. coilc_version, coilc_reason_name
+ * it over with the usual synchronisation). Every call holds its session
+ * for its duration: a call on a session another thread's call holds is
+ * refused with COILC_ERR_STATE (it never waits, never races), and
+ * coilc_session_free waits until a call in flight on another thread has
+ * returned before it frees. Different sessions may be used on different
+ * threads at the same time. coilc_version, coilc_reason_name
  * and coilc_last_error_message are thread-safe; the last error message is
  * per thread.
  *
  * Real time: the per-sample calls coilc_session_check, coilc_session_push
- * and coilc_session_input_at allocate no memory, take no lock and do no
- * I/O, also when they fail. The between-trial calls (update, save, load)
+ * and coilc_session_input_at allocate no memory, never wait (one atomic
+ * compare-and-swap holds the session) and do no I/O, also when they fail. The between-trial calls (update, save, load)
  * may allocate; save and load do file I/O.
  *
- * Handles: calls other than the three per-sample ones check that the
- * session is live (created and not freed) and return COILC_ERR_INVALID
- * otherwise; a double coilc_session_free is refused this way. The
- * per-sample calls skip that look-up for speed: pass them a live session.
+ * Handles: a coilc_session * is an opaque handle (a registry slot and its
+ * generation), never dereferenced. Every call, the per-sample ones too,
+ * checks it: a handle that was freed — even if its slot now holds a newer
+ * session — or never created is refused with COILC_ERR_INVALID; a double
+ * coilc_session_free is refused this way.
+ *
+ * The trial: begin_trial; per sample k = 0, 1, ...: check (the first stop
+ * is latched), input_at, push (refused unless check(k) said go on and no
+ * stop is latched); then update (which finishes the trial first if
+ * coilc_session_finish was not called) — once per trial.
  */
 #ifndef COILC_H
 #define COILC_H
@@ -109,6 +119,11 @@ extern "C" {
 #define COILC_REASON_VELOCITY_MAX 6
 /** Braking-safe COILC: joint `joint` came within braking distance. */
 #define COILC_REASON_BRAKING 7
+/** Joint `joint`'s measured position or velocity was NaN or infinite (any
+ *  rule). */
+#define COILC_REASON_NON_FINITE 8
+/** The driver ended the trial before T without a stop (never accurate). */
+#define COILC_REASON_ENDED_BY_DRIVER 9
 
 /* ---- types -------------------------------------------------------------- */
 
@@ -222,9 +237,9 @@ int coilc_session_set_braking(coilc_session *s,
  *                   if k + lead <= K, else (1 - gamma) u_l[k],
  *
  *  K the last pushed sample, s the signal, W = I (model NULL) or the mass
- *  matrix M(q) of the named built-in model ("puma560", "puma560-akb",
- *  "puma560-akb-mapped", "planar2r"; u is then a torque, N*m); then u is
- *  clamped to +-torque_limit.
+ *  matrix M(q) of the controller's model (u is then a torque, N*m); then
+ *  u is clamped to +-torque_limit. An update whose new input is not finite
+ *  or exceeds the clamp is refused and the old input kept.
  *
  *  signal  COILC_SIGNAL_D or COILC_SIGNAL_PD.
  *  gp      PD only: dof gains, 1/s^2 (NULL for D).
@@ -232,8 +247,11 @@ int coilc_session_set_braking(coilc_session *s,
  *  dof     the session's joint count.
  *  lead    samples, 0..1000 (1 is the usual one-step lead).
  *  gamma   forgetting factor toward u_0 = 0, in [0, 1).
- *  model   NULL (constant weighting) or a built-in model name with dof
- *          joints (model-based weighting).
+ *  model   NULL (constant weighting), or the model for model-based
+ *          weighting, with dof joints: a built-in model name ("puma560",
+ *          "puma560-akb", "puma560-akb-mapped", "planar2r"), a URDF file
+ *          path ending in .urdf, or an arm table file (the experiment
+ *          file's [arm.table] format) ending in .toml or .json.
  *  torque_limit  NULL or dof limits, N*m, > 0.
  *
  *  Returns COILC_OK, COILC_ERR_NULL, COILC_ERR_LENGTH,
@@ -246,7 +264,9 @@ int coilc_session_set_law(coilc_session *s, int signal,
 /* ---- session: learning state ------------------------------------------ */
 
 /** Writes the learning state (trial index, grid, law, learned input, stop
- *  history; versioned JSON) to `path` atomically: a temporary file
+ *  history, under a key of dof, grid, law, stop rule, predictive option,
+ *  trajectory hash and weighting model; versioned JSON) to `path`
+ *  atomically: a temporary file
  *  `.NAME.tmp-<pid>-<n>` in the same directory, fsync, rename, fsync of the
  *  directory. After a crash the file holds the old state or the new one.
  *  Needs the law. Returns COILC_OK, COILC_ERR_NULL, COILC_ERR_INVALID,
@@ -255,8 +275,9 @@ int coilc_session_save(coilc_session *s, const char *path);
 
 /** Reads a state written by coilc_session_save and continues from it
  *  (learned input, trial index, history). Needs the law (not while a trial
- *  runs). A file of another version, arm size, grid or law is refused with
- *  COILC_ERR_INCOMPATIBLE naming the difference; a missing file is
+ *  runs). A file of another version, arm size, grid, law, stop rule,
+ *  trajectory or weighting model, or whose trial index does not match its
+ *  history, is refused with COILC_ERR_INCOMPATIBLE naming the difference; a missing file is
  *  COILC_ERR_IO. On failure the session is unchanged. */
 int coilc_session_load(coilc_session *s, const char *path);
 
@@ -275,8 +296,11 @@ int coilc_session_begin_trial(coilc_session *s);
 /** Per sample, first: go on or stop at sample k, given the measured q
  *  (rad) and qd (rad/s), dof values each. k must be the next sample to
  *  push (0, 1, ..., N). The first stop ends the trial at t_k (the sample
- *  is not pushed); later checks repeat it, pushes are refused. A NaN state
- *  stops. On any failure *out says stop (stop = 1, reason
+ *  is not pushed); later checks repeat it, pushes are refused. A NaN or
+ *  infinite value in q or qd stops under every rule (reason
+ *  COILC_REASON_NON_FINITE). With the predictive stop (on by default,
+ *  coilc_session_set_predictive) COILC and braking also stop when the
+ *  state predicted one sample ahead would cross. On any failure *out says stop (stop = 1, reason
  *  COILC_REASON_NONE): a failed check never lets the arm go on.
  *  Allocation-free. Returns COILC_OK, COILC_ERR_NULL, COILC_ERR_LENGTH
  *  (dof, or k > N), COILC_ERR_INVALID or COILC_ERR_STATE (no trial, k out
@@ -295,7 +319,8 @@ int coilc_session_input_at(coilc_session *s, size_t k, double *u_out,
  *  one, k <= N) to the trial record: measured q (rad) and qd (rad/s) at
  *  t_k, the acceleration qdd just after t_k (rad/s^2; NULL if not
  *  measured: recorded as 0, which the D and PD signals do not use) and
- *  the applied torque tau (N*m); dof finite values each. The error
+ *  the applied torque tau (N*m); dof finite values each. Refused
+ *  (COILC_ERR_STATE) unless coilc_session_check(k) said go on. The error
  *  q_d[k] - q and the input u[k] in force are filled in. Allocation-free.
  *  Returns COILC_OK, COILC_ERR_NULL, COILC_ERR_LENGTH,
  *  COILC_ERR_NON_FINITE (naming sample and joint), COILC_ERR_INVALID or
@@ -304,9 +329,26 @@ int coilc_session_push(coilc_session *s, size_t k, const double *q,
                        const double *qd, const double *qdd, const double *tau,
                        size_t dof);
 
-/** Between trials: ends the running trial and learns from it. The trial
- *  ended at the latched stop, or completed when all N + 1 samples were
- *  pushed (anything else is COILC_ERR_STATE: abort the trial instead).
+/** Between trials: the predictive stop of COILC and the braking rule. A
+ *  sampled loop sees a crossing one sample late; with `on` != 0 (the
+ *  default) check(k) also stops when q + h*qd + h^2/2*qdd (qdd the last
+ *  pushed acceleration, else the backward difference of qd) would cross,
+ *  so no measured sample lies outside the box. 0 reproduces the
+ *  simulator's sample-level decisions. Not while a trial is open. Returns
+ *  COILC_OK, COILC_ERR_NULL, COILC_ERR_INVALID or COILC_ERR_STATE. */
+int coilc_session_set_predictive(coilc_session *s, int on);
+
+/** Ends the running trial: at the latched stop's time, at T when all
+ *  N + 1 samples were pushed, or else at the last pushed sample (reason
+ *  COILC_REASON_ENDED_BY_DRIVER). *out (if not NULL) receives what it did
+ *  (trial, stop time, reason, joint, max error). Refused with
+ *  COILC_ERR_STATE when no sample was pushed (abort the trial). Returns
+ *  COILC_OK, COILC_ERR_NULL, COILC_ERR_INVALID or COILC_ERR_STATE. */
+int coilc_session_finish(coilc_session *s, coilc_trial_info *out);
+
+/** Between trials: learns from the trial, finishing it first if it is
+ *  still running (see coilc_session_finish). Once per trial: a second
+ *  update is COILC_ERR_STATE.
  *  On success the learned input is the next trial's, the trial index
  *  advances and the trial joins the history (coilc_session_trial_info);
  *  then save. On failure nothing changes and the trial stays open.

@@ -6,24 +6,27 @@
 //! a slice, and returns a status code with the message in
 //! [`crate::status`]'s thread-local buffer, prefixed with its name.
 
-use std::collections::BTreeSet;
 use std::ffi::CStr;
 use std::os::raw::{c_char, c_int};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
-use std::sync::Mutex;
 
 use coilc::ilc::Verdict;
 
+use crate::registry::{self, Held, Refusal};
 use crate::session::{reason_code, Session, COILC_REASON_NONE};
 use crate::status::{
     fail, last_message_ptr, prefix_last, Fail, COILC_ERR_INVALID, COILC_ERR_LENGTH, COILC_ERR_NULL,
-    COILC_ERR_PANIC, COILC_OK,
+    COILC_ERR_PANIC, COILC_ERR_STATE, COILC_OK,
 };
 
-/// The opaque handle C sees as `coilc_session *`.
+/// The opaque handle C sees as `coilc_session *`: an encoded registry
+/// entry ([`crate::registry`]), never dereferenced as a pointer.
 #[allow(non_camel_case_types)]
-pub type coilc_session = Session;
+#[repr(C)]
+pub struct coilc_session {
+    _opaque: [u8; 0],
+}
 
 /// The answer of [`coilc_session_check`] (`coilc_verdict` in C).
 #[repr(C)]
@@ -53,18 +56,6 @@ pub struct CoilcTrialInfo {
     pub max_error_rad: f64,
 }
 
-/// Addresses of the live handles: lets `coilc_session_free` refuse a
-/// double free, and every call that is not per-sample refuse a freed or
-/// foreign handle. (An address reused by a later session cannot be told
-/// apart.)
-static LIVE: Mutex<BTreeSet<usize>> = Mutex::new(BTreeSet::new());
-
-fn live() -> std::sync::MutexGuard<'static, BTreeSet<usize>> {
-    // A panic elsewhere cannot leave the set half-updated (insert/remove
-    // are single calls), so a poisoned lock is still consistent.
-    LIVE.lock().unwrap_or_else(|p| p.into_inner())
-}
-
 /// Runs `f` under `catch_unwind` and turns its result into a status code.
 #[inline]
 fn guard(name: &str, f: impl FnOnce() -> Result<(), Fail>) -> c_int {
@@ -84,32 +75,37 @@ fn guard(name: &str, f: impl FnOnce() -> Result<(), Fail>) -> c_int {
     }
 }
 
-/// `&mut Session` from a handle: NULL and alignment checked; with
-/// `registered`, also that the handle is live.
-///
-/// # Safety
-/// A non-NULL `s` that passes the checks must point to a live session
-/// created by `coilc_session_new` that no other thread uses meanwhile.
+/// Holds the session of handle `s` for the call (see [`crate::registry`]):
+/// NULL, a misaligned value, a freed (stale) or foreign handle and a
+/// session another thread is using are refused. Allocation-free and
+/// non-blocking (one compare-and-swap).
 #[inline]
-unsafe fn session<'a>(s: *mut Session, registered: bool) -> Result<&'a mut Session, Fail> {
+fn session(s: *mut coilc_session) -> Result<Held, Fail> {
     if s.is_null() {
         return Err(fail(COILC_ERR_NULL, format_args!("the session is NULL")));
     }
-    if !s.is_aligned() {
-        return Err(fail(
+    registry::hold(s as usize).map_err(refusal)
+}
+
+#[inline]
+fn refusal(r: Refusal) -> Fail {
+    match r {
+        Refusal::Misaligned => fail(
             COILC_ERR_INVALID,
             format_args!("the session pointer is not aligned: not a coilc_session"),
-        ));
-    }
-    if registered && !live().contains(&(s as usize)) {
-        return Err(fail(
+        ),
+        Refusal::NotLive => fail(
             COILC_ERR_INVALID,
             format_args!("not a live coilc_session (freed already, or never created)"),
-        ));
+        ),
+        Refusal::Busy => fail(
+            COILC_ERR_STATE,
+            format_args!(
+                "the session is in use by another thread's call (a session is used by \
+                 one thread at a time)"
+            ),
+        ),
     }
-    // SAFETY: non-NULL and aligned; the caller guarantees it is a live,
-    // unshared session (the header's ownership and thread rules).
-    Ok(unsafe { &mut *s })
 }
 
 /// A slice of `len` doubles at `p` (NULL refused).
@@ -226,6 +222,8 @@ pub extern "C" fn coilc_reason_name(reason: c_int) -> *const c_char {
         5 => c"velocity_min",
         6 => c"velocity_max",
         7 => c"braking",
+        8 => c"non_finite",
+        9 => c"ended_by_driver",
         _ => c"unknown",
     };
     s.as_ptr()
@@ -245,7 +243,7 @@ pub unsafe extern "C" fn coilc_session_new(
     qd_d: *const f64,
     qdd_d: *const f64,
     len: usize,
-    out: *mut *mut Session,
+    out: *mut *mut coilc_session,
 ) -> c_int {
     guard("coilc_session_new", || {
         if out.is_null() {
@@ -271,10 +269,18 @@ pub unsafe extern "C" fn coilc_session_new(
                 slice(qdd_d, len, "qdd_d")?,
             )
         };
-        let s = Box::into_raw(Box::new(Session::new(dof, intervals, h, a, b, c)?));
-        live().insert(s as usize);
+        let session = Box::new(Session::new(dof, intervals, h, a, b, c)?);
+        let Some(handle) = registry::insert(session) else {
+            return Err(fail(
+                COILC_ERR_INVALID,
+                format_args!(
+                    "{} sessions are alive: free one first",
+                    registry::MAX_SESSIONS
+                ),
+            ));
+        };
         // SAFETY: as above.
-        unsafe { out.write(s) };
+        unsafe { out.write(handle as *mut coilc_session) };
         Ok(())
     })
 }
@@ -282,10 +288,9 @@ pub unsafe extern "C" fn coilc_session_new(
 /// Frees `*session` and sets it to NULL; see `coilc.h`.
 ///
 /// # Safety
-/// `session` is NULL or points to a `coilc_session *` that is NULL or a
-/// handle from `coilc_session_new` not in use by another thread.
+/// `session` is NULL or points to a readable, writable `coilc_session *`.
 #[no_mangle]
-pub unsafe extern "C" fn coilc_session_free(session: *mut *mut Session) -> c_int {
+pub unsafe extern "C" fn coilc_session_free(session: *mut *mut coilc_session) -> c_int {
     guard("coilc_session_free", || {
         if session.is_null() {
             return Ok(());
@@ -301,15 +306,13 @@ pub unsafe extern "C" fn coilc_session_free(session: *mut *mut Session) -> c_int
         if s.is_null() {
             return Ok(());
         }
-        if !live().remove(&(s as usize)) {
-            return Err(fail(
+        registry::remove(s as usize).map_err(|r| match r {
+            Refusal::NotLive => fail(
                 COILC_ERR_INVALID,
                 format_args!("not a live coilc_session (double free?)"),
-            ));
-        }
-        // SAFETY: `s` was live: created by `Box::into_raw` in
-        // `coilc_session_new` and not freed since (it was in the set).
-        drop(unsafe { Box::from_raw(s) });
+            ),
+            other => refusal(other),
+        })?;
         // SAFETY: as the read above.
         unsafe { session.write(std::ptr::null_mut()) };
         Ok(())
@@ -323,7 +326,7 @@ pub unsafe extern "C" fn coilc_session_free(session: *mut *mut Session) -> c_int
 /// doubles.
 #[no_mangle]
 pub unsafe extern "C" fn coilc_session_set_monitor(
-    s: *mut Session,
+    s: *mut coilc_session,
     method: c_int,
     q_min: *const f64,
     q_max: *const f64,
@@ -333,8 +336,8 @@ pub unsafe extern "C" fn coilc_session_set_monitor(
     eps: f64,
 ) -> c_int {
     guard("coilc_session_set_monitor", || {
-        // SAFETY: checked handle (contract).
-        let s = unsafe { session(s, true)? };
+        let mut held = session(s)?;
+        let s = held.get();
         same_dof(s, dof)?;
         // SAFETY: non-NULL arrays hold `dof` values (contract).
         let (a, b, c, d) = unsafe {
@@ -356,7 +359,7 @@ pub unsafe extern "C" fn coilc_session_set_monitor(
 /// non-NULL `qd_min`, `qd_max` point to `dof` doubles.
 #[no_mangle]
 pub unsafe extern "C" fn coilc_session_set_braking(
-    s: *mut Session,
+    s: *mut coilc_session,
     q_min: *const f64,
     q_max: *const f64,
     qd_min: *const f64,
@@ -366,8 +369,8 @@ pub unsafe extern "C" fn coilc_session_set_braking(
     margin: f64,
 ) -> c_int {
     guard("coilc_session_set_braking", || {
-        // SAFETY: checked handle (contract).
-        let s = unsafe { session(s, true)? };
+        let mut held = session(s)?;
+        let s = held.get();
         same_dof(s, dof)?;
         // SAFETY: arrays hold `dof` values (contract).
         let (a, b, c, d, e) = unsafe {
@@ -391,7 +394,7 @@ pub unsafe extern "C" fn coilc_session_set_braking(
 /// NUL-terminated string.
 #[no_mangle]
 pub unsafe extern "C" fn coilc_session_set_law(
-    s: *mut Session,
+    s: *mut coilc_session,
     signal: c_int,
     gp: *const f64,
     gd: *const f64,
@@ -402,8 +405,8 @@ pub unsafe extern "C" fn coilc_session_set_law(
     torque_limit: *const f64,
 ) -> c_int {
     guard("coilc_session_set_law", || {
-        // SAFETY: checked handle (contract).
-        let s = unsafe { session(s, true)? };
+        let mut held = session(s)?;
+        let s = held.get();
         same_dof(s, dof)?;
         // SAFETY: arrays hold `dof` values; `model` is NUL-terminated.
         let (gp, gd, lim) = unsafe {
@@ -436,10 +439,12 @@ pub unsafe extern "C" fn coilc_session_set_law(
 /// # Safety
 /// `s` as in [`coilc_session_free`]; `path` is NUL-terminated.
 #[no_mangle]
-pub unsafe extern "C" fn coilc_session_save(s: *mut Session, path: *const c_char) -> c_int {
+pub unsafe extern "C" fn coilc_session_save(s: *mut coilc_session, path: *const c_char) -> c_int {
     guard("coilc_session_save", || {
-        // SAFETY: checked handle; NUL-terminated path (contract).
-        let (s, p) = unsafe { (session(s, true)?, self::path(path, "path")?) };
+        let mut held = session(s)?;
+        // SAFETY: NUL-terminated path (contract).
+        let p = unsafe { self::path(path, "path")? };
+        let s = held.get();
         s.save(p)
     })
 }
@@ -449,10 +454,12 @@ pub unsafe extern "C" fn coilc_session_save(s: *mut Session, path: *const c_char
 /// # Safety
 /// `s` as in [`coilc_session_free`]; `path` is NUL-terminated.
 #[no_mangle]
-pub unsafe extern "C" fn coilc_session_load(s: *mut Session, path: *const c_char) -> c_int {
+pub unsafe extern "C" fn coilc_session_load(s: *mut coilc_session, path: *const c_char) -> c_int {
     guard("coilc_session_load", || {
-        // SAFETY: checked handle; NUL-terminated path (contract).
-        let (s, p) = unsafe { (session(s, true)?, self::path(path, "path")?) };
+        let mut held = session(s)?;
+        // SAFETY: NUL-terminated path (contract).
+        let p = unsafe { self::path(path, "path")? };
+        let s = held.get();
         s.load(p)
     })
 }
@@ -462,10 +469,10 @@ pub unsafe extern "C" fn coilc_session_load(s: *mut Session, path: *const c_char
 /// # Safety
 /// `s` as in [`coilc_session_free`]; `out` points to a writable `size_t`.
 #[no_mangle]
-pub unsafe extern "C" fn coilc_session_trial(s: *mut Session, out: *mut usize) -> c_int {
+pub unsafe extern "C" fn coilc_session_trial(s: *mut coilc_session, out: *mut usize) -> c_int {
     guard("coilc_session_trial", || {
-        // SAFETY: checked handle (contract).
-        let s = unsafe { session(s, true)? };
+        let mut held = session(s)?;
+        let s = held.get();
         if out.is_null() || !out.is_aligned() {
             return Err(fail(
                 COILC_ERR_NULL,
@@ -483,10 +490,9 @@ pub unsafe extern "C" fn coilc_session_trial(s: *mut Session, out: *mut usize) -
 /// # Safety
 /// `s` as in [`coilc_session_free`].
 #[no_mangle]
-pub unsafe extern "C" fn coilc_session_begin_trial(s: *mut Session) -> c_int {
+pub unsafe extern "C" fn coilc_session_begin_trial(s: *mut coilc_session) -> c_int {
     guard("coilc_session_begin_trial", || {
-        // SAFETY: checked handle (contract).
-        unsafe { session(s, true)? }.begin_trial()
+        session(s)?.get().begin_trial()
     })
 }
 
@@ -497,7 +503,7 @@ pub unsafe extern "C" fn coilc_session_begin_trial(s: *mut Session) -> c_int {
 /// `dof` doubles; `out` to a writable `coilc_verdict`.
 #[no_mangle]
 pub unsafe extern "C" fn coilc_session_check(
-    s: *mut Session,
+    s: *mut coilc_session,
     k: usize,
     q: *const f64,
     qd: *const f64,
@@ -520,8 +526,8 @@ pub unsafe extern "C" fn coilc_session_check(
         };
         // SAFETY: non-NULL, aligned, writable (contract).
         unsafe { out.write(stop) };
-        // SAFETY: checked handle (contract: live).
-        let s = unsafe { session(s, false)? };
+        let mut held = session(s)?;
+        let s = held.get();
         same_dof(s, dof)?;
         // SAFETY: `dof` values each (contract).
         let (q, qd) = unsafe { (slice(q, dof, "q")?, slice(qd, dof, "qd")?) };
@@ -549,7 +555,7 @@ pub unsafe extern "C" fn coilc_session_check(
 /// non-NULL `qdd` point to `dof` doubles.
 #[no_mangle]
 pub unsafe extern "C" fn coilc_session_push(
-    s: *mut Session,
+    s: *mut coilc_session,
     k: usize,
     q: *const f64,
     qd: *const f64,
@@ -558,8 +564,8 @@ pub unsafe extern "C" fn coilc_session_push(
     dof: usize,
 ) -> c_int {
     guard("coilc_session_push", || {
-        // SAFETY: checked handle (contract: live).
-        let s = unsafe { session(s, false)? };
+        let mut held = session(s)?;
+        let s = held.get();
         same_dof(s, dof)?;
         // SAFETY: `dof` values each (contract).
         let (q, qd, qdd, tau) = unsafe {
@@ -581,14 +587,14 @@ pub unsafe extern "C" fn coilc_session_push(
 /// `dof` writable doubles.
 #[no_mangle]
 pub unsafe extern "C" fn coilc_session_input_at(
-    s: *mut Session,
+    s: *mut coilc_session,
     k: usize,
     u_out: *mut f64,
     dof: usize,
 ) -> c_int {
     guard("coilc_session_input_at", || {
-        // SAFETY: checked handle (contract: live).
-        let s = unsafe { session(s, false)? };
+        let mut held = session(s)?;
+        let s = held.get();
         same_dof(s, dof)?;
         // SAFETY: `dof` writable values (contract).
         let out = unsafe { slice_mut(u_out, dof, "u_out")? };
@@ -603,13 +609,13 @@ pub unsafe extern "C" fn coilc_session_input_at(
 /// doubles.
 #[no_mangle]
 pub unsafe extern "C" fn coilc_session_get_input(
-    s: *mut Session,
+    s: *mut coilc_session,
     u_out: *mut f64,
     len: usize,
 ) -> c_int {
     guard("coilc_session_get_input", || {
-        // SAFETY: checked handle (contract).
-        let s = unsafe { session(s, true)? };
+        let mut held = session(s)?;
+        let s = held.get();
         let expected = s.intervals() * s.dof();
         if len != expected {
             return Err(fail(
@@ -628,10 +634,52 @@ pub unsafe extern "C" fn coilc_session_get_input(
 /// # Safety
 /// `s` as in [`coilc_session_free`].
 #[no_mangle]
-pub unsafe extern "C" fn coilc_session_update(s: *mut Session) -> c_int {
-    guard("coilc_session_update", || {
-        // SAFETY: checked handle (contract).
-        unsafe { session(s, true)? }.update()
+pub unsafe extern "C" fn coilc_session_update(s: *mut coilc_session) -> c_int {
+    guard("coilc_session_update", || session(s)?.get().update())
+}
+
+/// Turns the one-sample-ahead stop on or off; see `coilc.h`.
+///
+/// # Safety
+/// `s` is a handle from `coilc_session_new` (checked).
+#[no_mangle]
+pub unsafe extern "C" fn coilc_session_set_predictive(s: *mut coilc_session, on: c_int) -> c_int {
+    guard("coilc_session_set_predictive", || {
+        session(s)?.get().set_predictive(on != 0)
+    })
+}
+
+/// Ends the running trial; see `coilc.h`.
+///
+/// # Safety
+/// `s` is a handle from `coilc_session_new` (checked); `out` is NULL or
+/// points to a writable `coilc_trial_info`.
+#[no_mangle]
+pub unsafe extern "C" fn coilc_session_finish(
+    s: *mut coilc_session,
+    out: *mut CoilcTrialInfo,
+) -> c_int {
+    guard("coilc_session_finish", || {
+        if !out.is_null() && !out.is_aligned() {
+            return Err(fail(COILC_ERR_NULL, format_args!("out is misaligned")));
+        }
+        let mut held = session(s)?;
+        let s = held.get();
+        let t = s.finish()?;
+        if !out.is_null() {
+            let (reason, joint) = reason_code(t.reason);
+            // SAFETY: non-NULL, aligned, writable (contract).
+            unsafe {
+                out.write(CoilcTrialInfo {
+                    trial: s.trial(),
+                    stop_time_s: t.stop_time_s,
+                    reason,
+                    joint,
+                    max_error_rad: t.max_error_rad,
+                })
+            };
+        }
+        Ok(())
     })
 }
 
@@ -640,10 +688,9 @@ pub unsafe extern "C" fn coilc_session_update(s: *mut Session) -> c_int {
 /// # Safety
 /// `s` as in [`coilc_session_free`].
 #[no_mangle]
-pub unsafe extern "C" fn coilc_session_abort_trial(s: *mut Session) -> c_int {
+pub unsafe extern "C" fn coilc_session_abort_trial(s: *mut coilc_session) -> c_int {
     guard("coilc_session_abort_trial", || {
-        // SAFETY: checked handle (contract).
-        unsafe { session(s, true)? }.abort_trial()
+        session(s)?.get().abort_trial()
     })
 }
 
@@ -654,13 +701,13 @@ pub unsafe extern "C" fn coilc_session_abort_trial(s: *mut Session) -> c_int {
 /// `coilc_trial_info`.
 #[no_mangle]
 pub unsafe extern "C" fn coilc_session_trial_info(
-    s: *mut Session,
+    s: *mut coilc_session,
     trial: usize,
     out: *mut CoilcTrialInfo,
 ) -> c_int {
     guard("coilc_session_trial_info", || {
-        // SAFETY: checked handle (contract).
-        let s = unsafe { session(s, true)? };
+        let mut held = session(s)?;
+        let s = held.get();
         if out.is_null() || !out.is_aligned() {
             return Err(fail(
                 COILC_ERR_NULL,

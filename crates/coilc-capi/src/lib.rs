@@ -32,6 +32,7 @@
 #![allow(unsafe_code)]
 
 pub mod ffi;
+pub mod registry;
 pub mod session;
 pub mod status;
 

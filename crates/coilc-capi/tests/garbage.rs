@@ -828,7 +828,7 @@ fn strings_from_the_library_are_valid() {
                 .unwrap(),
             "position_max"
         );
-        for code in [c_int::MIN, -1, 8, c_int::MAX] {
+        for code in [c_int::MIN, -1, 10, c_int::MAX] {
             assert_eq!(
                 CStr::from_ptr(coilc_reason_name(code)).to_str().unwrap(),
                 "unknown"

@@ -217,6 +217,15 @@ fn the_error_paths_of_the_per_sample_calls_allocate_nothing() {
     // SAFETY: live session.
     assert_eq!(unsafe { coilc_session_begin_trial(s) }, COILC_OK);
     let n = allocations(|| unsafe {
+        // Unchecked: refused; checked, then a NaN push names it.
+        assert_eq!(
+            coilc_session_push(s, 0, q.as_ptr(), q.as_ptr(), ptr::null(), tau.as_ptr(), DOF),
+            COILC_ERR_STATE
+        );
+        assert_eq!(
+            coilc_session_check(s, 0, q.as_ptr(), q.as_ptr(), DOF, &mut v),
+            COILC_OK
+        );
         assert_eq!(
             coilc_session_push(
                 s,

@@ -92,6 +92,9 @@ fn library_trials(trials: usize) -> (Vec<f64>, Vec<Option<usize>>) {
 #[test]
 fn the_c_entry_points_learn_what_the_library_learns() {
     let s = new_session(DOF, N, H);
+    // The hand-wired library loop below decides at the measured sample.
+    // SAFETY: live session.
+    assert_eq!(unsafe { coilc_session_set_predictive(s, 0) }, COILC_OK);
     let stops: Vec<Option<usize>> = (0..TRIALS).map(|_| run_trial(s, DOF, N, H)).collect();
     eprintln!("stops: {stops:?}");
     let (u_lib, stops_lib) = library_trials(TRIALS);
@@ -342,6 +345,25 @@ fn the_call_order_is_enforced() {
             ),
             COILC_ERR_STATE
         );
+        // A push needs a check of its sample that said go on.
+        assert_eq!(
+            coilc_session_push(
+                s,
+                0,
+                q.as_ptr(),
+                qd.as_ptr(),
+                ptr::null(),
+                tau.as_ptr(),
+                DOF
+            ),
+            COILC_ERR_STATE
+        );
+        assert!(last().contains("not checked"), "{}", last());
+        assert_eq!(
+            coilc_session_check(s, 0, q.as_ptr(), qd.as_ptr(), DOF, &mut v),
+            COILC_OK
+        );
+        assert_eq!(v.stop, 0);
         assert_eq!(
             coilc_session_push(
                 s,
@@ -354,13 +376,25 @@ fn the_call_order_is_enforced() {
             ),
             COILC_OK
         );
-        // A partial trial without a stop cannot be learned from; abort it.
+        // A trial the driver cuts short without a stop ends at its last
+        // pushed sample, is not accurate, and is learned once.
+        let mut info = CoilcTrialInfo::default();
+        assert_eq!(coilc_session_finish(s, &mut info), COILC_OK);
+        assert_eq!(
+            (info.reason, info.stop_time_s),
+            (COILC_REASON_ENDED_BY_DRIVER, 0.0)
+        );
+        assert_eq!(coilc_session_update(s), COILC_OK, "{}", last());
         assert_eq!(coilc_session_update(s), COILC_ERR_STATE);
-        assert!(last().contains("1 of 301 samples"), "{}", last());
-        assert_eq!(coilc_session_abort_trial(s), COILC_OK);
+        assert!(last().contains("already learned"), "{}", last());
         let mut t = 9;
         assert_eq!(coilc_session_trial(s, &mut t), COILC_OK);
-        assert_eq!(t, 0, "an aborted trial is not counted");
+        assert_eq!(t, 1, "the cut-short trial was learned once");
+        // An aborted trial is not counted.
+        assert_eq!(coilc_session_begin_trial(s), COILC_OK);
+        assert_eq!(coilc_session_abort_trial(s), COILC_OK);
+        assert_eq!(coilc_session_trial(s, &mut t), COILC_OK);
+        assert_eq!(t, 1, "an aborted trial is not counted");
         // After a stop: checks repeat it, pushes are refused.
         assert_eq!(coilc_session_begin_trial(s), COILC_OK);
         let out = [0.0, 0.9];
@@ -391,11 +425,15 @@ fn the_call_order_is_enforced() {
         );
         // Stopped at the first sample: nothing to learn.
         assert_eq!(coilc_session_update(s), COILC_ERR_STATE);
-        assert!(last().contains("first sample"), "{}", last());
+        assert!(last().contains("no sample was pushed"), "{}", last());
         assert_eq!(coilc_session_abort_trial(s), COILC_OK);
         // NaN in a push names the sample and joint.
         assert_eq!(coilc_session_begin_trial(s), COILC_OK);
         let nan = [0.0, f64::NAN];
+        assert_eq!(
+            coilc_session_check(s, 0, q.as_ptr(), qd.as_ptr(), DOF, &mut v),
+            COILC_OK
+        );
         assert_eq!(
             coilc_session_push(
                 s,
@@ -532,6 +570,12 @@ fn the_braking_rule_stops_where_braking_still_ends_inside_the_box() {
         )
     };
     assert_eq!(rc, COILC_OK, "{}", last());
+    // The closed form below is the rule at the measured sample: without
+    // the one-sample-ahead prediction.
+    for s in [coilc, braking] {
+        // SAFETY: live session.
+        assert_eq!(unsafe { coilc_session_set_predictive(s, 0) }, COILC_OK);
+    }
     let (kc, kb) = (
         run_trial(coilc, DOF, N, H).unwrap(),
         run_trial(braking, DOF, N, H).unwrap(),

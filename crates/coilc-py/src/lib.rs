@@ -14,14 +14,12 @@
 
 use std::borrow::Cow;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::Duration;
 
 use coilc::experiment::{self, Experiment as Exp, Outcome, Plan, RunOptions, Source};
-use coilc::ilc::{
-    LawWorkspace, LearningLaw, LearningState as LState, StopMonitor, StopReason, TrialRecord,
-    Verdict,
-};
+use coilc::ilc::Verdict;
+use coilc::robot::{ErrorKind, Session as RobotSession, SessionError};
 use coilc::{Data, Model as CModel, Signal, TimeGrid};
 use numpy::{
     PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods,
@@ -123,6 +121,9 @@ fn check_finite(name: &str, data: &[f64], dof: usize, batched: bool) -> PyResult
     Ok(())
 }
 
+/// Most values one batch call reads or writes per array (2 GiB of f64).
+const MAX_BATCH_VALUES: usize = 1 << 28;
+
 /// A state (q, q̇, …) → result computation on one model.
 type Kernel = dyn Fn(&CModel, &mut Data, &[&[f64]], &mut [f64]) -> coilc::Result<()> + Send + Sync;
 
@@ -161,6 +162,21 @@ fn eval<'py>(
         guards.push(g);
     }
     let batch = batch.flatten();
+    // Sizes are checked before anything is copied or allocated: a
+    // zero-stride view of 10⁹ rows is a few bytes to NumPy but would be
+    // gigabytes here.
+    let rows = batch.unwrap_or(1);
+    let out_values = rows.checked_mul(out_tail.iter().product::<usize>().max(dof));
+    match out_values {
+        Some(v) if v <= MAX_BATCH_VALUES => {}
+        _ => {
+            return Err(pyo3::exceptions::PyMemoryError::new_err(format!(
+                "{}: a batch of {rows} states is more than the {MAX_BATCH_VALUES} values \
+                 allowed per call; split it",
+                inputs[0].0
+            )))
+        }
+    }
     let views: Vec<Cow<[f64]>> = guards.iter().map(view).collect();
     for ((name, _), v) in inputs.iter().zip(&views) {
         check_finite(name, v, dof, batch.is_some())?;
@@ -227,17 +243,59 @@ fn copy_matrix(m: &impl std::ops::Index<(usize, usize), Output = f64>, n: usize,
 
 // ---------------------------------------------------------------- Model
 
-/// A rigid-body arm model and its workspace.
-#[pyclass(module = "coilc._coilc", name = "Model")]
+/// A rigid-body arm model: immutable (`frozen`), so one `Model` may be
+/// used from many threads at once. Each dynamics call uses its own
+/// workspace — a fresh one per call, or the `data=` workspace from
+/// `model.data()` (Pinocchio's Model/Data split), reused without
+/// allocating.
+#[pyclass(module = "coilc._coilc", name = "Model", frozen)]
 struct Model {
     model: CModel,
-    data: Data,
+    id: u64,
 }
+
+/// A workspace of one `Model` (`model.data()`): pass it as `data=` to the
+/// dynamics calls to reuse it. One thread at a time per `Data`.
+#[pyclass(module = "coilc._coilc", name = "Data")]
+struct PyData {
+    data: Data,
+    model_id: u64,
+}
+
+static MODEL_IDS: AtomicU64 = AtomicU64::new(1);
 
 impl Model {
     fn wrap(model: CModel) -> Self {
-        let data = Data::new(&model);
-        Self { model, data }
+        Self {
+            model,
+            id: MODEL_IDS.fetch_add(1, Ordering::Relaxed),
+        }
+    }
+
+    /// Runs `f` with the given workspace (checked to be this model's) or a
+    /// fresh one.
+    fn with_data<R>(
+        &self,
+        data: Option<&Bound<'_, PyData>>,
+        f: impl FnOnce(&mut Data) -> PyResult<R>,
+    ) -> PyResult<R> {
+        match data {
+            None => f(&mut Data::new(&self.model)),
+            Some(d) => {
+                let mut d = d.try_borrow_mut().map_err(|_| {
+                    PyRuntimeError::new_err(
+                        "data: this Data is in use by another call (one thread at a time per \
+                         Data; make one per thread with model.data())",
+                    )
+                })?;
+                if d.model_id != self.id {
+                    return Err(value_err(
+                        "data: this Data belongs to another Model (make it with model.data())",
+                    ));
+                }
+                f(&mut d.data)
+            }
+        }
     }
 }
 
@@ -299,6 +357,14 @@ impl Model {
         self.model.dof()
     }
 
+    /// A workspace for this model, to pass as `data=` (one per thread).
+    fn data(&self) -> PyData {
+        PyData {
+            data: Data::new(&self.model),
+            model_id: self.id,
+        }
+    }
+
     fn __repr__(&self) -> String {
         format!("Model({:?}, dof={})", self.model.name(), self.model.dof())
     }
@@ -307,156 +373,174 @@ impl Model {
     ///
     /// `q` (rad), `qd` (rad/s), `qdd` (rad/s²): shape (dof,) or (n, dof);
     /// returns τ of the same shape (into `out` when given).
-    #[pyo3(signature = (q, qd, qdd, out=None))]
+    #[pyo3(signature = (q, qd, qdd, out=None, data=None))]
     fn rnea<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         qdd: &Bound<'py, PyAny>,
         out: Option<&Bound<'py, PyAny>>,
+        data: Option<&Bound<'py, PyData>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let dof = self.model.dof();
-        eval(
-            py,
-            &self.model,
-            &mut self.data,
-            &[("q", q), ("qd", qd), ("qdd", qdd)],
-            &[dof],
-            out,
-            &|m, d, a, o| {
-                o.copy_from_slice(coilc::rnea(m, d, a[0], a[1], a[2])?);
-                Ok(())
-            },
-        )
+        self.with_data(data, |d| {
+            eval(
+                py,
+                &self.model,
+                d,
+                &[("q", q), ("qd", qd), ("qdd", qdd)],
+                &[dof],
+                out,
+                &|m, d, a, o| {
+                    o.copy_from_slice(coilc::rnea(m, d, a[0], a[1], a[2])?);
+                    Ok(())
+                },
+            )
+        })
     }
 
     /// Forward dynamics q̈ = M(q)⁻¹(τ − C(q,q̇)q̇ − g(q) − τ_f(q̇)), rad/s².
     ///
     /// `q` (rad), `qd` (rad/s), `tau` (N·m): shape (dof,) or (n, dof);
     /// returns q̈ of the same shape.
-    #[pyo3(signature = (q, qd, tau, out=None))]
+    #[pyo3(signature = (q, qd, tau, out=None, data=None))]
     fn aba<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
         out: Option<&Bound<'py, PyAny>>,
+        data: Option<&Bound<'py, PyData>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let dof = self.model.dof();
-        eval(
-            py,
-            &self.model,
-            &mut self.data,
-            &[("q", q), ("qd", qd), ("tau", tau)],
-            &[dof],
-            out,
-            &|m, d, a, o| {
-                o.copy_from_slice(coilc::aba(m, d, a[0], a[1], a[2])?);
-                Ok(())
-            },
-        )
+        self.with_data(data, |d| {
+            eval(
+                py,
+                &self.model,
+                d,
+                &[("q", q), ("qd", qd), ("tau", tau)],
+                &[dof],
+                out,
+                &|m, d, a, o| {
+                    o.copy_from_slice(coilc::aba(m, d, a[0], a[1], a[2])?);
+                    Ok(())
+                },
+            )
+        })
     }
 
     /// Joint-space mass matrix M(q) (with armature), kg·m².
     ///
     /// `q` (rad): (dof,) → (dof, dof), or (n, dof) → (n, dof, dof).
-    #[pyo3(signature = (q, out=None))]
+    #[pyo3(signature = (q, out=None, data=None))]
     fn crba<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         out: Option<&Bound<'py, PyAny>>,
+        data: Option<&Bound<'py, PyData>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let dof = self.model.dof();
-        eval(
-            py,
-            &self.model,
-            &mut self.data,
-            &[("q", q)],
-            &[dof, dof],
-            out,
-            &move |m, d, a, o| {
-                copy_matrix(coilc::crba(m, d, a[0])?, dof, o);
-                Ok(())
-            },
-        )
+        self.with_data(data, |d| {
+            eval(
+                py,
+                &self.model,
+                d,
+                &[("q", q)],
+                &[dof, dof],
+                out,
+                &move |m, d, a, o| {
+                    copy_matrix(coilc::crba(m, d, a[0])?, dof, o);
+                    Ok(())
+                },
+            )
+        })
     }
 
     /// Gravity torque g(q) (the torque that holds the arm still), N·m.
     ///
     /// `q` (rad): (dof,) or (n, dof); returns the same shape.
-    #[pyo3(signature = (q, out=None))]
+    #[pyo3(signature = (q, out=None, data=None))]
     fn gravity<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         out: Option<&Bound<'py, PyAny>>,
+        data: Option<&Bound<'py, PyData>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let dof = self.model.dof();
-        eval(
-            py,
-            &self.model,
-            &mut self.data,
-            &[("q", q)],
-            &[dof],
-            out,
-            &|m, d, a, o| {
-                o.copy_from_slice(coilc::gravity(m, d, a[0])?);
-                Ok(())
-            },
-        )
+        self.with_data(data, |d| {
+            eval(
+                py,
+                &self.model,
+                d,
+                &[("q", q)],
+                &[dof],
+                out,
+                &|m, d, a, o| {
+                    o.copy_from_slice(coilc::gravity(m, d, a[0])?);
+                    Ok(())
+                },
+            )
+        })
     }
 
     /// Coriolis and centrifugal torque C(q,q̇)q̇ (no friction), N·m.
     ///
     /// `q` (rad), `qd` (rad/s): (dof,) or (n, dof); returns the same shape.
-    #[pyo3(signature = (q, qd, out=None))]
+    #[pyo3(signature = (q, qd, out=None, data=None))]
     fn coriolis<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         out: Option<&Bound<'py, PyAny>>,
+        data: Option<&Bound<'py, PyData>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let dof = self.model.dof();
-        eval(
-            py,
-            &self.model,
-            &mut self.data,
-            &[("q", q), ("qd", qd)],
-            &[dof],
-            out,
-            &|m, d, a, o| {
-                o.copy_from_slice(coilc::coriolis(m, d, a[0], a[1])?);
-                Ok(())
-            },
-        )
+        self.with_data(data, |d| {
+            eval(
+                py,
+                &self.model,
+                d,
+                &[("q", q), ("qd", qd)],
+                &[dof],
+                out,
+                &|m, d, a, o| {
+                    o.copy_from_slice(coilc::coriolis(m, d, a[0], a[1])?);
+                    Ok(())
+                },
+            )
+        })
     }
 
     /// Tool pose world ← tool as a 4×4 homogeneous matrix (translation in m).
     ///
     /// `q` (rad): (dof,) → (4, 4), or (n, dof) → (n, 4, 4).
-    #[pyo3(signature = (q, out=None))]
+    #[pyo3(signature = (q, out=None, data=None))]
     fn forward_kinematics<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         out: Option<&Bound<'py, PyAny>>,
+        data: Option<&Bound<'py, PyData>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        eval(
-            py,
-            &self.model,
-            &mut self.data,
-            &[("q", q)],
-            &[4, 4],
-            out,
-            &|m, d, a, o| {
-                copy_matrix(coilc::forward_kinematics(m, d, a[0])?, 4, o);
-                Ok(())
-            },
-        )
+        self.with_data(data, |d| {
+            eval(
+                py,
+                &self.model,
+                d,
+                &[("q", q)],
+                &[4, 4],
+                out,
+                &|m, d, a, o| {
+                    copy_matrix(coilc::forward_kinematics(m, d, a[0])?, 4, o);
+                    Ok(())
+                },
+            )
+        })
     }
 }
 
@@ -929,30 +1013,47 @@ fn vec_arg(obj: &Bound<'_, PyAny>, name: &str, dof: usize) -> PyResult<Vec<f64>>
     Ok(v)
 }
 
-/// The robot side of one method of an experiment: the stop monitor, the
-/// trial record, the computed-torque feedback on the estimate, the
-/// learning update between trials and the learning state (save / load).
+/// A `(dof,)` state argument that may hold non-finite values (the stop
+/// check must *stop* on them, not raise).
+fn state_arg(obj: &Bound<'_, PyAny>, name: &str, dof: usize) -> PyResult<Vec<f64>> {
+    let g = arg(obj, name)?;
+    if g.shape() != [dof] {
+        return Err(value_err(format!(
+            "{name}: expected shape ({dof},), got {:?}",
+            g.shape()
+        )));
+    }
+    Ok(view(&g).into_owned())
+}
+
+fn session_err(e: SessionError) -> PyErr {
+    match e.kind() {
+        ErrorKind::Io => pyo3::exceptions::PyOSError::new_err(e.to_string()),
+        ErrorKind::State => CoilcError::new_err(e.to_string()),
+        _ => value_err(e),
+    }
+}
+
+/// The robot side of one method of an experiment: a thin wrapper of the
+/// library's `coilc::robot::Session` (the same state machine as the C
+/// ABI's `coilc_session`) plus the computed-torque feedback on the
+/// controller's estimate.
 ///
 /// A driver's loop, per trial: `begin_trial()`; for k = 0, 1, …: read
-/// (q, q̇), `reason = check(k, q, qd)` (stop when not None), `tau =
-/// torque(k, q, qd)`, apply it, `push(k, q, qd, qdd, tau)`; then
-/// `finish(stop_time)` and `update()`.
+/// (q, q̇), `reason = check(k, q, qd)` (stop when not None; the first stop
+/// is latched and a non-finite value is a stop), `tau = torque(k, q, qd)`,
+/// apply it, `push(k, q, qd, qdd, tau)` (refused unless `check(k)` said go
+/// on); then `finish(stop_time_s)` and `update()` (once per trial). COILC
+/// and braking stop one sample ahead (the predictive stop), so no measured
+/// sample lies outside the box.
 #[pyclass(module = "coilc._coilc", name = "Learner")]
 struct Learner {
     plan: Plan,
-    monitor: StopMonitor,
-    law: LearningLaw,
-    ws: LawWorkspace,
-    record: TrialRecord,
-    u0: Signal,
-    u: Signal,
-    state: LState,
+    session: RobotSession,
     data: Data,
     mu: f64,
-    stop: Option<StopReason>,
     // per-sample scratch (the loop allocates nothing in Rust)
     acc: Vec<f64>,
-    e: Vec<f64>,
 }
 
 impl Learner {
@@ -986,30 +1087,20 @@ impl Learner {
                 ))
             })?;
         let settings = job.settings.clone();
-        let grid = plan.reference.grid();
         let dof = plan.dof();
-        let law = settings.law().clone();
-        let monitor = StopMonitor::new(settings.rule(), &plan.reference).map_err(lib_err)?;
-        let ws =
-            LawWorkspace::with_estimate(&law, &plan.reference, &plan.estimate).map_err(lib_err)?;
-        let record = TrialRecord::new(grid, dof).map_err(lib_err)?;
-        let u0 = Signal::zeros(grid.intervals(), dof);
-        let u = u0.clone();
-        let state = LState::new(0, &u, &law, grid).map_err(lib_err)?;
+        let mut session = RobotSession::new(plan.reference.clone()).map_err(session_err)?;
+        session
+            .set_rule(settings.rule().clone())
+            .map_err(session_err)?;
+        session
+            .set_law(settings.law().clone(), Some(&plan.estimate))
+            .map_err(session_err)?;
         let data = Data::new(&plan.estimate);
         Ok(Self {
             mu: settings.mu(),
-            monitor,
-            law,
-            ws,
-            record,
-            u0,
-            u,
-            state,
+            session,
             data,
-            stop: None,
             acc: vec![0.0; dof],
-            e: vec![0.0; dof],
             plan,
         })
     }
@@ -1036,7 +1127,7 @@ impl Learner {
     fn intervals(&self) -> usize {
         self.grid().intervals()
     }
-    /// The accuracy μ, rad: a trial is accurate when it completes with sup ‖e‖₂ ≤ μ.
+    /// The accuracy μ, rad: a trial is accurate when it ran to T with sup ‖e‖₂ ≤ μ.
     #[getter]
     fn mu(&self) -> f64 {
         self.mu
@@ -1044,7 +1135,17 @@ impl Learner {
     /// The next trial's index (0-based; advanced by `update`).
     #[getter]
     fn trial(&self) -> usize {
-        self.state.trial()
+        self.session.trial()
+    }
+    /// Whether COILC and braking stop one sample ahead (default True).
+    #[getter]
+    fn predictive(&self) -> bool {
+        self.session.predictive()
+    }
+    /// Turns the predictive stop on or off (not while a trial is open).
+    #[setter]
+    fn set_predictive(&mut self, on: bool) -> PyResult<()> {
+        self.session.set_predictive(on).map_err(session_err)
     }
     /// The constraint box `(q_min, q_max)`, rad, each (dof,).
     #[getter]
@@ -1074,15 +1175,18 @@ impl Learner {
     /// The learned feedforward u, (N, dof), N·m (row k is applied on [t_k, t_k+1)).
     #[getter]
     fn u<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        signal_array(py, &self.u, self.u.samples())
+        let u = self.session.input();
+        signal_array(py, u, u.samples())
     }
-    /// Starts a trial: clears the record.
-    fn begin_trial(&mut self) {
-        self.record.clear();
-        self.stop = None;
+    /// Starts a trial (refused while the last one is finished but not
+    /// learned: `update()` it first).
+    fn begin_trial(&mut self) -> PyResult<()> {
+        self.session.begin_trial().map_err(session_err)
     }
-    /// The stop monitor at sample k: None to go on, else why the trial
-    /// must stop now (`"position_max:2"`, …). `q` (rad), `qd` (rad/s), (dof,).
+    /// The stop monitor at sample k (the next one to push): None to go on,
+    /// else why the trial must stop now (`"position_max:2"`, …). The first
+    /// stop is latched (later checks repeat it); a NaN or infinite value
+    /// returns `"non_finite:J"`. `q` (rad), `qd` (rad/s), (dof,).
     fn check(
         &mut self,
         k: usize,
@@ -1090,13 +1194,10 @@ impl Learner {
         qd: &Bound<'_, PyAny>,
     ) -> PyResult<Option<String>> {
         let dof = self.plan.dof();
-        let (q, qd) = (vec_arg(q, "q", dof)?, vec_arg(qd, "qd", dof)?);
-        match self.monitor.check(k, &q, &qd).map_err(lib_err)? {
-            Verdict::Stop(why) => {
-                self.stop = Some(why);
-                Ok(Some(why.to_string()))
-            }
-            _ => Ok(None),
+        let (q, qd) = (state_arg(q, "q", dof)?, state_arg(qd, "qd", dof)?);
+        match self.session.check(k, &q, &qd).map_err(session_err)? {
+            Verdict::Stop(why) => Ok(Some(why.to_string())),
+            Verdict::Continue => Ok(None),
         }
     }
     /// The torque at sample k: computed-torque feedback on the estimate
@@ -1119,24 +1220,28 @@ impl Learner {
         let r = &self.plan.reference;
         let c = &self.plan.controller;
         for j in 0..dof {
-            self.e[j] = r.q().get(k, j) - q[j];
-            self.acc[j] =
-                r.qdd().get(k, j) + c.kd[j] * (r.qd().get(k, j) - qd[j]) + c.kp[j] * self.e[j];
+            let e = r.q().get(k, j) - q[j];
+            self.acc[j] = r.qdd().get(k, j) + c.kd[j] * (r.qd().get(k, j) - qd[j]) + c.kp[j] * e;
         }
+        let mut tau = vec![0.0; dof];
+        self.session.input_at(k, &mut tau).map_err(session_err)?;
         let fb = coilc::rnea(&self.plan.estimate, &mut self.data, &q, &qd, &self.acc)
             .map_err(lib_err)?;
-        let uk = self.u.sample(k.min(n - 1));
-        let tau: Vec<f64> = fb.iter().zip(uk).map(|(a, b)| a + b).collect();
+        for (t, f) in tau.iter_mut().zip(fb) {
+            *t += f;
+        }
         Ok(PyArray1::from_vec(py, tau))
     }
-    /// Records sample k (at t = k·h): `q`, `qd`, `qdd` and the applied
-    /// `tau` (dof,); the feedforward and the error are filled in.
+    /// Records sample k (refused unless `check(k)` said go on and no stop
+    /// is latched): `q`, `qd`, `qdd` (None when not measured) and the
+    /// applied `tau` (dof,); the feedforward and the error are filled in.
+    #[pyo3(signature = (k, q, qd, qdd, tau))]
     fn push(
         &mut self,
         k: usize,
         q: &Bound<'_, PyAny>,
         qd: &Bound<'_, PyAny>,
-        qdd: &Bound<'_, PyAny>,
+        qdd: Option<&Bound<'_, PyAny>>,
         tau: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
         let dof = self.plan.dof();
@@ -1146,82 +1251,57 @@ impl Learner {
                 "k: sample {k} is past the trial's last sample {n}"
             )));
         }
-        let (q, qd, qdd, tau) = (
+        let (q, qd, tau) = (
             vec_arg(q, "q", dof)?,
             vec_arg(qd, "qd", dof)?,
-            vec_arg(qdd, "qdd", dof)?,
             vec_arg(tau, "tau", dof)?,
         );
-        let r = &self.plan.reference;
-        let e: Vec<f64> = (0..dof).map(|j| r.q().get(k, j) - q[j]).collect();
-        let uk = self.u.sample(k.min(n - 1));
-        self.record
-            .push(self.grid().time(k), true, &q, &qd, &qdd, &tau, uk, &e)
-            .map_err(lib_err)
+        let qdd = qdd.map(|a| vec_arg(a, "qdd", dof)).transpose()?;
+        self.session
+            .push(k, &q, &qd, qdd.as_deref(), &tau)
+            .map_err(session_err)
     }
-    /// Ends the trial at `stop_time` (s) for the reason the last `check`
-    /// returned (or "completed"). Returns sup ‖e‖₂ of the trial, rad.
-    fn finish(&mut self, stop_time: f64) -> PyResult<f64> {
-        let why = self.stop.unwrap_or(StopReason::Completed);
-        self.record.finish(stop_time, why).map_err(lib_err)?;
-        Ok(self.record.max_error_norm())
+    /// Ends the trial. `stop_time_s` is the driver's end time, s: the
+    /// latched stop's sample time, `T` for a full trial, or the last pushed
+    /// sample's time for a trial cut short; it is checked against the grid
+    /// (within h/4 of a sample) and against the session. Returns sup ‖e‖₂
+    /// of the trial, rad.
+    fn finish(&mut self, stop_time_s: f64) -> PyResult<f64> {
+        let k = self.session.sample_of(stop_time_s).map_err(session_err)?;
+        let t = self.session.finish_at(k).map_err(session_err)?;
+        Ok(t.max_error_rad)
     }
-    /// Whether the finished trial is accurate: it completed and sup ‖e‖₂ ≤ μ.
+    /// Whether the finished trial is accurate: it ran to T (no stop, every
+    /// sample pushed) and sup ‖e‖₂ ≤ μ.
     fn accurate(&self) -> bool {
-        self.record.reason().is_completed() && self.record.max_error_norm() <= self.mu
+        self.session
+            .last_trial()
+            .is_some_and(|t| t.accurate(self.mu))
     }
-    /// The update between trials: the learning law turns the finished
-    /// record into the next feedforward; the learning state advances.
+    /// The update between trials (once per finished trial): the learning
+    /// law turns the record into the next feedforward; on any error the
+    /// old feedforward stays.
     fn update(&mut self, py: Python<'_>) -> PyResult<()> {
-        let Self {
-            law,
-            record,
-            plan,
-            u0,
-            u,
-            ws,
-            ..
-        } = self;
-        py.detach(|| law.update(record, &plan.reference, u0, u, ws))
-            .map_err(lib_err)?;
-        let next = self.state.trial() + 1;
-        self.state.set_input(next, &self.u).map_err(lib_err)?;
-        self.state.record_trial(
-            self.record.stop_time(),
-            self.record.reason(),
-            self.record.max_error_norm(),
-        );
-        Ok(())
+        let s = &mut self.session;
+        py.detach(|| s.update()).map_err(session_err)
     }
     /// The learning state as JSON text.
-    fn state_json(&self) -> String {
-        self.state.to_json()
+    fn state_json(&self) -> PyResult<String> {
+        self.session.to_json().map_err(session_err)
     }
     /// Saves the learning state to `path` atomically: a new file beside
     /// it, synced, renamed over `path`, folder synced — a crash leaves the
     /// old file or the new one, never half of one.
     fn save(&self, path: PathBuf) -> PyResult<()> {
-        write_atomic(&path, self.state.to_json().as_bytes())
-            .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display())))
+        self.session.save(&path).map_err(session_err)
     }
-    /// Loads a learning state saved by `save` (refused when it belongs to
-    /// another law, grid or arm); the next trial continues from it.
+    /// Loads a learning state saved by `save`: refused (ValueError naming
+    /// the file and the difference) when it belongs to another arm, grid,
+    /// law, stop rule, trajectory or weighting model, or its trial index
+    /// does not match its history; the next trial continues from it.
     fn load(&mut self, path: PathBuf) -> PyResult<()> {
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display()))
-        })?;
-        let st =
-            LState::from_json(&text).map_err(|e| value_err(format!("{}: {e}", path.display())))?;
-        st.check_compatible(&self.law, self.grid(), self.plan.dof())
-            .map_err(|e| value_err(format!("{}: {e}", path.display())))?;
-        self.u = st.input().map_err(lib_err)?;
-        self.state = st;
-        Ok(())
+        self.session.load(&path).map_err(session_err)
     }
-}
-
-fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    coilc::persist::write_atomic(path, bytes)
 }
 
 /// A simulated arm stepped one sample at a time: RK4 with `substeps`
@@ -1483,6 +1563,7 @@ fn _coilc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ExperimentError", m.py().get_type::<ExperimentError>())?;
     m.add("CoilcError", m.py().get_type::<CoilcError>())?;
     m.add_class::<Model>()?;
+    m.add_class::<PyData>()?;
     m.add_class::<Experiment>()?;
     m.add_class::<RunResult>()?;
     m.add_class::<Learner>()?;

@@ -326,3 +326,73 @@ fn trial_loop_and_update_allocate_nothing() {
     assert_eq!(n, 0);
     assert_eq!(stops, 0, "the desired trajectory itself is inside the box");
 }
+
+/// `coilc::robot::Session`'s per-sample calls (`check`, `input_at`,
+/// `push`) allocate nothing over a whole trial — for every stop rule, with
+/// and without the predictive stop, with and without a measured q̈ — and
+/// neither do their refusals (unchecked push, out-of-order sample, wrong
+/// length, NaN value, push after a latched stop).
+#[test]
+fn robot_session_per_sample_calls_allocate_nothing() {
+    use coilc::ilc::{ConstraintBox, StopRule, Verdict};
+    use coilc::paper::PaperExperiment;
+    use coilc::robot::Session;
+
+    let mut exp = PaperExperiment::default();
+    exp.waypoints.times = exp.waypoints.times.iter().map(|t| t * 0.25).collect();
+    let reference = exp.reference().unwrap();
+    let bounds = exp.bounds().unwrap();
+    let vel = ConstraintBox::new(
+        bounds.q_min().to_vec(),
+        bounds.q_max().to_vec(),
+        Some(vec![-50.0; 6]),
+        Some(vec![50.0; 6]),
+    )
+    .unwrap();
+    let rules = [
+        StopRule::Never,
+        StopRule::ErrorBound { eps: 1.0 },
+        StopRule::OutputConstraint { bounds: vel },
+        StopRule::Braking {
+            bounds: bounds.clone(),
+            // Large: the desired motion itself must not trigger a stop.
+            a_max: vec![1e6; 6],
+            margin: 0.0,
+        },
+    ];
+    let est = exp.simulator().unwrap().estimate().clone();
+    for rule in rules {
+        for predictive in [false, true] {
+            for measured in [false, true] {
+                let mut s = Session::new(reference.clone()).unwrap();
+                s.set_rule(rule.clone()).unwrap();
+                s.set_law(exp.law.clone(), Some(&est)).unwrap();
+                s.set_predictive(predictive).unwrap();
+                s.begin_trial().unwrap();
+                let (mut u, z, nan) = ([0.0; 6], [0.0; 6], [f64::NAN; 6]);
+                let n = allocations(|| {
+                    for k in 0..reference.grid().samples() {
+                        let (q, qd) = (reference.q().sample(k), reference.qd().sample(k));
+                        black_box(s.push(k, q, qd, None, &z).unwrap_err());
+                        black_box(s.check(k + 1, q, qd).unwrap_err());
+                        black_box(s.check(k, &q[..5], qd).unwrap_err());
+                        assert_eq!(s.check(k, q, qd).unwrap(), Verdict::Continue);
+                        s.input_at(k, &mut u).unwrap();
+                        black_box(s.push(k, q, &nan, None, &u).unwrap_err());
+                        let qdd = measured.then_some(reference.qdd().sample(k));
+                        s.push(k, q, qd, qdd, &u).unwrap();
+                    }
+                });
+                assert_eq!(n, 0, "{} predictive {predictive}: {n}", rule.name());
+                s.abort_trial().unwrap();
+                s.begin_trial().unwrap();
+                let n = allocations(|| {
+                    assert!(matches!(s.check(0, &nan, &z).unwrap(), Verdict::Stop(_)));
+                    black_box(s.push(0, &z, &z, None, &z).unwrap_err());
+                    black_box(s.check(0, &z, &z).unwrap());
+                });
+                assert_eq!(n, 0, "{}: {n} after a stop", rule.name());
+            }
+        }
+    }
+}

@@ -167,7 +167,10 @@ fn cut_short_trials_are_not_accurate_and_each_trial_is_learned_once() {
     let t = s.finish().unwrap();
     assert_eq!(t.reason, StopReason::EndedByDriver);
     assert_eq!(t.samples, 10);
-    assert!((t.stop_time_s - 0.09).abs() < 1e-15, "ends at the last pushed sample");
+    assert!(
+        (t.stop_time_s - 0.09).abs() < 1e-15,
+        "ends at the last pushed sample"
+    );
     assert!(!t.accurate(1.0), "zero error, but cut short");
     s.update().unwrap();
     assert_eq!(s.trial(), 1);

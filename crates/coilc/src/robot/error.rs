@@ -111,6 +111,8 @@ impl SessionError {
             | SessionError::Stopped { .. }
             | SessionError::Unchecked { .. }
             | SessionError::EndMismatch { .. } => ErrorKind::State,
+            // Out of order is a call-order error; past the end a length one.
+            SessionError::Sample { k, last, .. } if k <= last => ErrorKind::State,
             SessionError::Sample { .. } | SessionError::Length { .. } => ErrorKind::Length,
             SessionError::NonFinite { .. } => ErrorKind::NonFinite,
             SessionError::OffGrid { .. } | SessionError::Invalid(_) => ErrorKind::Invalid,
@@ -138,11 +140,11 @@ impl fmt::Display for SessionError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SessionError::State { call, why, trial } => {
-                write!(f, "{call} refused in trial {trial}: {why}")
+                write!(f, "{why} ({call} refused in trial {trial})")
             }
             SessionError::Stopped { sample, reason } => write!(
                 f,
-                "push refused: the trial stopped at sample {sample} ({reason}); \
+                "the trial stopped at sample {sample} ({reason}); push refused: \
                  call finish and update"
             ),
             SessionError::Unchecked { k } => write!(
@@ -151,7 +153,10 @@ impl fmt::Display for SessionError {
                  a sample is learned only after its check said continue)"
             ),
             SessionError::Sample { k, next, last } if k > last => {
-                write!(f, "sample {k} is past the last sample {last} (next: {next})")
+                write!(
+                    f,
+                    "sample {k} is past the last sample {last} (next: {next})"
+                )
             }
             SessionError::Sample { k, next, .. } => {
                 write!(f, "sample {k} is out of order: the next sample is {next}")

@@ -404,7 +404,10 @@ impl Session {
     ) -> SessionResult<()> {
         self.running_or("push")?;
         if let Some((ks, why)) = self.stop {
-            return Err(SessionError::Stopped { sample: ks, reason: why });
+            return Err(SessionError::Stopped {
+                sample: ks,
+                reason: why,
+            });
         }
         self.len_ok("q", q)?;
         self.len_ok("qd", qd)?;
@@ -597,6 +600,40 @@ impl Session {
         self.trial += 1;
         self.phase = Phase::Learned;
         Ok(())
+    }
+
+    /// [`Session::finish`] when the trial is still running, then
+    /// [`Session::update`]; on error the session is as before the call (a
+    /// trial this call finished is open again). The C ABI's
+    /// `coilc_session_update`.
+    pub fn finish_and_update(&mut self) -> SessionResult<TrialSummary> {
+        let finished_here = self.phase == Phase::Running;
+        let summary = if finished_here {
+            self.finish()?
+        } else {
+            match (self.phase, self.last) {
+                (Phase::Finished, Some(t)) => t,
+                _ => {
+                    // update() names the phase.
+                    self.update()?;
+                    return Err(SessionError::State {
+                        call: "update",
+                        why: "no finished trial",
+                        trial: self.trial,
+                    });
+                }
+            }
+        };
+        if let Err(e) = self.update() {
+            if finished_here {
+                // `finish` changed only the phase and the summary (the
+                // record's stop time is rewritten by the next finish).
+                self.phase = Phase::Running;
+                self.last = None;
+            }
+            return Err(e);
+        }
+        Ok(summary)
     }
 
     /// Drops the open trial (running or finished, not learned) without

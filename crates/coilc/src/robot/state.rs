@@ -166,8 +166,8 @@ impl Session {
         self.setup_allowed("load")?;
         let key = self.key_or("load")?;
         let bad = |s: String| SessionError::Incompatible(s);
-        let file: SessionFile = serde_json::from_str(text)
-            .map_err(|e| bad(format!("not a {FORMAT} file: {e}")))?;
+        let file: SessionFile =
+            serde_json::from_str(text).map_err(|e| bad(format!("not a {FORMAT} file: {e}")))?;
         if file.format != FORMAT {
             return Err(bad(format!(
                 "`format` is {:?}, expected {FORMAT:?}",
@@ -212,8 +212,8 @@ impl Session {
         if k.weighting_model != key.weighting_model {
             return differ("weighting model", &k.weighting_model, &key.weighting_model);
         }
-        let st = LearningState::from_json(&file.state.to_string())
-            .map_err(|e| bad(e.to_string()))?;
+        let st =
+            LearningState::from_json(&file.state.to_string()).map_err(|e| bad(e.to_string()))?;
         let Some((law, _, _)) = &self.law else {
             return Err(SessionError::Invalid("no law".into()));
         };
