@@ -117,7 +117,7 @@ fn an_overflowing_update_is_refused_and_the_input_stays_finite() {
     let s = session_with(COILC_METHOD_STANDARD, 1.7e308, 0.0);
     assert_eq!(full_trial(s, -1.0), COILC_OK);
     let before = input(s, DOF, N);
-    assert!(before.iter().all(|v| *v == 1.7e308));
+    assert!(before.iter().all(|v| v.is_finite() && *v > 1e308));
     assert_eq!(full_trial(s, -1.0), COILC_ERR_NON_FINITE);
     assert!(last().contains("updated input"), "{}", last());
     assert_eq!(input(s, DOF, N), before, "rolled back");

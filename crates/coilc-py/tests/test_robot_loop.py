@@ -23,7 +23,9 @@ def test_example_reaches_mu_inside_the_box(tmp_path):
     assert any("restarted" in l for l in lines)
     # the saved state is the learner's, with one history entry per update
     state = json.loads((tmp_path / "s.json").read_text())
-    assert state["trial"] == first
+    assert state["format"] == "coilc-session-state"
+    assert state["state"]["trial"] == first
+    assert len(state["state"]["history"]) == first
 
 
 def test_monitor_stops_outside_the_box_and_record_refuses_bad_rows(tmp_path):
@@ -33,6 +35,7 @@ def test_monitor_stops_outside_the_box_and_record_refuses_bad_rows(tmp_path):
     q_min, q_max = ln.bounds
     ln.begin_trial()
     assert ln.check(0, ref["q"][0], ref["qd"][0]) is None
+    ln.push(0, ref["q"][0], ref["qd"][0], np.zeros(6), np.zeros(6))
     out = ref["q"][0].copy()
     out[4] = q_max[4] + 0.01
     assert ln.check(1, out, ref["qd"][1]) == "position_max:5"

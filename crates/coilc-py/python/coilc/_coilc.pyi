@@ -27,9 +27,13 @@ class ExperimentError(Exception):
 class CoilcError(RuntimeError):
     """The library failed while computing (a diverging simulation, ...)."""
 
-class Model:
-    """A rigid-body arm model."""
+class Data:
+    """A workspace of one Model (model.data()); one thread at a time."""
 
+class Model:
+    """A rigid-body arm model (immutable: usable from many threads at once)."""
+
+    def data(self) -> Data: ...
     @staticmethod
     def builtin(name: str) -> "Model":
         """A built-in arm: "puma560", "puma560-akb", "puma560-akb-mapped", "planar2r"."""
@@ -45,17 +49,17 @@ class Model:
     def name(self) -> str: ...
     @property
     def dof(self) -> int: ...
-    def rnea(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, out: Optional[Array] = None) -> Array:
+    def rnea(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, out: Optional[Array] = None, data: Optional["Data"] = None) -> Array:
         """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) + τ_f(q̇), N·m; (dof,) or (n, dof)."""
-    def aba(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, out: Optional[Array] = None) -> Array:
+    def aba(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, out: Optional[Array] = None, data: Optional["Data"] = None) -> Array:
         """q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − g(q) − τ_f(q̇)), rad/s²; (dof,) or (n, dof)."""
-    def crba(self, q: ArrayLike, out: Optional[Array] = None) -> Array:
+    def crba(self, q: ArrayLike, out: Optional[Array] = None, data: Optional["Data"] = None) -> Array:
         """Mass matrix M(q), kg·m²; (dof, dof) or (n, dof, dof)."""
-    def gravity(self, q: ArrayLike, out: Optional[Array] = None) -> Array:
+    def gravity(self, q: ArrayLike, out: Optional[Array] = None, data: Optional["Data"] = None) -> Array:
         """g(q), the torque holding the arm still, N·m; (dof,) or (n, dof)."""
-    def coriolis(self, q: ArrayLike, qd: ArrayLike, out: Optional[Array] = None) -> Array:
+    def coriolis(self, q: ArrayLike, qd: ArrayLike, out: Optional[Array] = None, data: Optional["Data"] = None) -> Array:
         """C(q, q̇) q̇ without friction, N·m; (dof,) or (n, dof)."""
-    def forward_kinematics(self, q: ArrayLike, out: Optional[Array] = None) -> Array:
+    def forward_kinematics(self, q: ArrayLike, out: Optional[Array] = None, data: Optional["Data"] = None) -> Array:
         """Tool pose world ← tool, homogeneous (m); (4, 4) or (n, 4, 4)."""
 
 class Experiment:
@@ -119,8 +123,9 @@ class Learner:
     def begin_trial(self) -> None: ...
     def check(self, k: int, q: ArrayLike, qd: ArrayLike) -> Optional[str]: ...
     def torque(self, k: int, q: ArrayLike, qd: ArrayLike) -> Array: ...
-    def push(self, k: int, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLike) -> None: ...
-    def finish(self, stop_time: float) -> float: ...
+    def push(self, k: int, q: ArrayLike, qd: ArrayLike, qdd: Optional[ArrayLike], tau: ArrayLike) -> None: ...
+    def finish(self, stop_time_s: float) -> float: ...
+    predictive: bool
     def accurate(self) -> bool: ...
     def update(self) -> None: ...
     def state_json(self) -> str: ...
