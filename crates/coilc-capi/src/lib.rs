@@ -15,11 +15,17 @@
 //! 4. per trial: `coilc_session_begin_trial`; per sample `k`:
 //!    `coilc_session_check` (stop?), `coilc_session_input_at` (the learned
 //!    feedforward `u[k]`, N·m), `coilc_session_push` (the measured sample);
-//!    then `coilc_session_update` (the learning law, paper eqs. 2, 8, 14)
-//!    and `coilc_session_save` (atomic).
+//!    then `coilc_session_update` (the learning law, paper eqs. 2, 8, 14;
+//!    it finishes the trial first unless `coilc_session_finish` did) and
+//!    `coilc_session_save` (atomic).
 //!
-//! The per-sample calls allocate nothing (also on their error paths) and
-//! dispatch by `match` only. Every entry point catches panics and returns
+//! The session is a thin wrapper of [`coilc::robot::Session`], the one
+//! trial state machine Rust, C and Python share (pushes only after a
+//! continuing check, latched stops, once-only updates with rollback,
+//! predictive stops, keyed state files). Handles are registry entries with
+//! generations ([`registry`]): every call holds its session while it runs,
+//! and a freed handle is refused. The per-sample calls allocate nothing
+//! (also on their error paths), never wait, and dispatch by `match` only. Every entry point catches panics and returns
 //! an integer status (`COILC_OK = 0`, negative errors) with a thread-local
 //! message (`coilc_last_error_message`).
 //!

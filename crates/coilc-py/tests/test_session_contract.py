@@ -20,13 +20,13 @@ def learner(method="coilc", set=None):
     return coilc.Experiment.from_toml(PAPER, set=set).learner(method)
 
 
-def run_samples(ln, last, dv=0.0):
-    """Checks and pushes samples 0..last at q = q_d, qd = qd_d + dv; returns
-    the stop sample or None."""
+def run_samples(ln, last, dv=lambda k: 0.0):
+    """Checks and pushes samples 0..last at q = q_d, qd = qd_d + dv(k);
+    returns the stop sample or None."""
     ref = ln.reference()
     z = np.zeros(ln.dof)
     for k in range(last + 1):
-        q, qd = ref["q"][k], ref["qd"][k] + dv
+        q, qd = ref["q"][k], ref["qd"][k] + dv(k)
         if ln.check(k, q, qd) is not None:
             return k
         ln.push(k, q, qd, z, ln.torque(k, q, qd))
@@ -64,7 +64,7 @@ def test_push_needs_a_check_and_a_stop_is_latched():
     assert ln.check(1, ref["q"][1], ref["qd"][1]) == "position_max:5"
     with pytest.raises(coilc.CoilcError, match="stopped at sample 1"):
         ln.push(1, ref["q"][1], ref["qd"][1], None, np.zeros(6))
-    with pytest.raises(ValueError, match="ends at sample 1"):
+    with pytest.raises(coilc.CoilcError, match="ends at sample 1"):
         ln.finish(0.5)  # not the stop's time
     err = ln.finish(1 * ln.h)
     assert err == pytest.approx(0.0, abs=1e-12)  # only sample 0 (q = q_d) was learned
@@ -104,9 +104,11 @@ def test_a_full_trial_with_drifting_time_is_accurate():
 
 def test_a_failed_update_keeps_the_old_input():
     # Defect: a failed update left 1,215 rows of u changed (C rolled back).
+    # Gd = 1e306·Kd: a tiny velocity error early changes rows 0…998, a
+    # large one from sample 1000 on overflows M̂·s there, mid-update.
     ln = learner("standard", set=["law.gd_over_kd=1e306"])
     ln.begin_trial()
-    stop = run_samples(ln, ln.intervals, dv=0.5)
+    stop = run_samples(ln, ln.intervals, dv=lambda k: 1e-290 if k < 1000 else 5.0)
     assert stop is None
     ln.finish(ln.intervals * ln.h)
     before = ln.u.copy()
@@ -141,7 +143,7 @@ def test_load_checks_rule_trajectory_and_trial_index(tmp_path):
     assert b.trial == 1 and np.array_equal(b.u, a.u)
 
 
-def test_seeded_random_call_sequences_keep_the_contract():
+def test_seeded_random_call_sequences_keep_the_contract(tmp_path):
     """Random begin/check/torque/push/finish/update/save/load sequences never
     crash the interpreter, never record an unchecked or post-stop sample, and
     end in the state a replay of the accepted calls gives."""
@@ -178,7 +180,7 @@ def test_seeded_random_call_sequences_keep_the_contract():
 
     for case in range(25):
         ln = exp.learner("coilc")
-        path = f"/tmp/coilc-py-contract-{case}.json"
+        path = str(tmp_path / f"state-{case}.json")
         accepted = []
         checked, latched = None, False
         for _ in range(60):
