@@ -565,8 +565,8 @@ fn apply(s: &mut *mut coilc_session, c: &Call, file: &CString) -> i32 {
 
 fn prop_session() -> *mut coilc_session {
     let q: Vec<f64> = (0..=PN).map(|k| 0.001 * k as f64).collect();
-    let z = vec![0.1; PN + 1];
-    let a = vec![0.0; PN + 1];
+    let z = [0.1; PN + 1];
+    let a = [0.0; PN + 1];
     let mut s = ptr::null_mut();
     // SAFETY: arrays of N + 1 values.
     unsafe {
