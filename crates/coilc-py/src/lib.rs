@@ -1183,6 +1183,12 @@ impl Learner {
     fn begin_trial(&mut self) -> PyResult<()> {
         self.session.begin_trial().map_err(session_err)
     }
+    /// Drops the open trial (running, or finished and not learned) without
+    /// learning from it: an operator stop, a fault. The input and trial
+    /// index stay.
+    fn abort_trial(&mut self) -> PyResult<()> {
+        self.session.abort_trial().map_err(session_err)
+    }
     /// The stop monitor at sample k (the next one to push): None to go on,
     /// else why the trial must stop now (`"position_max:2"`, …). The first
     /// stop is latched (later checks repeat it); a NaN or infinite value

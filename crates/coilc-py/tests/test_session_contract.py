@@ -45,6 +45,7 @@ def test_a_non_finite_state_stops_every_rule(method):
         assert ln.check(0, ref["q"][0], qd) == "non_finite:2"
         with pytest.raises(Exception, match="stopped at sample 0"):
             ln.push(0, ref["q"][0], ref["qd"][0], None, np.zeros(6))
+        ln.abort_trial()
 
 
 def test_push_needs_a_check_and_a_stop_is_latched():
