@@ -43,6 +43,7 @@ pub mod arm;
 pub mod error;
 pub mod experiment;
 pub mod ilc;
+pub mod mjcf;
 pub mod signal;
 
 pub use error::{Error, Result};

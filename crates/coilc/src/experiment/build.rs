@@ -81,6 +81,10 @@ pub struct Plan {
     pub resolved: Experiment,
     /// The simulated arm (payload, limits, smoothed Coulomb law).
     pub truth: Model,
+    /// The simulated arm without its payload (limits, Coulomb law):
+    /// `truth` is this arm with `resolved.arm.payload` merged into its last
+    /// link. What an exporter needs to write the payload as its own body.
+    pub unloaded_truth: Model,
     /// The controller's model.
     pub estimate: Model,
     /// Feedback gains.
@@ -455,6 +459,13 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         CoulombSmoothing::TanhSymmetric => CoulombLaw::TanhSymmetric { v_s: vs },
     };
     truth = truth.with_coulomb_law(coulomb).ok()?;
+    // The same arm without the payload (the limits are the base's: the
+    // payload changes no link's limits).
+    let unloaded_truth = base
+        .with_limits(&limits)
+        .ok()?
+        .with_coulomb_law(coulomb)
+        .ok()?;
 
     // The estimate.
     let e = &exp.estimate;
@@ -840,6 +851,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     Some(Plan {
         resolved,
         truth,
+        unloaded_truth,
         estimate,
         controller,
         sim: sim_config,
