@@ -212,6 +212,51 @@ pub enum ModelCommand {
     /// Evaluate the dynamics at one state: inverse dynamics, mass matrix,
     /// gravity, Coriolis vector, forward dynamics and tool pose.
     Eval(EvalArgs),
+    /// Write a model in another tool's format (`--mjcf`: a MuJoCo model).
+    Export(ExportArgs),
+}
+
+/// `coilc model export NAME|FILE.urdf|EXPERIMENT.toml --mjcf [--out F]
+/// [--timestep S] [--integrator I] [--rigid] [--no-ranges]
+/// [--no-torque-limits] [--no-dry-friction] [--no-visual]`
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// Model name (see `coilc model list`), a URDF file, or an experiment
+    /// file (`*.toml`: its simulated arm, the payload as a body, the time
+    /// step its h).
+    pub name: String,
+    /// Write MJCF, MuJoCo's XML model format (the one format so far).
+    #[arg(long, required = true)]
+    pub mjcf: bool,
+    /// Write to this file (atomically) instead of stdout.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<std::path::PathBuf>,
+    /// MuJoCo's time step, s [default: 0.001; an experiment's h for an
+    /// experiment file].
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub timestep: Option<f64>,
+    /// MuJoCo's integrator.
+    #[arg(long, value_name = "I", default_value = "euler",
+          value_parser = ["euler", "implicitfast", "implicit", "rk4"])]
+    pub integrator: String,
+    /// Rigid-body dynamics only: friction and motor armature off.
+    #[arg(long)]
+    pub rigid: bool,
+    /// Do not write position limits as joint ranges.
+    #[arg(long)]
+    pub no_ranges: bool,
+    /// Do not write torque limits as motor control ranges.
+    #[arg(long)]
+    pub no_torque_limits: bool,
+    /// Do not write dry friction (`frictionloss`).
+    #[arg(long)]
+    pub no_dry_friction: bool,
+    /// Do not write the visual capsules.
+    #[arg(long)]
+    pub no_visual: bool,
+    /// URDF only: the chain's last link.
+    #[arg(long, value_name = "LINK")]
+    pub tip: Option<String>,
 }
 
 /// `coilc model eval NAME|FILE.urdf --q … [--qd …] [--qdd …] [--tau …]

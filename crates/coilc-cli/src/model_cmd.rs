@@ -1,5 +1,5 @@
-//! `coilc model list | show | eval`: inspecting the built-in models and
-//! URDF files.
+//! `coilc model list | show | eval | export`: inspecting the built-in
+//! models and URDF files, and writing them for other tools (MJCF).
 //!
 //! Every command writes to the `out` it is given (stdout in the binary) and
 //! returns errors instead of printing them; `main.rs` prints the chain.
@@ -11,7 +11,7 @@ use coilc::{models, CoulombLaw, Data, DhConvention, JointType, Model};
 use nalgebra::Matrix4;
 use serde::Serialize;
 
-use crate::cli::{EvalArgs, ModelArgs, ModelCommand};
+use crate::cli::{EvalArgs, ExportArgs, ModelArgs, ModelCommand};
 
 /// Runs one `model` sub-command.
 pub fn run(args: ModelArgs, out: &mut dyn Write) -> Result<()> {
@@ -22,7 +22,58 @@ pub fn run(args: ModelArgs, out: &mut dyn Write) -> Result<()> {
             show(&model, out)
         }
         ModelCommand::Eval(eval_args) => eval(&eval_args, out),
+        ModelCommand::Export(a) => export(&a, out),
     }
+}
+
+/// `coilc model export … --mjcf`: the MJCF text to `--out` (atomically) or
+/// to `out`.
+fn export(a: &ExportArgs, out: &mut dyn Write) -> Result<()> {
+    use coilc::mjcf::{MjcfIntegrator as I, MjcfOptions};
+    let integrator = match a.integrator.as_str() {
+        "implicitfast" => I::ImplicitFast,
+        "implicit" => I::Implicit,
+        "rk4" => I::Rk4,
+        _ => I::Euler,
+    };
+    let opts = MjcfOptions {
+        timestep: a.timestep.unwrap_or(1e-3),
+        integrator,
+        joint_ranges: !a.no_ranges,
+        torque_limits: !a.no_torque_limits,
+        dry_friction: !a.no_dry_friction,
+        payload: None,
+        visual: !a.no_visual,
+    };
+    let rigid = |m: Model| {
+        if a.rigid {
+            m.with_friction(false).with_armature(false)
+        } else {
+            m
+        }
+    };
+    let xml = if a.name.to_ascii_lowercase().ends_with(".toml") {
+        if a.tip.is_some() {
+            bail!("--tip applies to URDF files only; '{}' is an experiment file", a.name);
+        }
+        if a.timestep.is_some() {
+            bail!("--timestep does not apply to an experiment file: its time step is the experiment's h");
+        }
+        let mut plan = coilc::experiment::prepare(std::path::Path::new(&a.name), &[])
+            .map_err(|p| anyhow!("{p}"))?;
+        plan.unloaded_truth = rigid(plan.unloaded_truth);
+        coilc::mjcf::experiment_mjcf(&plan, &opts)
+            .with_context(|| format!("exporting the simulated arm of {}", a.name))?
+    } else {
+        let model = rigid(load_with(&a.name, a.tip.as_deref())?);
+        coilc::mjcf::to_mjcf(&model, &opts).with_context(|| format!("exporting {}", a.name))?
+    };
+    match &a.out {
+        Some(path) => coilc::persist::write_atomic(path, xml.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?,
+        None => out.write_all(xml.as_bytes())?,
+    }
+    Ok(())
 }
 
 /// A built-in model by name; the error lists the valid names.

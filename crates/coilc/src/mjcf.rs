@@ -171,6 +171,14 @@ pub fn to_mjcf(model: &Model, opts: &MjcfOptions) -> Result<String> {
     if let Some(p) = &opts.payload {
         let finite = p.mass.is_finite()
             && p.position.iter().chain(p.inertia.iter().flatten()).all(|v| v.is_finite());
+        let own = Matrix3::from_fn(|r, c| p.inertia[r][c]);
+        let point = own.iter().all(|v| *v == 0.0);
+        if let (true, false, Err(why)) = (finite, point, mujoco_accepts(p.mass.max(1.0), &own)) {
+            return Err(Error::InvalidParameter {
+                name: "payload.inertia".into(),
+                reason: format!("MuJoCo cannot take the payload's own inertia: {why}"),
+            });
+        }
         if !(finite && p.mass > 0.0) {
             return Err(Error::InvalidParameter {
                 name: "payload".into(),
@@ -516,18 +524,27 @@ fn write_payload(x: &mut String, ind: &str, b: &Body, p: &MjcfPayload) {
     let r = b.to_link_rot;
     let i = r * Matrix3::from_fn(|a, c| p.inertia[a][c]) * r.transpose();
     let i = (i + i.transpose()) * 0.5;
+    // A point mass: MuJoCo takes zero moments only as `diaginertia` (a
+    // welded body need not have inertia of its own).
+    let inertia = if i.iter().all(|v| *v == 0.0) {
+        "diaginertia=\"0 0 0\"".to_string()
+    } else {
+        format!(
+            "fullinertia=\"{} {} {} {} {} {}\"",
+            n(i[(0, 0)]),
+            n(i[(1, 1)]),
+            n(i[(2, 2)]),
+            n(i[(0, 1)]),
+            n(i[(0, 2)]),
+            n(i[(1, 2)])
+        )
+    };
     let _ = writeln!(
         x,
         "{ind}  <body name=\"payload\" pos=\"{}\">\n{ind}    <inertial pos=\"0 0 0\" mass=\"{}\" \
-         fullinertia=\"{} {} {} {} {} {}\"/>\n{ind}  </body>",
+         {inertia}/>\n{ind}  </body>",
         v3(&[pos.x, pos.y, pos.z]),
         n(p.mass),
-        n(i[(0, 0)]),
-        n(i[(1, 1)]),
-        n(i[(2, 2)]),
-        n(i[(0, 1)]),
-        n(i[(0, 2)]),
-        n(i[(1, 2)])
     );
 }
 
@@ -808,6 +825,8 @@ mod tests {
             .unwrap();
         let pay = plan.resolved.arm.payload.as_ref().unwrap();
         assert_eq!(nums(child(pb, "inertial"), "mass"), vec![pay.mass_kg]);
+        // A point mass (the paper's payload has no inertia of its own).
+        assert_eq!(nums(child(pb, "inertial"), "diaginertia"), vec![0.0; 3]);
         // The unloaded truth plus the payload is the truth.
         let again = plan
             .unloaded_truth
