@@ -1,13 +1,16 @@
 //! `cargo test --workspace` also tests the Python package: creates (once)
 //! the virtual environment `target/py-venv` with `python3 -m venv`, installs
-//! `maturin`, `pytest` and `numpy` there from the package registry, builds
+//! `maturin`, `pytest`, `numpy` and `mujoco` (the foreign plant of
+//! `tests/test_mujoco.py`) there from the package registry, builds
 //! and installs `crates/coilc-py` into it with `maturin develop --release`
 //! (sharing the workspace's target folder, so `coilc` is compiled once) and
 //! runs `pytest -q crates/coilc-py/tests`.
 //!
 //! Where `python3 -m venv` or the registry is unavailable the test prints
 //! `SKIPPED: ...` and passes — unless `COILC_REQUIRE_PYTHON=1` (set by
-//! `.ci/run`), which makes a skip a failure.
+//! `.ci/run`), which makes a skip a failure. Without `mujoco` (a wheel for
+//! this platform missing) only `tests/test_mujoco.py` is skipped, and with
+//! `COILC_REQUIRE_PYTHON=1` that file fails instead.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -63,6 +66,22 @@ fn python_package_builds_and_its_pytest_suite_passes() {
             .status();
         if !pip.is_ok_and(|s| s.success()) {
             return skip("`pip install maturin pytest numpy` failed (no registry access?)");
+        }
+    }
+    // MuJoCo, the foreign plant of tests/test_mujoco.py: without it only
+    // that file is skipped (and with COILC_REQUIRE_PYTHON=1 it fails).
+    let has_mujoco = |python: &Path| {
+        Command::new(python)
+            .args(["-c", "import mujoco"])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if !has_mujoco(&python) {
+        let pip = Command::new(&python)
+            .args(["-m", "pip", "install", "-q", "mujoco"])
+            .status();
+        if !pip.is_ok_and(|s| s.success()) || !has_mujoco(&python) {
+            eprintln!("`pip install mujoco` failed: tests/test_mujoco.py will be skipped");
         }
     }
     // The build is a real failure, not a skip: the toolchain is here.

@@ -458,6 +458,70 @@ impl Model {
             },
         )
     }
+
+    /// The arm as a MuJoCo model (MJCF text; `mujoco.MjModel.from_xml_string`
+    /// loads it): joint frames, masses, full inertias, armature, damping and
+    /// dry friction from the motor data, `<motor>` actuators, gravity;
+    /// `timestep` in s. `integrator`: `"euler"`, `"implicitfast"`,
+    /// `"implicit"` or `"rk4"`. `joint_ranges`: position limits as joint
+    /// ranges; `torque_limits`: as `ctrlrange`; `dry_friction`: write
+    /// `frictionloss`; `visual`: capsules to look at (no mass, no contacts).
+    #[pyo3(signature = (timestep=0.001, integrator="euler", joint_ranges=true, torque_limits=true, dry_friction=true, visual=true))]
+    fn to_mjcf(
+        &self,
+        timestep: f64,
+        integrator: &str,
+        joint_ranges: bool,
+        torque_limits: bool,
+        dry_friction: bool,
+        visual: bool,
+    ) -> PyResult<String> {
+        let opts = mjcf_options(
+            timestep,
+            integrator,
+            joint_ranges,
+            torque_limits,
+            dry_friction,
+            visual,
+        )?;
+        coilc::mjcf::to_mjcf(&self.model, &opts).map_err(lib_value_err)
+    }
+}
+
+/// `coilc::mjcf::MjcfOptions` from the Python keywords.
+fn mjcf_options(
+    timestep: f64,
+    integrator: &str,
+    joint_ranges: bool,
+    torque_limits: bool,
+    dry_friction: bool,
+    visual: bool,
+) -> PyResult<coilc::mjcf::MjcfOptions> {
+    use coilc::mjcf::MjcfIntegrator as I;
+    let integrator = match integrator.to_ascii_lowercase().as_str() {
+        "euler" => I::Euler,
+        "implicitfast" => I::ImplicitFast,
+        "implicit" => I::Implicit,
+        "rk4" => I::Rk4,
+        other => {
+            return Err(value_err(format!(
+                "integrator: `{other}` is not one of euler, implicitfast, implicit, rk4"
+            )))
+        }
+    };
+    Ok(coilc::mjcf::MjcfOptions {
+        timestep,
+        integrator,
+        joint_ranges,
+        torque_limits,
+        dry_friction,
+        payload: None,
+        visual,
+    })
+}
+
+fn lib_value_err(e: coilc::Error) -> PyErr {
+    value_err(e)
 }
 
 // ---------------------------------------------------------------- Experiment
@@ -681,6 +745,51 @@ impl Experiment {
             plan.reference.grid().h(),
             plan.sim.substeps,
         ))
+    }
+
+    /// The experiment's simulated arm as a MuJoCo model (MJCF text): the
+    /// arm without its payload, the payload (`[arm] payload`) as a body on
+    /// the last link, time step = the experiment's h; the keywords as
+    /// `Model.to_mjcf`, and `friction=False` exports the arm with joint
+    /// friction (damping and dry friction) off.
+    #[pyo3(signature = (integrator="euler", joint_ranges=true, torque_limits=true, dry_friction=true, visual=true, friction=true))]
+    fn mjcf(
+        &self,
+        integrator: &str,
+        joint_ranges: bool,
+        torque_limits: bool,
+        dry_friction: bool,
+        visual: bool,
+        friction: bool,
+    ) -> PyResult<String> {
+        let mut plan = self.plan()?;
+        if !friction {
+            plan.unloaded_truth = plan.unloaded_truth.with_friction(false);
+        }
+        let opts = mjcf_options(
+            plan.reference.grid().h(),
+            integrator,
+            joint_ranges,
+            torque_limits,
+            dry_friction,
+            visual,
+        )?;
+        coilc::mjcf::experiment_mjcf(&plan, &opts).map_err(lib_value_err)
+    }
+
+    /// One of the experiment's arm models as a `Model`: `"truth"` (the
+    /// simulated arm, payload merged into the last link) or `"estimate"`
+    /// (the controller's model).
+    #[pyo3(signature = (which="truth"))]
+    fn model(&self, which: &str) -> PyResult<Model> {
+        let plan = self.plan()?;
+        match which {
+            "truth" => Ok(Model::wrap(plan.truth)),
+            "estimate" => Ok(Model::wrap(plan.estimate)),
+            other => Err(value_err(format!(
+                "which: `{other}` is not `truth` or `estimate`"
+            ))),
+        }
     }
 
     fn __repr__(&self) -> String {

@@ -170,7 +170,10 @@ pub fn to_mjcf(model: &Model, opts: &MjcfOptions) -> Result<String> {
     }
     if let Some(p) = &opts.payload {
         let finite = p.mass.is_finite()
-            && p.position.iter().chain(p.inertia.iter().flatten()).all(|v| v.is_finite());
+            && p.position
+                .iter()
+                .chain(p.inertia.iter().flatten())
+                .all(|v| v.is_finite());
         let own = Matrix3::from_fn(|r, c| p.inertia[r][c]);
         let point = own.iter().all(|v| *v == 0.0);
         if let (true, false, Err(why)) = (finite, point, mujoco_accepts(p.mass.max(1.0), &own)) {
@@ -635,7 +638,10 @@ mod tests {
         let bs = bodies(&doc);
         assert_eq!(bs.len(), 6);
         let tl = model.torque_limits();
-        let motors: Vec<_> = doc.descendants().filter(|n| n.has_tag_name("motor")).collect();
+        let motors: Vec<_> = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("motor"))
+            .collect();
         assert_eq!(motors.len(), 6);
         // Walking from the tip: what each link differs from coilc's by,
         // after adding back what it lent its child, is a massless rod
@@ -676,8 +682,16 @@ mod tests {
             assert_eq!(nums(j, "axis"), vec![0.0, 0.0, 1.0]);
             let g = model.links()[i].motor.gear_ratio;
             let mo = model.links()[i].motor;
-            assert_relative_eq!(nums(j, "armature")[0], g * g * mo.inertia, max_relative = 1e-14);
-            assert_relative_eq!(nums(j, "damping")[0], g * g * mo.viscous, max_relative = 1e-14);
+            assert_relative_eq!(
+                nums(j, "armature")[0],
+                g * g * mo.inertia,
+                max_relative = 1e-14
+            );
+            assert_relative_eq!(
+                nums(j, "damping")[0],
+                g * g * mo.viscous,
+                max_relative = 1e-14
+            );
             assert_relative_eq!(
                 nums(j, "frictionloss")[0],
                 g.abs() * (mo.coulomb[0] - mo.coulomb[1]) / 2.0,
@@ -691,7 +705,10 @@ mod tests {
                 None => assert_eq!(motors[i].attribute("ctrllimited"), Some("false")),
             }
         }
-        let opt = doc.descendants().find(|n| n.has_tag_name("option")).unwrap();
+        let opt = doc
+            .descendants()
+            .find(|n| n.has_tag_name("option"))
+            .unwrap();
         assert_eq!(nums(opt, "timestep"), vec![1e-3]);
         assert_eq!(nums(opt, "gravity"), model.gravity_vector().to_vec());
     }
@@ -817,7 +834,10 @@ mod tests {
         let plan = crate::experiment::build(&exp, &src, std::path::Path::new(".")).unwrap();
         let xml = experiment_mjcf(&plan, &MjcfOptions::default()).unwrap();
         let doc = roxmltree::Document::parse(&xml).unwrap();
-        let opt = doc.descendants().find(|n| n.has_tag_name("option")).unwrap();
+        let opt = doc
+            .descendants()
+            .find(|n| n.has_tag_name("option"))
+            .unwrap();
         assert_eq!(nums(opt, "timestep"), vec![plan.reference.grid().h()]);
         let pb = doc
             .descendants()
@@ -832,10 +852,17 @@ mod tests {
             .unloaded_truth
             .with_payload(pay.mass_kg, pay.position_m)
             .unwrap();
-        assert_relative_eq!(again.bodies[5].ibar, plan.truth.bodies[5].ibar, epsilon = 1e-15);
+        assert_relative_eq!(
+            again.bodies[5].ibar,
+            plan.truth.bodies[5].ibar,
+            epsilon = 1e-15
+        );
         assert_eq!(again.bodies[5].mass, plan.truth.bodies[5].mass);
         // Torque limits are the experiment's (Table 1), not the model's.
-        let motors: Vec<_> = doc.descendants().filter(|n| n.has_tag_name("motor")).collect();
+        let motors: Vec<_> = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("motor"))
+            .collect();
         assert_eq!(nums(motors[1], "ctrlrange"), vec![-180.0, 180.0]);
     }
 
@@ -845,8 +872,13 @@ mod tests {
         let mut b = models::puma560().to_builder();
         b.link_mut(2).unwrap().inertia = [[0.0; 3]; 3];
         let m = b.build().unwrap();
-        let e = to_mjcf(&m, &MjcfOptions::default()).unwrap_err().to_string();
-        assert!(e.contains("link3") && e.contains("principal moments"), "{e}");
+        let e = to_mjcf(&m, &MjcfOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("link3") && e.contains("principal moments"),
+            "{e}"
+        );
         let e = to_mjcf(
             &models::puma560(),
             &MjcfOptions {
