@@ -54,7 +54,10 @@ fn export(a: &ExportArgs, out: &mut dyn Write) -> Result<()> {
     };
     let xml = if a.name.to_ascii_lowercase().ends_with(".toml") {
         if a.tip.is_some() {
-            bail!("--tip applies to URDF files only; '{}' is an experiment file", a.name);
+            bail!(
+                "--tip applies to URDF files only; '{}' is an experiment file",
+                a.name
+            );
         }
         if a.timestep.is_some() {
             bail!("--timestep does not apply to an experiment file: its time step is the experiment's h");

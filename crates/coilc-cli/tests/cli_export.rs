@@ -10,7 +10,10 @@ use std::path::Path;
 use coilc::mjcf::{experiment_mjcf, to_mjcf, MjcfIntegrator, MjcfOptions};
 use common::{coilc, ok, tmp};
 
-const PAPER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../coilc/experiments/paper.toml");
+const PAPER: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../coilc/experiments/paper.toml"
+);
 
 #[test]
 fn a_builtin_model_exports_as_the_library_writes_it() {
@@ -46,7 +49,10 @@ fn a_builtin_model_exports_as_the_library_writes_it() {
     };
     assert_eq!(out, to_mjcf(&m, &opts).unwrap());
     let doc = roxmltree::Document::parse(&out).unwrap();
-    let opt = doc.descendants().find(|n| n.has_tag_name("option")).unwrap();
+    let opt = doc
+        .descendants()
+        .find(|n| n.has_tag_name("option"))
+        .unwrap();
     assert_eq!(opt.attribute("integrator"), Some("RK4"));
     assert_eq!(opt.attribute("timestep"), Some("0.002"));
 }
@@ -66,7 +72,10 @@ fn an_experiment_exports_its_arm_with_the_payload_to_a_file() {
     ]));
     let text = std::fs::read_to_string(&file).unwrap();
     let plan = coilc::experiment::prepare(Path::new(PAPER), &[]).unwrap();
-    assert_eq!(text, experiment_mjcf(&plan, &MjcfOptions::default()).unwrap());
+    assert_eq!(
+        text,
+        experiment_mjcf(&plan, &MjcfOptions::default()).unwrap()
+    );
     let doc = roxmltree::Document::parse(&text).unwrap();
     let payload = doc
         .descendants()
