@@ -57,6 +57,10 @@ class Model:
         """C(q, q̇) q̇ without friction, N·m; (dof,) or (n, dof)."""
     def forward_kinematics(self, q: ArrayLike, out: Optional[Array] = None) -> Array:
         """Tool pose world ← tool, homogeneous (m); (4, 4) or (n, 4, 4)."""
+    def to_mjcf(self, timestep: float = 0.001, integrator: str = "euler",
+                joint_ranges: bool = True, torque_limits: bool = True,
+                dry_friction: bool = True, visual: bool = True) -> str:
+        """The arm as MuJoCo XML (MJCF); timestep in s."""
 
 class Experiment:
     """An experiment (the TOML file) and the folder its relative paths start from."""
@@ -81,6 +85,10 @@ class Experiment:
         """Runs every part and method; Ctrl-C → KeyboardInterrupt after the jobs in flight."""
     def learner(self, method: str = "coilc", part: Optional[str] = None) -> "Learner": ...
     def plant(self) -> "Plant": ...
+    def mjcf(self, integrator: str = "euler", joint_ranges: bool = True,
+             torque_limits: bool = True, dry_friction: bool = True,
+             visual: bool = True, friction: bool = True) -> str: ...
+    def model(self, which: str = "truth") -> Model: ...
 
 class Result:
     """What Experiment.run() returns."""
