@@ -71,9 +71,13 @@ pub struct SweepArgs {
     /// holds, run the rest (an absent or empty folder: start it).
     #[arg(long)]
     pub resume: bool,
-    /// No progress bar.
+    /// No progress bar and no progress lines.
     #[arg(long)]
     pub quiet: bool,
+    /// Without a terminal (a batch job's log), print a progress line to
+    /// stderr every SECONDS: done/total, scenarios/s, ETA, failures.
+    #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
+    pub progress_every: f64,
 }
 
 /// `coilc merge DIR… --out DIR`
@@ -158,9 +162,13 @@ pub struct RunArgs {
     /// another arm, grid or law is refused, naming the difference).
     #[arg(long, value_name = "DIR")]
     pub resume_state: Option<std::path::PathBuf>,
-    /// No progress bar.
+    /// No progress bar and no progress lines.
     #[arg(long)]
     pub quiet: bool,
+    /// Without a terminal (a batch job's log), print a progress line to
+    /// stderr every SECONDS: done/total trials, trials/s, ETA.
+    #[arg(long, value_name = "SECONDS", default_value_t = 30.0)]
+    pub progress_every: f64,
 }
 
 /// `coilc check FILE [--set key=value]…`

@@ -12,6 +12,7 @@
 
 mod cli;
 mod model_cmd;
+mod progress;
 mod run_cmd;
 mod sweep;
 

@@ -11,10 +11,11 @@ use anyhow::{anyhow, bail, Context, Result};
 use coilc::experiment::{self, Experiment, Plan, Problems, RunOptions, Source};
 use coilc::Error;
 use coilc_report::outdir::Staging;
+use coilc_report::provenance::{command_line, utc_now};
 use coilc_report::results;
-use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::cli::{CheckArgs, ExampleArgs, RunArgs, MAX_OVERRIDES};
+use crate::progress::Progress;
 
 /// The built-in default experiment.
 pub const DEFAULT_EXAMPLE: &str = "paper";
@@ -150,16 +151,8 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     let staging = Staging::begin(&args.out)?;
 
     let total: usize = plan.jobs.iter().map(|j| j.settings.trials()).sum();
-    let bar = ProgressBar::new(total as u64);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} trials {msg}",
-        )
-        .expect("valid template"),
-    );
-    if args.quiet {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
+    let bar = Progress::new("coilc run", "trials", args.quiet, args.progress_every)?;
+    let done = std::sync::atomic::AtomicUsize::new(0);
     let resume = resume_states(&plan, args.resume_state.as_deref())?;
     if let Some(dir) = &args.save_state {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -179,26 +172,28 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
             .then_some(&save as &experiment::SaveState),
         resume,
     };
-    let outcome = match experiment::run_plan(&plan, &opts, |_, _| bar.inc(1)) {
+    let outcome = match experiment::run_plan(&plan, &opts, |_, _| {
+        bar.update(done.fetch_add(1, Ordering::Relaxed) + 1, total, None)
+    }) {
         Ok(o) => o,
         Err(Error::Cancelled { finished, total }) => {
-            bar.finish_and_clear();
+            bar.finish();
             bail!(
                 "interrupted after {finished} of {total} runs; nothing was written: {}",
                 staging.left_behind()
             );
         }
         Err(e) => {
-            bar.finish_and_clear();
+            bar.finish();
             return Err(anyhow!(e)).context(staging.left_behind());
         }
     };
-    bar.finish_and_clear();
+    bar.finish();
 
     let ctx = results::Ctx {
         plan: &plan,
         outcome: &outcome,
-        command: command_line(),
+        command: command_line(std::env::args()),
         date: utc_now(),
     };
     results::print_tables(out, &ctx)?;
@@ -335,42 +330,4 @@ pub fn example(args: ExampleArgs, out: &mut dyn Write) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// The command line as typed (for the report).
-fn command_line() -> String {
-    std::env::args()
-        .map(|a| {
-            if a.is_empty() || a.contains(|c: char| c.is_whitespace() || c == '"' || c == '\'') {
-                format!("'{}'", a.replace('\'', "'\\''"))
-            } else {
-                a
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-/// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ` (civil-from-days,
-/// Howard Hinnant's algorithm; no time-zone database needed).
-fn utc_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs()) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
 }

@@ -1,5 +1,5 @@
 //! `coilc sweep FILE` and `coilc merge DIR… --out DIR`: the arguments, the
-//! progress bar and the closing line. The folder (journal, `--resume`,
+//! progress (bar or batch-log lines) and the closing table and line. The folder (journal, `--resume`,
 //! shards, summary, figures, report) is written by
 //! [`coilc_report::sweep_dir`].
 
@@ -8,11 +8,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use anyhow::{anyhow, bail, Context, Result};
-use coilc::experiment::Sweep;
+use coilc::experiment::{StudyProgress, Sweep};
+use coilc_report::provenance::command_line;
 use coilc_report::sweep_dir::{self, SweepOptions};
-use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::cli::{MergeArgs, SweepArgs, MAX_OVERRIDES};
+use crate::progress::Progress;
 
 /// `I/N`, `auto/N` (the index from `JOB_COMPLETION_INDEX`, else
 /// `SLURM_ARRAY_TASK_ID`), or none.
@@ -62,25 +63,13 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
             bail!("--threads must be 1 … 1024, got {n}");
         }
     }
-    let bar = ProgressBar::new(0);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} scenarios {per_sec} ETA {eta}",
-        )
-        .expect("valid template"),
-    );
-    if args.quiet {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
+    let bar = Progress::new("coilc sweep", "scenarios", args.quiet, args.progress_every)?;
     let cancel = Arc::new(AtomicBool::new(false));
     {
         let c = Arc::clone(&cancel);
         let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
     }
-    let progress = |done: usize, total: usize| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-    };
+    let progress = |p: StudyProgress| bar.update(p.done, p.total, Some(p.failures));
     let done = sweep_dir::run(
         &sweep,
         &SweepOptions {
@@ -90,16 +79,19 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
             threads: args.threads,
             cancel: &cancel,
             progress: &progress,
+            command: &command_line(std::env::args()),
         },
     );
-    bar.finish_and_clear();
+    bar.finish();
     let done = done?;
+    write!(out, "{}", sweep_dir::methods_table(&done.summary).to_text())?;
     writeln!(
         out,
-        "{} scenario(s) in {:.2} s ({:.3} scenarios/s); {} of {} finished{}; results in {}",
+        "\n{} scenario(s) in {:.2} s ({:.3} scenarios/s, {} with a failed method); {} of {} finished{}; results in {}",
         done.ran,
         done.wall_s,
         done.ran as f64 / done.wall_s.max(1e-9),
+        done.failures,
         done.finished,
         done.mine,
         shard.map_or_else(String::new, |(i, n)| format!(" in shard {i}/{n}")),
@@ -120,10 +112,12 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
 
 /// `coilc merge DIR… --out DIR`.
 pub fn merge(args: MergeArgs, out: &mut dyn Write) -> Result<()> {
-    let (n, scenarios) = sweep_dir::merge(&args.dirs, &args.out)?;
+    let (n, scenarios, summary) =
+        sweep_dir::merge(&args.dirs, &args.out, &command_line(std::env::args()))?;
+    write!(out, "{}", sweep_dir::methods_table(&summary).to_text())?;
     writeln!(
         out,
-        "merged {n} shard(s), {scenarios} scenarios, into {}",
+        "\nmerged {n} shard(s), {scenarios} scenarios, into {}",
         args.out.display()
     )?;
     Ok(())

@@ -17,13 +17,9 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn summary(dir: &Path) -> Value {
-    let mut v: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    // Wall-clock fields are not results.
-    for k in ["wall_time_s", "date", "command"] {
-        v.as_object_mut().unwrap().remove(k);
-    }
-    v
+    // Deterministic as a whole: the wall time, date and command line are
+    // in provenance.json.
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }
 
 const EXAMPLES: [&str; 4] = ["paper", "paper-pd", "planar-2link", "csv-trajectory"];

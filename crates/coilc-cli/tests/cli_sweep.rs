@@ -1,6 +1,7 @@
 //! `coilc sweep` and `coilc merge` through the built binary: the rows do
 //! not depend on threads or shards, a killed sweep resumes to the same
-//! rows, a diverging scenario is a status and not a failed sweep, the stall
+//! rows, a diverging scenario is a status and not a failed sweep, a batch
+//! log (no terminal) gets whole progress lines and the methods table, the stall
 //! detector is quiet on the default experiment, `coilc check` reads the
 //! `sweep` section, and every figure is a well-formed, labelled SVG at most
 //! 1,200 px wide.
@@ -310,6 +311,81 @@ fn a_diverging_scenario_is_a_status_not_a_failed_sweep() {
     assert!(status("1").iter().any(|s| s.starts_with("diverged")), "{j}");
     let s: serde_json::Value = serde_json::from_str(&read(&d.join("out/summary.json"))).unwrap();
     assert_eq!(s["finished"], 2);
+}
+
+#[test]
+fn a_batch_log_gets_whole_progress_lines_and_the_methods_table() {
+    let d = tmp("batchlog");
+    // Scenario 1's standard ILC diverges (as above): one failure to count.
+    let f = two_link_sweep(
+        &d,
+        "[sweep]\n[[sweep.grid]]\nkey = \"law.gd_over_kd\"\nvalues = [1.5, 1e9]\n",
+    );
+    // Output captured through pipes: no terminal, so lines, not a bar.
+    let o = coilc(&[
+        "sweep",
+        f.to_str().unwrap(),
+        "--out",
+        d.join("out").to_str().unwrap(),
+        "--threads",
+        "1",
+        "--progress-every",
+        "0",
+        "--set",
+        "run.trials=6",
+        "--set",
+        "law.clamp_to_torque_limits=false",
+    ]);
+    let stdout = ok(&o);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!stderr.contains('\r'), "{stderr:?}");
+    let lines: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.starts_with("coilc sweep: "))
+        .collect();
+    // One line per scenario with --progress-every 0, in order, each with
+    // the rate, the ETA and the failures so far.
+    assert_eq!(lines.len(), 2, "{stderr}");
+    assert!(
+        lines[0].starts_with("coilc sweep: 1/2 scenarios (50.0 %), "),
+        "{stderr}"
+    );
+    assert!(
+        lines[1].starts_with("coilc sweep: 2/2 scenarios (100.0 %), "),
+        "{stderr}"
+    );
+    for l in &lines {
+        assert!(l.contains(" scenarios/s, ") && l.contains(", ETA "), "{l}");
+    }
+    assert!(lines[0].ends_with(", 0 failed"), "{stderr}");
+    assert!(lines[1].ends_with(", 1 failed"), "{stderr}");
+    assert!(stderr.ends_with('\n'));
+    // The per-method table: standard failed in one of the two scenarios.
+    let row = |m: &str| -> Vec<String> {
+        stdout
+            .lines()
+            .find(|l| l.starts_with(m))
+            .unwrap_or_else(|| panic!("no {m} row in\n{stdout}"))
+            .split_whitespace()
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(row("standard")[1..3], ["2", "1"], "{stdout}");
+    assert_eq!(row("coilc")[1..3], ["2", "0"], "{stdout}");
+    // --quiet: no progress lines at all.
+    let q = coilc(&[
+        "sweep",
+        f.to_str().unwrap(),
+        "--out",
+        d.join("quiet").to_str().unwrap(),
+        "--quiet",
+        "--progress-every",
+        "0",
+        "--set",
+        "run.trials=2",
+    ]);
+    ok(&q);
+    assert!(!String::from_utf8_lossy(&q.stderr).contains("coilc sweep: "));
 }
 
 #[test]

@@ -10,6 +10,9 @@
 //!   `.npy`, then [`sweep_report`]'s summary, figures and report;
 //! * [`outdir`]: a results folder a run owns (staged beside the target,
 //!   renamed into place) and the atomic write every file goes through;
+//! * [`provenance`]: `provenance.json`, the one file that differs between
+//!   two runs of the same experiment (version, command line, date, wall
+//!   time);
 //! * [`plot`]: the figures (plotters, SVG backend); [`report`]: the HTML
 //!   page and its tables (std only).
 //!
@@ -18,6 +21,7 @@
 
 pub mod outdir;
 pub mod plot;
+pub mod provenance;
 pub mod report;
 pub mod results;
 pub mod sweep_dir;

@@ -24,6 +24,7 @@ use crate::plot::{
     self, render_panels, Band, HLine, Panel, Series, Style, FIGURE_WIDTH, GREEN, STALL,
     WIDE_FIGURE_WIDTH,
 };
+use crate::provenance::Provenance;
 use crate::report::html::{Figure, HtmlReport, Section};
 use crate::report::table::Table;
 use plotters::style::{RGBColor, BLACK};
@@ -498,10 +499,6 @@ pub fn summary(ctx: &Ctx) -> Value {
     let mut s = json!({
         "experiment": p.resolved.name,
         "description": p.resolved.description,
-        "coilc_version": env!("CARGO_PKG_VERSION"),
-        "command": ctx.command,
-        "date": ctx.date,
-        "wall_time_s": ctx.outcome.wall_time_s,
     });
     let main = main_part(p);
     for (pi, part) in p.parts.iter().enumerate() {
@@ -538,12 +535,12 @@ pub fn summary(ctx: &Ctx) -> Value {
     s
 }
 
-/// The manifest that marks a results folder as coilc's.
+/// The manifest that marks a results folder as coilc's (deterministic:
+/// the version and date are in [`crate::provenance`]).
 pub fn manifest(ctx: &Ctx) -> String {
     serde_json::to_string_pretty(&json!({
-        "written_by": format!("coilc {}", env!("CARGO_PKG_VERSION")),
+        "written_by": "coilc",
         "experiment": ctx.plan.resolved.name,
-        "date": ctx.date,
     }))
     .unwrap_or_default()
 }
@@ -580,7 +577,13 @@ pub fn write_all(dir: &Path, ctx: &Ctx) -> Result<()> {
         write_atomic(&dir.join(name), svg.as_bytes())?;
     }
     let html = report_html(ctx, &figures);
-    write_atomic(&dir.join("report.html"), html.as_bytes())
+    write_atomic(&dir.join("report.html"), html.as_bytes())?;
+    Provenance {
+        command: ctx.command.clone(),
+        date: ctx.date.clone(),
+        wall_time_s: ctx.outcome.wall_time_s,
+    }
+    .write(dir)
 }
 
 fn method_color(m: Method) -> RGBColor {

@@ -12,29 +12,34 @@
 //!   (and on `--resume`, `merge`) it is rewritten atomically in scenario
 //!   order, so that runs with different threads or shards give the same
 //!   file;
+//! - `provenance.json`: version, command line, date and wall time of the
+//!   last run (or merge) — the only file that differs between two runs of
+//!   the same sweep, however sharded;
 //! - `summary.json`, `resolved.toml`, the figures and `report.html`, all
 //!   computed from the journal alone and written atomically at the end;
 //! - `scenario_NNNNNN/`: each method's last trial of the scenarios named in
 //!   `sweep.keep_scenarios`, as CSV and `.npy` (rows samples, columns
 //!   joints, SI units).
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Mutex;
-use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context, Result};
-use coilc::experiment::{self, run_scenario, MethodRow, ScenarioInfo, Sweep};
+use coilc::experiment::{
+    self, run_sweep, MethodRow, ScenarioInfo, ScenarioOutput, StudyOptions, StudyProgress, Sweep,
+};
 use coilc::ilc::TrialRecord;
 use coilc::Signal;
-use rayon::prelude::*;
 use serde_json::{json, Value};
 
 use crate::outdir::write_atomic;
+use crate::provenance::{utc_now, Provenance};
+use crate::report::table::Table;
 use crate::results::num;
 use crate::sweep_report;
 
@@ -245,11 +250,6 @@ fn write_kept(dir: &Path, index: usize, kept: &[(String, TrialRecord)]) -> Resul
     Ok(())
 }
 
-/// One line of text from the problems that ended a scenario.
-fn one_line(s: &str) -> String {
-    s.lines().map(str::trim).collect::<Vec<_>>().join("; ")
-}
-
 /// How to run a sweep into its folder.
 pub struct SweepOptions<'a> {
     /// The results folder (absent or empty, or with `resume` one this
@@ -263,9 +263,11 @@ pub struct SweepOptions<'a> {
     pub threads: Option<usize>,
     /// Set from another thread to stop after the scenarios in flight.
     pub cancel: &'a AtomicBool,
-    /// Called after each scenario (from worker threads) with
-    /// `(scenarios run, scenarios to run)`.
-    pub progress: &'a (dyn Fn(usize, usize) + Sync),
+    /// Called after each scenario (from worker threads, one call at a
+    /// time).
+    pub progress: &'a (dyn Fn(StudyProgress) + Sync),
+    /// The command line (or the Python call), for `provenance.json`.
+    pub command: &'a str,
 }
 
 /// What a sweep run did.
@@ -279,22 +281,21 @@ pub struct SweepDone {
     pub mine: usize,
     /// Wall time, s.
     pub wall_s: f64,
+    /// Of the scenarios this run ran, those with a failed method.
+    pub failures: usize,
     /// Whether `cancel` ended it before every scenario ran.
     pub interrupted: bool,
+    /// What `summary.json` holds (every finished scenario of the folder).
+    pub summary: Value,
 }
 
 /// Runs `sweep` into `opts.dir` (journal, summary, figures, report).
 pub fn run(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepDone> {
     let shard = opts.shard;
-    if let Some(n) = opts.threads {
-        if !(1..=1024).contains(&n) {
-            bail!("threads must be 1 … 1024, got {n}");
-        }
-    }
     let resolved = experiment::to_toml(&sweep.base);
     let id = experiment::sha256_hex(format!("{resolved}\n{:?}", sweep.columns()).as_bytes());
     let base_plan = sweep.base_plan().map_err(|p| anyhow!("{p}"))?;
-    let methods: Vec<String> = base_methods(&base_plan);
+    let methods: Vec<String> = experiment::study::main_methods(&base_plan);
     let head = header(&sweep.columns());
     let meta_v = meta(sweep, &id, shard);
     let dir = opts.dir.to_path_buf();
@@ -337,115 +338,54 @@ pub fn run(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepDone> {
     // The journal as it was, less any half-written scenario.
     write_atomic(&journal, journal_text(&head, &done).as_bytes())?;
 
-    let mine: Vec<usize> = (0..sweep.scenarios)
-        .filter(|i| shard.map_or(true, |(s, n)| i % n == s))
-        .collect();
-    let todo: Vec<usize> = mine
-        .iter()
-        .copied()
-        .filter(|i| !done.contains_key(i))
-        .collect();
-    let keep: BTreeSet<usize> = sweep.spec.keep_scenarios.iter().copied().collect();
-
-    let cancel = opts.cancel;
-    let total = todo.len();
-    let ran = std::sync::atomic::AtomicUsize::new(0);
     let file = fs::OpenOptions::new()
         .append(true)
         .open(&journal)
         .with_context(|| format!("opening {}", journal.display()))?;
     let file = Mutex::new(file);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads.unwrap_or(0))
-        .build()
-        .context("starting the worker threads")?;
-    let started = Instant::now();
-    let write_err: Mutex<Option<anyhow::Error>> = Mutex::new(None);
-    pool.install(|| {
-        todo.par_iter().with_max_len(1).for_each(|&i| {
-            if cancel.load(Ordering::Relaxed)
-                || write_err.lock().map(|e| e.is_some()).unwrap_or(true)
-            {
-                return;
-            }
-            let (info, plan) = sweep.scenario(i);
-            let text = match plan {
-                Ok(plan) => {
-                    let res = run_scenario(&plan, &sweep.spec.stall, keep.contains(&i));
-                    if let Err(e) = write_kept(&dir, i, &res.kept) {
-                        if let Ok(mut w) = write_err.lock() {
-                            w.get_or_insert(e);
-                        }
-                        return;
-                    }
-                    rows_text(&info, &res.rows)
-                }
-                Err(p) => {
-                    let status = one_line(&p.to_string());
-                    let rows: Vec<MethodRow> = methods
-                        .iter()
-                        .map(|m| MethodRow {
-                            method: m.clone(),
-                            first_accurate_trial: None,
-                            robot_time_s: None,
-                            violations: 0,
-                            velocity_violations: 0,
-                            early_stops: 0,
-                            final_max_error_rad: None,
-                            stalled: false,
-                            status: status.clone(),
-                        })
-                        .collect();
-                    rows_text(&info, &rows)
-                }
-            };
-            // One write per scenario, then flush and sync: a kill loses at
-            // most the scenarios in flight.
-            let r = file
-                .lock()
-                .map_err(|_| anyhow!("journal lock poisoned"))
-                .and_then(|mut f| {
-                    f.write_all(text.as_bytes())?;
-                    f.flush()?;
-                    f.sync_data()?;
-                    Ok(())
-                });
-            if let Err(e) = r {
-                if let Ok(mut w) = write_err.lock() {
-                    w.get_or_insert(e.context(format!("appending to {}", journal.display())));
-                }
-            }
-            (opts.progress)(ran.fetch_add(1, Ordering::Relaxed) + 1, total);
-        });
-    });
-    if let Some(e) = write_err.into_inner().ok().flatten() {
-        return Err(e);
-    }
-    let wall = started.elapsed().as_secs_f64();
+    let study = StudyOptions {
+        threads: opts.threads,
+        shard,
+        skip: done.keys().copied().collect(),
+        cancel: Some(opts.cancel),
+    };
+    let on_scenario = |s: ScenarioOutput| -> Result<()> {
+        write_kept(&dir, s.info.index, &s.kept)?;
+        let text = rows_text(&s.info, &s.rows);
+        // One write per scenario, then flush and sync: a kill loses at
+        // most the scenarios in flight.
+        file.lock()
+            .map_err(|_| anyhow!("journal lock poisoned"))
+            .and_then(|mut f| {
+                f.write_all(text.as_bytes())?;
+                f.flush()?;
+                f.sync_data()?;
+                Ok(())
+            })
+            .with_context(|| format!("appending to {}", journal.display()))
+    };
+    let study = run_sweep(sweep, &study, on_scenario, opts.progress)?;
+    let mine = &study.mine;
+    let wall = study.wall_time_s;
     let rows = read_journal(&journal, &head, methods.len())?;
     let finished = mine.iter().filter(|i| rows.contains_key(i)).count();
-    finish(&dir, &sweep.base.name, &head, &rows, sweep.scenarios, &id)?;
+    let summary = finish(&dir, &sweep.base.name, &head, &rows, sweep.scenarios, &id)?;
+    Provenance {
+        command: opts.command.to_string(),
+        date: utc_now(),
+        wall_time_s: wall,
+    }
+    .write(&dir)?;
     let ran = finished - mine.iter().filter(|i| done.contains_key(i)).count();
     Ok(SweepDone {
         ran,
         finished,
         mine: mine.len(),
         wall_s: wall,
-        interrupted: cancel.load(Ordering::Relaxed) && finished < mine.len(),
+        failures: study.failures,
+        interrupted: study.cancelled && finished < mine.len(),
+        summary,
     })
-}
-
-fn base_methods(plan: &experiment::Plan) -> Vec<String> {
-    let part = plan
-        .parts
-        .iter()
-        .position(|p| p.key == experiment::MAIN_PART)
-        .unwrap_or(0);
-    plan.jobs
-        .iter()
-        .filter(|j| j.part == part)
-        .map(|j| j.method.as_str().to_string())
-        .collect()
 }
 
 /// Rewrites the journal in scenario order and writes the summary, figures
@@ -457,7 +397,7 @@ fn finish(
     rows: &BTreeMap<usize, Vec<String>>,
     scenarios: usize,
     id: &str,
-) -> Result<()> {
+) -> Result<Value> {
     write_atomic(&dir.join(JOURNAL), journal_text(head, rows).as_bytes())?;
     let table = sweep_report::Journal::from_text(&journal_text(head, rows))?;
     let summary = sweep_report::summary(&table, name, scenarios, id);
@@ -468,13 +408,15 @@ fn finish(
     }
     let html = sweep_report::report_html(&table, &summary, &figs);
     write_atomic(&dir.join("report.html"), html.as_bytes())?;
-    Ok(())
+    Ok(summary)
 }
 
 /// Merges the folders `dirs` of every shard of one sweep into `out` (absent
 /// or empty): the folder one unsharded run writes. Returns `(shards,
-/// scenarios)`.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(usize, usize)> {
+/// scenarios, summary.json's content)`; `command` goes into
+/// `provenance.json`.
+pub fn merge(dirs: &[PathBuf], out: &Path, command: &str) -> Result<(usize, usize, Value)> {
+    let started = std::time::Instant::now();
     if dirs.is_empty() {
         bail!("merge needs the shard folders");
     }
@@ -592,8 +534,57 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(usize, usize)> {
     }
     let name = base["name"].as_str().unwrap_or("sweep").to_string();
     let id = base["id"].as_str().unwrap_or("").to_string();
-    finish(dir, &name, &head, &rows, scenarios, &id)?;
-    Ok((n, rows.len()))
+    let summary = finish(dir, &name, &head, &rows, scenarios, &id)?;
+    Provenance {
+        command: command.to_string(),
+        date: utc_now(),
+        wall_time_s: started.elapsed().as_secs_f64(),
+    }
+    .write(dir)?;
+    Ok((n, rows.len(), summary))
+}
+
+/// The per-method table of a sweep's `summary.json` (what `coilc sweep`
+/// prints at its end): scenarios, failed runs, the share that reached μ,
+/// the median first accurate trial and robot time, samples outside the
+/// box (and in how many scenarios), stalls.
+pub fn methods_table(summary: &Value) -> Table {
+    let mut t = Table::new([
+        "method",
+        "scenarios",
+        "failed",
+        "accurate",
+        "median first accurate trial",
+        "median robot time (s)",
+        "violations (samples outside box)",
+        "scenarios with violations",
+        "stalled",
+    ]);
+    let cell = |v: &Value| match v {
+        Value::Null => "-".to_string(),
+        Value::Number(n) => n.as_f64().map_or_else(|| n.to_string(), num),
+        other => other.to_string(),
+    };
+    if let Some(ms) = summary["methods"].as_object() {
+        for (m, v) in ms {
+            t.push_row([
+                m.clone(),
+                cell(&v["scenarios"]),
+                cell(&v["failed"]),
+                v["accurate_fraction"]
+                    .as_f64()
+                    .map_or_else(|| "-".into(), |f| format!("{:.0} %", 100.0 * f)),
+                cell(&v["first_accurate_trial"]["median"]),
+                v["robot_time_s"]["median"]
+                    .as_f64()
+                    .map_or_else(|| "-".into(), |x| format!("{x:.2}")),
+                cell(&v["violations"]),
+                cell(&v["scenarios_with_violations"]),
+                cell(&v["stalled"]),
+            ]);
+        }
+    }
+    t
 }
 
 #[cfg(test)]
@@ -620,5 +611,21 @@ mod tests {
         let fields = ["a", "b,c", "say \"x\"", ""];
         let line: Vec<String> = fields.iter().map(|f| csv_field(f)).collect();
         assert_eq!(split_csv(&line.join(",")), fields);
+    }
+
+    #[test]
+    fn the_methods_table_shows_each_methods_numbers() {
+        let s = json!({"methods": {"coilc": {
+            "scenarios": 4, "failed": 1, "accurate_fraction": 0.75,
+            "first_accurate_trial": {"median": 3.0}, "robot_time_s": {"median": 12.345},
+            "violations": 0, "scenarios_with_violations": 0, "stalled": 2,
+        }}});
+        let text = methods_table(&s).to_text();
+        let row = text.lines().find(|l| l.starts_with("coilc")).unwrap();
+        let cells: Vec<&str> = row.split_whitespace().collect();
+        assert_eq!(
+            cells,
+            ["coilc", "4", "1", "75", "%", "3", "12.35", "0", "0", "2"]
+        );
     }
 }

@@ -26,6 +26,7 @@ use crate::trajectory::Waypoints;
 use super::csv::{read_trajectory_csv, sha256_hex};
 use super::load::{kp, KeyPath, Problem, Problems, Source};
 use super::spec::*;
+use super::sweep::SplitMix64;
 
 /// Largest RK4 sub-step count per sample a file may ask for.
 pub const MAX_SUBSTEPS: usize = 1000;
@@ -1155,10 +1156,10 @@ fn perturb(ck: &mut Ck, m: &Model, p: &Perturbation) -> Option<Model> {
         );
         return None;
     }
-    let mut rng = SplitMix64(p.seed);
+    let mut rng = SplitMix64::new(p.seed);
     let mut b = m.to_builder();
     for j in 0..dof {
-        let mut draw = || 1.0 + p.random_relative * (2.0 * rng.next_unit() - 1.0);
+        let mut draw = || 1.0 + p.random_relative * (2.0 * rng.next_f64() - 1.0);
         let (fm, fc, fi) = (ms[j] * draw(), cs[j] * draw(), is[j] * draw());
         if let Some(l) = b.link_mut(j) {
             l.mass *= fm;
@@ -1178,25 +1179,6 @@ fn perturb(ck: &mut Ck, m: &Model, p: &Perturbation) -> Option<Model> {
             ck.lib(key, e);
             None
         }
-    }
-}
-
-/// SplitMix64 (Steele, Lea & Flood 2014): tiny, seedable, the same on
-/// every platform and version.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)`.
-    fn next_unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
 

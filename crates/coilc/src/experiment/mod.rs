@@ -56,6 +56,7 @@ pub mod fuzz;
 pub(crate) mod load;
 mod run;
 mod spec;
+pub mod study;
 pub mod sweep;
 
 use std::path::Path;
@@ -68,6 +69,7 @@ pub use run::{
     job_key, keep_trial, run_plan, KeptTrial, Outcome, RunOptions, RunResult, SaveState,
 };
 pub use spec::*;
+pub use study::{run_sweep, ScenarioOutput, Scenarios, StudyDone, StudyOptions, StudyProgress};
 pub use sweep::{run_scenario, stalled, MethodRow, ScenarioInfo, ScenarioResult, Sweep};
 
 /// Largest experiment file read, bytes (a file of this size is not an

@@ -32,6 +32,7 @@
 //! after it shows, but not the step before).
 
 use crate::error::{check_vec, Error, Result};
+use crate::experiment::sweep::SplitMix64;
 use crate::ilc::stop::{ConstraintBox, StopRule};
 use crate::{coriolis, crba, gravity, joint_friction, Data, Model};
 
@@ -128,7 +129,7 @@ pub fn deceleration_bound(model: &Model, bounds: &ConstraintBox) -> Result<Vec<f
     let mut data = Data::new(model);
     let mut m_bar = vec![0.0f64; n * n];
     let (mut g_bar, mut c_bar) = (vec![0.0f64; n], vec![0.0f64; n]);
-    let mut rng = 0x5EED_B2A4_u64;
+    let mut rng = SplitMix64::new(0x5EED_B2A4);
     let mut q = vec![0.0; n];
     let mut qd = vec![0.0; n];
     let corners = if n <= MAX_CORNER_DOF { 1usize << n } else { 0 };
@@ -144,7 +145,7 @@ pub fn deceleration_bound(model: &Model, bounds: &ConstraintBox) -> Result<Vec<f
             } else if s == corners {
                 0.5 * (lo[j] + hi[j])
             } else {
-                lo[j] + (hi[j] - lo[j]) * unit(&mut rng)
+                lo[j] + (hi[j] - lo[j]) * rng.next_f64()
             };
         }
         let m = crba(model, &mut data, &q)?;
@@ -160,7 +161,7 @@ pub fn deceleration_bound(model: &Model, bounds: &ConstraintBox) -> Result<Vec<f
         for p in 0..SIGN_PATTERNS {
             for j in 0..n {
                 // Pattern 0: all positive; the others random signs.
-                let sign = if p == 0 || splitmix(&mut rng) & 1 == 0 {
+                let sign = if p == 0 || rng.next_u64() & 1 == 0 {
                     1.0
                 } else {
                     -1.0
@@ -217,18 +218,4 @@ pub fn deceleration_bound(model: &Model, bounds: &ConstraintBox) -> Result<Vec<f
         });
     }
     Ok(a)
-}
-
-/// SplitMix64 step (reproducible on every platform).
-fn splitmix(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut x = *state;
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
-}
-
-/// Uniform in `[0, 1)`.
-fn unit(state: &mut u64) -> f64 {
-    (splitmix(state) >> 11) as f64 / (1u64 << 53) as f64
 }

@@ -35,6 +35,7 @@ pub use experiment::{run_ilc, run_ilc_with, IlcOutcome, IlcSettings, RunHooks, M
 use crate::data::Data;
 use crate::dynamics::aba_unchecked;
 use crate::error::{Error, Result};
+use crate::experiment::sweep::SplitMix64;
 use crate::ilc::{StopReason, StopRule, TrialRecord};
 use crate::model::{CoulombLaw, Model};
 use crate::signal::{Reference, Signal};
@@ -419,8 +420,9 @@ impl Simulator {
     fn draw_phases(&mut self, trial: usize) {
         if let Disturbance::Sinusoid { seed, .. } = &self.config.disturbance {
             for (j, p) in self.phases.iter_mut().enumerate() {
-                let x = splitmix64(seed ^ ((trial as u64) << 32) ^ j as u64);
-                *p = (x >> 11) as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU;
+                // One draw of the generator seeded with (seed, trial, joint).
+                let u = SplitMix64::new(seed ^ ((trial as u64) << 32) ^ j as u64).next_f64();
+                *p = u * std::f64::consts::TAU;
             }
         }
     }
@@ -565,13 +567,4 @@ fn add_disturbance(d: &Disturbance, phases: &[f64], t: f64, tau: &[f64], out: &m
             out[j] += amplitude[j] * (w + phases[j]).sin();
         }
     }
-}
-
-/// SplitMix64: a small, well-known mixing function, so seeds reproduce on
-/// every platform and version.
-fn splitmix64(mut x: u64) -> u64 {
-    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
 }
