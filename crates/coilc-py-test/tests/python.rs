@@ -1,9 +1,10 @@
 //! `cargo test --workspace` also tests the Python package: creates (once)
 //! the virtual environment `target/py-venv` with `python3 -m venv`, installs
-//! `maturin`, `pytest` and `numpy` there from the package registry, builds
-//! and installs `crates/coilc-py` into it with `maturin develop --release`
-//! (sharing the workspace's target folder, so `coilc` is compiled once) and
-//! runs `pytest -q crates/coilc-py/tests`.
+//! `maturin`, `pytest` and `numpy` (and `dask[distributed]` for the Dask
+//! test) there from the package registry, builds and installs
+//! `crates/coilc-py` into it with `maturin develop --release` (sharing
+//! the workspace's target folder, so `coilc` is compiled once) and runs
+//! `pytest -q crates/coilc-py/tests`.
 //!
 //! Where `python3 -m venv` or the registry is unavailable the test prints
 //! `SKIPPED: ...` and passes — unless `COILC_REQUIRE_PYTHON=1` (set by
@@ -64,6 +65,17 @@ fn python_package_builds_and_its_pytest_suite_passes() {
         if !pip.is_ok_and(|s| s.success()) {
             return skip("`pip install maturin pytest numpy` failed (no registry access?)");
         }
+    }
+    // Dask for tests/test_dask.py (which skips without it, and fails
+    // under COILC_REQUIRE_PYTHON=1).
+    let have_dask = Command::new(&python)
+        .args(["-c", "import distributed"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have_dask {
+        let _ = Command::new(&python)
+            .args(["-m", "pip", "install", "-q", "dask[distributed]"])
+            .status();
     }
     // The build is a real failure, not a skip: the toolchain is here.
     run(Command::new(bin.join("maturin"))

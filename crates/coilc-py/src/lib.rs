@@ -23,6 +23,8 @@ use coilc::ilc::{
     Verdict,
 };
 use coilc::{Data, Model as CModel, Signal, TimeGrid};
+use coilc_report::outdir::Staging;
+use coilc_report::{results, sweep_dir};
 use numpy::{
     PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods,
 };
@@ -703,6 +705,8 @@ struct RunResult {
     runs: Vec<Run>,
     dof: usize,
     wall_time_s: f64,
+    // What `write` draws the results folder from.
+    plan: Plan,
 }
 
 impl RunResult {
@@ -713,6 +717,7 @@ impl RunResult {
             .position(|p| p.key == experiment::MAIN_PART)
             .or_else(|| plan.parts.iter().position(|p| !p.delta_study));
         Self {
+            plan: plan.clone(),
             dof: plan.dof(),
             wall_time_s: outcome.wall_time_s,
             runs: outcome
@@ -769,6 +774,36 @@ fn signal_array<'py>(
 
 #[pymethods]
 impl RunResult {
+    /// Writes the results folder `dir` exactly as `coilc run --out DIR`
+    /// does (the same bytes, but for `provenance.json`'s command, date and
+    /// wall time, and the report's header line): written beside `dir` and
+    /// renamed into place; a folder an earlier coilc run wrote is replaced,
+    /// any other non-empty folder refused. `command` (default: the Python
+    /// command line) goes into `provenance.json`.
+    #[pyo3(signature = (dir, command=None))]
+    fn write(&self, py: Python<'_>, dir: PathBuf, command: Option<String>) -> PyResult<()> {
+        let command = match command {
+            Some(c) => c,
+            None => python_command(py)?,
+        };
+        let outcome = Outcome {
+            runs: self.runs.iter().map(|r| r.r.clone()).collect(),
+            wall_time_s: self.wall_time_s,
+        };
+        let ctx = results::Ctx {
+            plan: &self.plan,
+            outcome: &outcome,
+            command,
+            date: coilc_report::provenance::utc_now(),
+        };
+        py.detach(|| {
+            let staging = Staging::begin(&dir)?;
+            results::write_all(staging.dir(), &ctx)?;
+            staging.commit(&results::manifest(&ctx))
+        })
+        .map_err(report_err)
+    }
+
     /// Wall time of the run, s.
     #[getter]
     fn wall_time_s(&self) -> f64 {
@@ -1323,56 +1358,36 @@ impl Plant {
 
 // ---------------------------------------------------------------- sweeps
 
-/// Runs the experiment's `[sweep]` section: every scenario (on `threads`
-/// threads, default all cores, GIL released; Ctrl-C ends the sweep after
-/// the scenarios in flight and raises `KeyboardInterrupt`). Returns the
-/// scenario table: one dict per (scenario, method) with `scenario`,
-/// `redraws`, the swept keys (as the CLI's `scenarios.csv` writes them,
-/// text), `method`, `first_accurate_trial`, `robot_time_s`, `violations`,
-/// `velocity_violations`, `early_stops`, `final_max_error_rad`, `stalled`,
-/// `status` — `pandas.DataFrame(rows)` makes it a frame.
-#[pyfunction]
-#[pyo3(signature = (experiment, threads=None))]
-fn sweep<'py>(
-    py: Python<'py>,
-    experiment: &Experiment,
-    threads: Option<usize>,
-) -> PyResult<Bound<'py, PyList>> {
-    let sw = experiment::sweep::Sweep::parse(
-        &experiment.src.origin,
-        &experiment.src.text,
-        &experiment.overrides,
-        &experiment.base,
-    )
-    .map_err(problems)?;
-    let n = sw.scenarios;
-    let workers = threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .clamp(1, n.max(1));
-    let next = AtomicUsize::new(0);
-    let cancel = AtomicBool::new(false);
-    let slots: Vec<std::sync::Mutex<Option<_>>> =
-        (0..n).map(|_| std::sync::Mutex::new(None)).collect();
+fn report_err(e: anyhow::Error) -> PyErr {
+    CoilcError::new_err(format!("{e:#}"))
+}
+
+/// `python` and `sys.argv`, as a shell would quote them (for
+/// `provenance.json`).
+fn python_command(py: Python<'_>) -> PyResult<String> {
+    let argv: Vec<String> = py
+        .import("sys")?
+        .getattr("argv")
+        .and_then(|a| a.extract())
+        .unwrap_or_default();
+    Ok(coilc_report::provenance::command_line(
+        std::iter::once("python".to_string()).chain(argv),
+    ))
+}
+
+/// Runs `f` with the GIL released on a scoped thread, checking for Ctrl-C
+/// every 20 ms: a signal sets `cancel` (the runner stops after the work in
+/// flight) and is returned beside `f`'s result.
+fn with_signals<T: Send>(
+    py: Python<'_>,
+    cancel: &AtomicBool,
+    f: impl FnOnce() -> T + Send,
+) -> PyResult<(T, Option<PyErr>)> {
     let mut interrupt: Option<PyErr> = None;
-    py.detach(|| {
+    let r = py.detach(|| {
         std::thread::scope(|s| {
-            let hs: Vec<_> = (0..workers)
-                .map(|_| {
-                    s.spawn(|| loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if i >= n || cancel.load(Ordering::Relaxed) {
-                            break;
-                        }
-                        let (info, plan) = sw.scenario(i);
-                        let r = plan
-                            .map(|p| experiment::sweep::run_scenario(&p, &sw.spec.stall, false));
-                        if let Ok(mut slot) = slots[i].lock() {
-                            *slot = Some((info, r));
-                        }
-                    })
-                })
-                .collect();
-            while hs.iter().any(|h| !h.is_finished()) {
+            let h = s.spawn(f);
+            while !h.is_finished() {
                 std::thread::sleep(Duration::from_millis(20));
                 Python::attach(|py| {
                     if interrupt.is_none() {
@@ -1383,53 +1398,194 @@ fn sweep<'py>(
                     }
                 });
             }
+            h.join()
         })
     });
+    let r =
+        r.map_err(|_| CoilcError::new_err("a sweep panicked (a bug in coilc; please report it)"))?;
+    Ok((r, interrupt))
+}
+
+/// One journal row as a dict: `scenario`, `redraws` (int), the swept keys
+/// (text), then the result columns typed.
+fn row_dict<'py>(
+    py: Python<'py>,
+    info: &experiment::ScenarioInfo,
+    cols: &[String],
+    m: &experiment::MethodRow,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("scenario", info.index)?;
+    d.set_item("redraws", info.redraws)?;
+    for (c, v) in cols.iter().zip(&info.values) {
+        d.set_item(c, v)?;
+    }
+    d.set_item("method", &m.method)?;
+    d.set_item("first_accurate_trial", m.first_accurate_trial)?;
+    d.set_item("robot_time_s", m.robot_time_s)?;
+    d.set_item("violations", m.violations)?;
+    d.set_item("velocity_violations", m.velocity_violations)?;
+    d.set_item("early_stops", m.early_stops)?;
+    d.set_item("final_max_error_rad", m.final_max_error_rad)?;
+    d.set_item("stalled", m.stalled)?;
+    d.set_item("status", &m.status)?;
+    Ok(d)
+}
+
+/// A journal line's result columns back as a [`experiment::MethodRow`]
+/// (numbers are written in shortest round-trip form, so they read back
+/// exactly).
+fn parse_row(cells: &[String], at: usize) -> Option<experiment::MethodRow> {
+    let c = |k: usize| cells.get(at + k).map(String::as_str);
+    let opt_f = |k: usize| -> Option<Option<f64>> {
+        match c(k)? {
+            "" => Some(None),
+            t => t.parse().ok().map(Some),
+        }
+    };
+    Some(experiment::MethodRow {
+        method: c(0)?.to_string(),
+        first_accurate_trial: match c(1)? {
+            "" => None,
+            t => Some(t.parse().ok()?),
+        },
+        robot_time_s: opt_f(2)?,
+        violations: c(3)?.parse().ok()?,
+        velocity_violations: c(4)?.parse().ok()?,
+        early_stops: c(5)?.parse().ok()?,
+        final_max_error_rad: opt_f(6)?,
+        stalled: c(7)?.parse().ok()?,
+        status: c(8)?.to_string(),
+    })
+}
+
+/// The rows of a sweep folder's journal (`scenarios.csv`), in its order.
+fn journal_rows<'py>(py: Python<'py>, dir: &Path, cols: &[String]) -> PyResult<Bound<'py, PyList>> {
+    let path = dir.join(sweep_dir::JOURNAL);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| CoilcError::new_err(format!("reading {}: {e}", path.display())))?;
+    let rows = PyList::empty(py);
+    for (n, line) in text.lines().enumerate().skip(1) {
+        let cells = sweep_dir::split_csv(line);
+        let bad =
+            || CoilcError::new_err(format!("{}:{}: not a journal row", path.display(), n + 1));
+        let index = cells.first().and_then(|i| i.parse().ok()).ok_or_else(bad)?;
+        let at = 1 + cols.len();
+        let info = experiment::ScenarioInfo {
+            index,
+            values: cells.get(1..at).ok_or_else(bad)?.to_vec(),
+            redraws: cells.get(at).and_then(|r| r.parse().ok()).ok_or_else(bad)?,
+        };
+        let m = parse_row(&cells, at + 1).ok_or_else(bad)?;
+        rows.append(row_dict(py, &info, cols, &m)?)?;
+    }
+    Ok(rows)
+}
+
+/// Runs the experiment's `[sweep]` section on `threads` threads (default
+/// all cores; the GIL released; Ctrl-C ends the sweep after the scenarios
+/// in flight and raises `KeyboardInterrupt`) — the runner `coilc sweep`
+/// uses. `shard=(i, n)` runs only the scenarios with `index mod n = i`.
+///
+/// With `out=DIR` it writes the folder `coilc sweep --out DIR` writes (the
+/// same bytes, but for `provenance.json`; `resume=True` continues a sweep
+/// in DIR, as `--resume`) and returns the rows of its journal; without,
+/// it writes nothing. The rows: one dict per (scenario, method) in
+/// scenario order with `scenario`, `redraws`, the swept keys (as the
+/// journal writes them, text), `method`, `first_accurate_trial`,
+/// `robot_time_s`, `violations`, `velocity_violations`, `early_stops`,
+/// `final_max_error_rad`, `stalled`, `status` — `pandas.DataFrame(rows)`
+/// makes it a frame.
+#[pyfunction]
+#[pyo3(signature = (experiment, threads=None, shard=None, out=None, resume=false))]
+fn sweep<'py>(
+    py: Python<'py>,
+    experiment: &Experiment,
+    threads: Option<usize>,
+    shard: Option<(usize, usize)>,
+    out: Option<PathBuf>,
+    resume: bool,
+) -> PyResult<Bound<'py, PyList>> {
+    let sw = experiment::sweep::Sweep::parse(
+        &experiment.src.origin,
+        &experiment.src.text,
+        &experiment.overrides,
+        &experiment.base,
+    )
+    .map_err(problems)?;
+    let cols = sw.columns();
+    let cancel = AtomicBool::new(false);
+    if let Some(dir) = out {
+        let command = python_command(py)?;
+        let quiet = |_: experiment::StudyProgress| {};
+        let (r, interrupt) = with_signals(py, &cancel, || {
+            sweep_dir::run(
+                &sw,
+                &sweep_dir::SweepOptions {
+                    dir: &dir,
+                    shard,
+                    resume,
+                    threads,
+                    cancel: &cancel,
+                    progress: &quiet,
+                    command: &command,
+                },
+            )
+        })?;
+        if let Some(e) = interrupt {
+            return Err(e);
+        }
+        r.map_err(report_err)?;
+        return journal_rows(py, &dir, &cols);
+    }
+    let found = std::sync::Mutex::new(Vec::new());
+    let opts = experiment::StudyOptions {
+        threads,
+        shard,
+        cancel: Some(&cancel),
+        ..Default::default()
+    };
+    let (r, interrupt) = with_signals(py, &cancel, || {
+        experiment::run_sweep::<_, coilc::Error, _, _>(
+            &sw,
+            &opts,
+            |s| {
+                if let Ok(mut f) = found.lock() {
+                    f.push((s.info, s.rows));
+                }
+                Ok(())
+            },
+            |_| {},
+        )
+    })?;
     if let Some(e) = interrupt {
         return Err(e);
     }
-    let cols = sw.columns();
+    r.map_err(lib_err)?;
+    let mut found = found
+        .into_inner()
+        .map_err(|_| CoilcError::new_err("a sweep worker panicked (a bug in coilc)"))?;
+    found.sort_by_key(|(info, _)| info.index);
     let rows = PyList::empty(py);
-    for slot in slots {
-        let Some((info, r)) = slot.into_inner().ok().flatten() else {
-            return Err(CoilcError::new_err(
-                "a sweep worker ended early (a bug in coilc; please report it)",
-            ));
-        };
-        let base = |d: &Bound<'py, PyDict>| -> PyResult<()> {
-            d.set_item("scenario", info.index)?;
-            d.set_item("redraws", info.redraws)?;
-            for (c, v) in cols.iter().zip(&info.values) {
-                d.set_item(c, v)?;
-            }
-            Ok(())
-        };
-        match r {
-            Err(p) => {
-                let d = PyDict::new(py);
-                base(&d)?;
-                d.set_item("status", p.to_string())?;
-                rows.append(d)?;
-            }
-            Ok(res) => {
-                for m in &res.rows {
-                    let d = PyDict::new(py);
-                    base(&d)?;
-                    d.set_item("method", &m.method)?;
-                    d.set_item("first_accurate_trial", m.first_accurate_trial)?;
-                    d.set_item("robot_time_s", m.robot_time_s)?;
-                    d.set_item("violations", m.violations)?;
-                    d.set_item("velocity_violations", m.velocity_violations)?;
-                    d.set_item("early_stops", m.early_stops)?;
-                    d.set_item("final_max_error_rad", m.final_max_error_rad)?;
-                    d.set_item("stalled", m.stalled)?;
-                    d.set_item("status", &m.status)?;
-                    rows.append(d)?;
-                }
-            }
+    for (info, ms) in &found {
+        for m in ms {
+            rows.append(row_dict(py, info, &cols, m)?)?;
         }
     }
     Ok(rows)
+}
+
+/// Merges the folders of every shard of one sweep (`coilc.sweep(...,
+/// shard=(i, n), out=DIR_i)` or `coilc sweep --shard`) into `out` (absent
+/// or empty): the folder one unsharded sweep writes, as `coilc merge`.
+/// Returns the number of scenarios merged.
+#[pyfunction]
+fn merge(py: Python<'_>, dirs: Vec<PathBuf>, out: PathBuf) -> PyResult<usize> {
+    let command = python_command(py)?;
+    let (_, scenarios, _) = py
+        .detach(|| sweep_dir::merge(&dirs, &out, &command))
+        .map_err(report_err)?;
+    Ok(scenarios)
 }
 
 // ---------------------------------------------------------------- benchmarks
@@ -1489,5 +1645,6 @@ fn _coilc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Plant>()?;
     m.add_function(wrap_pyfunction!(_bench_rnea_loop, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(merge, m)?)?;
     Ok(())
 }

@@ -6,6 +6,6 @@ adds the pure-Python conveniences (``Result.trials_frame``, atomic saves).
 """
 
 from ._coilc import *  # noqa: F401,F403
-from ._coilc import __version__, CoilcError, Experiment, ExperimentError, Learner, Model, Plant, Result, sweep  # noqa: F401
+from ._coilc import __version__, CoilcError, Experiment, ExperimentError, Learner, Model, Plant, Result, merge, sweep  # noqa: F401
 
-__all__ = ["__version__", "CoilcError", "ExperimentError", "Model", "Experiment", "Result", "Learner", "Plant", "sweep"]
+__all__ = ["__version__", "CoilcError", "ExperimentError", "Model", "Experiment", "Result", "Learner", "Plant", "sweep", "merge"]

@@ -87,6 +87,8 @@ class Result:
 
     @property
     def wall_time_s(self) -> float: ...
+    def write(self, dir: str, command: Optional[str] = None) -> None:
+        """Writes the results folder `coilc run --out DIR` writes (the same bytes but for provenance.json)."""
     def runs(self) -> List[Dict[str, Any]]:
         """part, method, delta_rad, eps_rad, main, delta_study, first_accurate_trial, robot_time_s, total_time_s, kept_trials."""
     def metrics(self, method: str, part: Optional[str] = None, delta: Optional[float] = None) -> Dict[str, Any]:
@@ -136,8 +138,15 @@ class Plant:
     def qdd(self) -> Array: ...
     def step(self, tau: ArrayLike) -> Tuple[Array, Array]: ...
 
-def sweep(experiment: Experiment, threads: Optional[int] = None) -> List[Dict[str, Any]]:
-    """Runs the experiment's [sweep] section; one row per (scenario, method):
-    scenario, redraws, the swept keys (text, as scenarios.csv), method,
-    first_accurate_trial, robot_time_s, violations, velocity_violations,
-    early_stops, final_max_error_rad, stalled, status."""
+def sweep(experiment: Experiment, threads: Optional[int] = None, shard: Optional[Tuple[int, int]] = None,
+          out: Optional[str] = None, resume: bool = False) -> List[Dict[str, Any]]:
+    """Runs the experiment's [sweep] section on the CLI's runner (shard=(i, n):
+    only scenarios with index mod n == i); with out=DIR writes the folder
+    `coilc sweep --out DIR` writes (resume=True continues one). One row per
+    (scenario, method): scenario, redraws, the swept keys (text, as
+    scenarios.csv), method, first_accurate_trial, robot_time_s, violations,
+    velocity_violations, early_stops, final_max_error_rad, stalled, status."""
+
+def merge(dirs: List[str], out: str) -> int:
+    """Merges every shard folder of one sweep into out (as `coilc merge`);
+    returns the number of scenarios."""
