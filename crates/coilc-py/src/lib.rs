@@ -1453,6 +1453,8 @@ fn parse_row(cells: &[String], at: usize) -> Option<experiment::MethodRow> {
         violations: c(3)?.parse().ok()?,
         velocity_violations: c(4)?.parse().ok()?,
         early_stops: c(5)?.parse().ok()?,
+        // Not a journal column (and not in the rows `row_dict` makes).
+        saturated_samples: 0,
         final_max_error_rad: opt_f(6)?,
         stalled: c(7)?.parse().ok()?,
         status: c(8)?.to_string(),

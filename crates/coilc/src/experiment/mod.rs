@@ -58,6 +58,7 @@ mod run;
 mod spec;
 pub mod study;
 pub mod sweep;
+pub mod tune;
 
 use std::path::Path;
 

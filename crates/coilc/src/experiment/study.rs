@@ -195,6 +195,7 @@ pub fn run_one<S: Scenarios + ?Sized>(src: &S, index: usize, methods: &[String])
                     violations: 0,
                     velocity_violations: 0,
                     early_stops: 0,
+                    saturated_samples: 0,
                     final_max_error_rad: None,
                     stalled: false,
                     status: status.clone(),
