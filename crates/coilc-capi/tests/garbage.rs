@@ -365,7 +365,7 @@ impl Case {
                             bufs[i].as_ptr()
                         }
                     };
-                    let mut out = 1usize as *mut coilc_session; // garbage: must be overwritten
+                    let mut out = std::ptr::dangling_mut::<coilc_session>(); // garbage: must be overwritten
                     let rc = coilc_session_new(*d, *n, *h, p(0), p(1), p(2), len, &mut out);
                     ok_status("coilc_session_new", rc)?;
                     if rc == COILC_OK {

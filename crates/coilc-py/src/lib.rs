@@ -738,7 +738,7 @@ impl RunResult {
             .runs
             .iter()
             .filter(|r| part.map_or(r.main, |p| r.part == p) && r.r.method.as_str() == method)
-            .filter(|r| delta.map_or(true, |d| (r.r.delta - d).abs() <= 1e-12 * d.abs().max(1.0)))
+            .filter(|r| delta.is_none_or(|d| (r.r.delta - d).abs() <= 1e-12 * d.abs().max(1.0)))
             .collect();
         match hits.as_slice() {
             [one] => Ok(one),

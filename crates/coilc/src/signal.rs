@@ -148,7 +148,7 @@ impl Signal {
     /// Wraps sample-major data (`data[k·dof + j]` is joint `j` at sample `k`);
     /// `data.len()` must be a multiple of `dof`.
     pub fn from_vec(dof: usize, data: Vec<f64>) -> Result<Self> {
-        if dof == 0 || data.len() % dof != 0 {
+        if dof == 0 || !data.len().is_multiple_of(dof) {
             return Err(Error::DimensionMismatch {
                 argument: "signal data",
                 expected: dof.max(1) * (data.len() / dof.max(1) + 1),

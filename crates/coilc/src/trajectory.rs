@@ -59,7 +59,7 @@ impl Waypoints {
             });
         }
         let n = grid.samples();
-        if dof == 0 || n.checked_mul(dof).map_or(true, |v| v > MAX_SIGNAL_VALUES) {
+        if dof == 0 || n.checked_mul(dof).is_none_or(|v| v > MAX_SIGNAL_VALUES) {
             return Err(Error::InvalidParameter {
                 name: "waypoints.positions".into(),
                 reason: format!(

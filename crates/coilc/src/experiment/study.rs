@@ -87,7 +87,7 @@ pub fn main_methods(plan: &Plan) -> Vec<String> {
 /// those with `index mod n = i` (all without a shard).
 pub fn shard_indices(count: usize, shard: Option<(usize, usize)>) -> Vec<usize> {
     (0..count)
-        .filter(|s| shard.map_or(true, |(i, n)| s % n == i))
+        .filter(|s| shard.is_none_or(|(i, n)| s % n == i))
         .collect()
 }
 

@@ -114,7 +114,7 @@ impl TrialRecord {
         }
         if cap
             .checked_mul(dof)
-            .map_or(true, |v| v > crate::signal::MAX_SIGNAL_VALUES)
+            .is_none_or(|v| v > crate::signal::MAX_SIGNAL_VALUES)
         {
             return Err(Error::InvalidParameter {
                 name: "trial record".into(),
