@@ -11,10 +11,11 @@ use anyhow::{anyhow, bail, Context, Result};
 use coilc::experiment::{self, Experiment, Plan, Problems, RunOptions, Source};
 use coilc::Error;
 use coilc_report::outdir::Staging;
-use coilc_report::results::{self, command_line, utc_now};
-use indicatif::{ProgressBar, ProgressStyle};
+use coilc_report::provenance::{command_line, utc_now};
+use coilc_report::results;
 
 use crate::cli::{CheckArgs, ExampleArgs, RunArgs, MAX_OVERRIDES};
+use crate::progress::Progress;
 
 /// The built-in default experiment.
 pub const DEFAULT_EXAMPLE: &str = "paper";
@@ -150,16 +151,8 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     let staging = Staging::begin(&args.out)?;
 
     let total: usize = plan.jobs.iter().map(|j| j.settings.trials()).sum();
-    let bar = ProgressBar::new(total as u64);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} trials {msg}",
-        )
-        .expect("valid template"),
-    );
-    if args.quiet {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
+    let bar = Progress::new("coilc run", "trials", args.quiet, args.progress_every)?;
+    let done = std::sync::atomic::AtomicUsize::new(0);
     let resume = resume_states(&plan, args.resume_state.as_deref())?;
     if let Some(dir) = &args.save_state {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -179,26 +172,28 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
             .then_some(&save as &experiment::SaveState),
         resume,
     };
-    let outcome = match experiment::run_plan(&plan, &opts, |_, _| bar.inc(1)) {
+    let outcome = match experiment::run_plan(&plan, &opts, |_, _| {
+        bar.update(done.fetch_add(1, Ordering::Relaxed) + 1, total, None)
+    }) {
         Ok(o) => o,
         Err(Error::Cancelled { finished, total }) => {
-            bar.finish_and_clear();
+            bar.finish();
             bail!(
                 "interrupted after {finished} of {total} runs; nothing was written: {}",
                 staging.left_behind()
             );
         }
         Err(e) => {
-            bar.finish_and_clear();
+            bar.finish();
             return Err(anyhow!(e)).context(staging.left_behind());
         }
     };
-    bar.finish_and_clear();
+    bar.finish();
 
     let ctx = results::Ctx {
         plan: &plan,
         outcome: &outcome,
-        command: command_line(),
+        command: command_line(std::env::args()),
         date: utc_now(),
     };
     results::print_tables(out, &ctx)?;

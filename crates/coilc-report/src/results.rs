@@ -24,48 +24,10 @@ use crate::plot::{
     self, Band, Figure, HLine, Panel, Series, Shape, Style, FIGURE_WIDTH, INK, LIMIT,
     WIDE_FIGURE_WIDTH,
 };
+use crate::provenance::Provenance;
 use crate::report::html::{self, HtmlReport, Section};
 use crate::report::table::Table;
 use plotters::style::RGBColor;
-
-/// The command line of this process as typed (shell-quoted where needed),
-/// for a report's header.
-pub fn command_line() -> String {
-    std::env::args()
-        .map(|a| {
-            if a.is_empty() || a.contains(|c: char| c.is_whitespace() || c == '"' || c == '\'') {
-                format!("'{}'", a.replace('\'', "'\\''"))
-            } else {
-                a
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-/// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ` (civil-from-days,
-/// Howard Hinnant's algorithm; no time-zone database needed).
-pub fn utc_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs()) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
-}
 
 /// What the writers draw from.
 pub struct Ctx<'a> {
@@ -537,10 +499,6 @@ pub fn summary(ctx: &Ctx) -> Value {
     let mut s = json!({
         "experiment": p.resolved.name,
         "description": p.resolved.description,
-        "coilc_version": env!("CARGO_PKG_VERSION"),
-        "command": ctx.command,
-        "date": ctx.date,
-        "wall_time_s": ctx.outcome.wall_time_s,
     });
     let main = main_part(p);
     for (pi, part) in p.parts.iter().enumerate() {
@@ -577,12 +535,12 @@ pub fn summary(ctx: &Ctx) -> Value {
     s
 }
 
-/// The manifest that marks a results folder as coilc's.
+/// The manifest that marks a results folder as coilc's (deterministic:
+/// the version and date are in [`crate::provenance`]).
 pub fn manifest(ctx: &Ctx) -> String {
     serde_json::to_string_pretty(&json!({
-        "written_by": format!("coilc {}", env!("CARGO_PKG_VERSION")),
+        "written_by": "coilc",
         "experiment": ctx.plan.resolved.name,
-        "date": ctx.date,
     }))
     .unwrap_or_default()
 }
@@ -616,7 +574,13 @@ pub fn write_all(dir: &Path, ctx: &Ctx) -> Result<()> {
     )?;
     let figures = write_figures(dir, &figures(ctx))?;
     let html = report_html(ctx, &figures);
-    write_atomic(&dir.join("report.html"), html.as_bytes())
+    write_atomic(&dir.join("report.html"), html.as_bytes())?;
+    Provenance {
+        command: ctx.command.clone(),
+        date: ctx.date.clone(),
+        wall_time_s: ctx.outcome.wall_time_s,
+    }
+    .write(dir)
 }
 
 fn method_color(m: Method) -> RGBColor {

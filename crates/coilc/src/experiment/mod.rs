@@ -57,6 +57,7 @@ pub mod fuzz;
 pub(crate) mod load;
 mod run;
 mod spec;
+pub mod study;
 pub mod sweep;
 pub mod tune;
 
@@ -72,6 +73,7 @@ pub use run::{
     job_key, keep_trial, run_plan, KeptTrial, Outcome, RunOptions, RunResult, SaveState,
 };
 pub use spec::*;
+pub use study::{run_sweep, ScenarioOutput, Scenarios, StudyDone, StudyOptions, StudyProgress};
 pub use sweep::{run_scenario, stalled, MethodRow, ScenarioInfo, ScenarioResult, Sweep};
 
 /// Reads and parses the experiment file at `path` with `overrides`

@@ -55,6 +55,7 @@
 //! one sample at speed `v`, `v·h`) are what the margin is for.
 
 use crate::error::{check_vec, Error, Result};
+use crate::experiment::sweep::SplitMix64;
 use crate::ilc::stop::{ConstraintBox, StopRule};
 use crate::model::LinkSpec;
 use crate::{coriolis, crba, gravity, joint_friction, Data, Model};
@@ -636,7 +637,7 @@ fn sampled_maxima(
             qd: vec![0.0; n],
         })
         .collect();
-    let mut rng = 0x5EED_B2A4_u64;
+    let mut rng = SplitMix64::new(0x5EED_B2A4);
     let mut q = vec![0.0; n];
     let mut qd = vec![0.0; n];
     let corners = if n <= MAX_CORNER_DOF { 1usize << n } else { 0 };
@@ -652,7 +653,7 @@ fn sampled_maxima(
             } else if s == corners {
                 0.5 * (lo[j] + hi[j])
             } else {
-                lo[j] + (hi[j] - lo[j]) * unit(&mut rng)
+                lo[j] + (hi[j] - lo[j]) * rng.next_f64()
             };
         }
         ev.mass_and_gravity(&q)?;
@@ -669,7 +670,7 @@ fn sampled_maxima(
         for pattern in 0..SIGN_PATTERNS {
             for j in 0..n {
                 // Pattern 0: all positive; the others random signs.
-                let sign = if pattern == 0 || splitmix(&mut rng) & 1 == 0 {
+                let sign = if pattern == 0 || rng.next_u64() & 1 == 0 {
                     1.0
                 } else {
                     -1.0
@@ -742,18 +743,4 @@ fn refine(ev: &mut Evaluator, x: Quantity, b: &mut Best, bounds: &ConstraintBox)
         }
     }
     Ok(b.value)
-}
-
-/// SplitMix64 step (reproducible on every platform).
-fn splitmix(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut x = *state;
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
-}
-
-/// Uniform in `[0, 1)`.
-fn unit(state: &mut u64) -> f64 {
-    (splitmix(state) >> 11) as f64 / (1u64 << 53) as f64
 }
