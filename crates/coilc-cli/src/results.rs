@@ -277,10 +277,38 @@ pub fn diag_text(d: &Diagnostic) -> String {
     )
 }
 
+/// Whether accuracy held after the first accurate trial: `yes`, `no (lost
+/// at trial L)`, or `-` when no trial was accurate.
+fn held_text(r: &RunResult) -> String {
+    let s = &r.outcome.summary;
+    match (s.first_accurate_trial, s.accuracy_lost_at_trial) {
+        (None, _) => "-".into(),
+        (Some(_), None) => "yes".into(),
+        (Some(_), Some(l)) => format!("no (lost at trial {l})"),
+    }
+}
+
+/// The last trial's `sup ‖e‖₂`, with its stop time and the fraction of `T`
+/// it covers when it stopped early (its error covers `[0, S_l]` only).
+fn final_text(r: &RunResult, duration: f64) -> String {
+    match r.outcome.trials.last() {
+        None => "-".into(),
+        Some(m) if m.reason.is_completed() => format!("{:.4}", m.max_error_norm),
+        Some(m) => format!(
+            "{:.4} over [0, {:.3} s] ({:.1} % of T)",
+            m.max_error_norm,
+            m.stop_time,
+            100.0 * m.stop_time / duration
+        ),
+    }
+}
+
 fn summary_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
     let mut t = Table::new([
         "method",
+        "status",
         "first accurate trial",
+        "stayed accurate",
         "robot time Σ S_l (s)",
         "violations (samples outside box)",
         "velocity violations",
@@ -288,26 +316,28 @@ fn summary_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
         "final max|e| (rad)",
         "diagnostic",
     ]);
+    let duration = ctx.plan.reference.grid().duration();
     for r in rs {
         let s = &r.outcome.summary;
         t.push_row([
             r.method.as_str().to_string(),
+            r.outcome.status.to_string(),
             fmt_opt(s.first_accurate_trial),
+            held_text(r),
             s.robot_time_s.map_or("-".into(), |v| format!("{v:.3}")),
             violations(r).to_string(),
             velocity_violations(r).to_string(),
             saturated(r).to_string(),
-            r.outcome
-                .trials
-                .last()
-                .map_or("-".into(), |m| format!("{:.4}", m.max_error_norm)),
+            final_text(r, duration),
             diag_text(&part.diagnostic),
         ]);
     }
     t.caption(format!(
-        "μ = {} rad, ε = {} rad; trials counted from 0 (the paper counts iterations from 1)",
+        "μ = {} rad, ε = {} rad; trials counted from 0 (the paper counts iterations from 1); \
+         a trial is accurate only if it ran to T = {} s",
         ctx.plan.mu,
-        ctx.plan.eps()
+        ctx.plan.eps(),
+        duration
     ))
 }
 
@@ -316,7 +346,9 @@ fn delta_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
         "method",
         "δ (rad)",
         "ε (rad)",
+        "status",
         "first accurate trial",
+        "stayed accurate",
         "robot time Σ S_l (s)",
         "violations (samples outside box)",
     ]);
@@ -327,7 +359,9 @@ fn delta_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
             r.method.as_str().to_string(),
             format!("{:.3}", r.delta),
             format!("{:.3}", r.eps),
+            r.outcome.status.to_string(),
             fmt_opt(r.outcome.summary.first_accurate_trial),
+            held_text(r),
             r.outcome
                 .summary
                 .robot_time_s
@@ -465,17 +499,26 @@ fn settings_json(ctx: &Ctx, part: &PlanPart) -> Value {
     })
 }
 
-fn method_json(r: &RunResult) -> Value {
+fn method_json(r: &RunResult, duration: f64) -> Value {
     let s = &r.outcome.summary;
+    let last = r.outcome.trials.last();
     json!({
+        "status": r.outcome.status.to_string(),
+        "diverged": r.outcome.status.diverged(),
         "first_accurate_trial": s.first_accurate_trial,
+        "stayed_accurate": s.stayed_accurate,
+        "accuracy_lost_at_trial": s.accuracy_lost_at_trial,
         "robot_time_s": s.robot_time_s,
         "violations": violations(r),
         "velocity_violations": velocity_violations(r),
         "saturated_samples": saturated(r),
         "early_stops": early_stops(r),
         "total_time_s": s.total_time_s,
-        "final_max_error_rad": r.outcome.trials.last().map(|m| m.max_error_norm),
+        // A stopped trial's error covers [0, S_l] only: never alone.
+        "final_max_error_rad": last.map(|m| m.max_error_norm),
+        "final_stop_time_s": last.map(|m| m.stop_time),
+        "final_fraction_of_T": last.map(|m| m.stop_time / duration),
+        "final_stop_reason": last.map(|m| m.reason.to_string()),
         "first_trial": r.outcome.first_trial,
         "trials": trial_rows(r).map(|(l, m)| json!({
             "trial": l,
@@ -504,11 +547,12 @@ pub fn summary(ctx: &Ctx) -> Value {
         "wall_time_s": ctx.outcome.wall_time_s,
     });
     let main = main_part(p);
+    let duration = p.reference.grid().duration();
     for (pi, part) in p.parts.iter().enumerate() {
         let rs = runs_of(ctx, pi);
         let methods: serde_json::Map<String, Value> = rs
             .iter()
-            .map(|r| (r.method.as_str().to_string(), method_json(r)))
+            .map(|r| (r.method.as_str().to_string(), method_json(r, duration)))
             .collect();
         if Some(pi) == main {
             s["settings"] = settings_json(ctx, part);
@@ -519,7 +563,7 @@ pub fn summary(ctx: &Ctx) -> Value {
             s[part.key.as_str()] = Value::Array(
                 v.iter()
                     .map(|r| {
-                        let mut m = method_json(r);
+                        let mut m = method_json(r, duration);
                         m["method"] = json!(r.method.as_str());
                         m["delta_rad"] = json!(r.delta);
                         m["eps_rad"] = json!(r.eps);

@@ -137,6 +137,8 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     }
     let ov = overrides(&args)?;
     let (mut exp, src, base) = load(args.file.as_deref(), &ov)?;
+    // The parts as the file wrote them, for the key a hint names.
+    let file_parts: Vec<String> = exp.parts.iter().map(|p| p.key.clone()).collect();
     skip_parts(&mut exp, &args)?;
     let plan = experiment::build(&exp, &src, &base).map_err(problems)?;
     for w in &plan.warnings {
@@ -201,6 +203,15 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
         date: utc_now(),
     };
     results::print_tables(out, &ctx)?;
+    for r in outcome.runs.iter().filter(|r| r.outcome.status.diverged()) {
+        eprintln!(
+            "warning: part `{}`, {}: {}; the other methods' results are written. {}",
+            plan.parts[r.part].key,
+            r.method,
+            r.outcome.status,
+            drop_hint(&plan, &file_parts, r)
+        );
+    }
     results::write_all(staging.dir(), &ctx)
         .with_context(|| format!("writing the results; {}", staging.left_behind()))?;
     let target = args.out.display().to_string();
@@ -218,6 +229,32 @@ pub fn run(args: RunArgs, out: &mut dyn Write) -> Result<()> {
     )?;
     writeln!(out, "report: {}", args.out.join("report.html").display())?;
     Ok(())
+}
+
+/// How to run the experiment without `r`'s method: the `--set` that gives
+/// its part the other methods, on the key the file wrote (`part[I].methods`),
+/// or a whole `part` array when the file has none.
+fn drop_hint(plan: &Plan, file_parts: &[String], r: &experiment::RunResult) -> String {
+    let part = &plan.parts[r.part].key;
+    let others: Vec<String> = plan
+        .jobs
+        .iter()
+        .filter(|j| j.part == r.part && j.method != r.method)
+        .map(|j| format!("\"{}\"", j.method))
+        .fold(Vec::new(), |mut v, m| {
+            if !v.contains(&m) {
+                v.push(m);
+            }
+            v
+        });
+    if others.is_empty() {
+        return format!("It was the only method of part `{part}`.");
+    }
+    let list = others.join(", ");
+    match file_parts.iter().position(|k| k == part) {
+        Some(i) => format!("To drop it: --set 'part[{i}].methods=[{list}]'"),
+        None => format!("To drop it: --set 'part=[{{ key = \"{part}\", methods = [{list}] }}]'"),
+    }
 }
 
 /// The saved state of each job found in `dir` (`PART-METHOD.json`), or

@@ -25,10 +25,7 @@ use crate::sim::{run_ilc, Simulator};
 /// sweeps; the journal and the summary stay small).
 pub const MAX_SCENARIOS: usize = 10_000_000;
 
-/// A run whose last trial's `sup ‖e‖₂` exceeds both `μ` and this many
-/// times trial 0's has diverged (its `status` says so): learning made the
-/// tracking worse by an order of magnitude.
-pub const DIVERGENCE_FACTOR: f64 = 10.0;
+pub use crate::ilc::metrics::DIVERGENCE_FACTOR;
 
 /// SplitMix64's output function (a bijection of `u64`).
 pub fn mix64(mut z: u64) -> u64 {
@@ -123,7 +120,8 @@ pub struct MethodRow {
     pub final_max_error_rad: Option<f64>,
     /// Whether the stall detector flagged the run.
     pub stalled: bool,
-    /// `ok`, or the error that ended the run.
+    /// `ok`, `diverged at trial …: …` ([`crate::ilc::metrics::RunStatus`]),
+    /// or the error that ended the run.
     pub status: String,
 }
 
@@ -568,8 +566,8 @@ pub struct ScenarioResult {
 }
 
 /// Runs scenario `plan`: the jobs of its comparison part one after another
-/// (the sweep's parallelism is over scenarios). A run that fails (a
-/// non-finite state, a simulation that diverges) gets its error in
+/// (the sweep's parallelism is over scenarios). A run that diverges (a
+/// non-finite state, an error grown tenfold) or fails gets that in
 /// `status`; the other methods still run.
 pub fn run_scenario(plan: &Plan, stall: &StallSpec, keep: bool) -> ScenarioResult {
     let part = plan
@@ -621,14 +619,8 @@ pub fn run_scenario(plan: &Plan, stall: &StallSpec, keep: bool) -> ScenarioResul
         match res {
             Ok(o) => {
                 let fin = o.trials.last().map(|t| t.max_error_norm);
-                let start = o.trials.first().map_or(0.0, |t| t.max_error_norm);
-                let status = match fin {
-                    Some(x) if !x.is_finite() => "non-finite error".to_string(),
-                    Some(x) if x > plan.mu && x > DIVERGENCE_FACTOR * start => format!(
-                        "diverged: the last trial's error {x:.4e} rad is more than {DIVERGENCE_FACTOR} times trial 0's ({start:.4e} rad)"
-                    ),
-                    _ => "ok".to_string(),
-                };
+                // One wording with `coilc run` ([`RunStatus`]'s Display).
+                let status = o.status.to_string();
                 rows.push(MethodRow {
                     method: method.clone(),
                     first_accurate_trial: o.summary.first_accurate_trial,

@@ -105,11 +105,20 @@ pub fn trial_metrics(record: &TrialRecord, bounds: &ConstraintBox) -> Result<Tri
     Ok(m)
 }
 
-/// Run-level numbers (first accurate trial, robot time `Σ S_l`) over trials `0, 1, …`.
+/// Run-level numbers (first accurate trial, whether accuracy held, robot
+/// time `Σ S_l`) over trials `0, 1, …`. A trial is accurate only when it
+/// ran to `T` with `sup ‖e‖₂ ≤ μ` ([`TrialMetrics::is_accurate`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunSummary {
     /// First trial (0-based) that met `μ`, if any.
     pub first_accurate_trial: Option<usize>,
+    /// Whether every trial that ran after the first accurate one was
+    /// accurate too (`false` when no trial was accurate).
+    pub stayed_accurate: bool,
+    /// The first trial after `first_accurate_trial` that was not accurate
+    /// (a stopped trial, an error above `μ`, or a trial whose simulation
+    /// became non-finite), if any.
+    pub accuracy_lost_at_trial: Option<usize>,
     /// `Σ S_l` over trials `0 … first_accurate_trial` (both included), s;
     /// `None` when never accurate.
     pub robot_time_s: Option<f64>,
@@ -117,13 +126,137 @@ pub struct RunSummary {
     pub total_time_s: f64,
 }
 
+impl RunSummary {
+    /// The summary of trials `0, 1, …` from, per trial, whether it was
+    /// accurate and its stop time `S_l` (s), summed in trial order;
+    /// `broken`: a trial after the last one that began but did not end (its
+    /// simulated state became non-finite), which counts as not accurate and
+    /// adds no time.
+    pub fn from_trials(
+        accurate: impl IntoIterator<Item = (bool, f64)>,
+        broken: Option<usize>,
+    ) -> Self {
+        let mut first = None;
+        let mut lost = None;
+        let mut robot = None;
+        let mut total = 0.0;
+        for (l, (ok, s)) in accurate.into_iter().enumerate() {
+            total += s;
+            match (first, ok) {
+                (None, true) => {
+                    first = Some(l);
+                    robot = Some(total);
+                }
+                (Some(_), false) if lost.is_none() => lost = Some(l),
+                _ => {}
+            }
+        }
+        if first.is_some() && lost.is_none() {
+            lost = broken;
+        }
+        RunSummary {
+            first_accurate_trial: first,
+            stayed_accurate: first.is_some() && lost.is_none(),
+            accuracy_lost_at_trial: lost,
+            robot_time_s: robot,
+            total_time_s: total,
+        }
+    }
+}
+
 /// Summarises a run for accuracy `mu` (rad).
 pub fn run_summary(trials: &[TrialMetrics], mu: f64) -> RunSummary {
-    let first = trials.iter().position(|t| t.is_accurate(mu));
-    RunSummary {
-        first_accurate_trial: first,
-        robot_time_s: first.map(|f| trials[..=f].iter().map(|t| t.stop_time).sum()),
-        total_time_s: trials.iter().map(|t| t.stop_time).sum(),
+    RunSummary::from_trials(
+        trials.iter().map(|t| (t.is_accurate(mu), t.stop_time)),
+        None,
+    )
+}
+
+/// A run whose last trial's `sup ‖e‖₂` exceeds both `μ` and this many
+/// times trial 0's has diverged: learning made the tracking worse by an
+/// order of magnitude.
+pub const DIVERGENCE_FACTOR: f64 = 10.0;
+
+/// How a run ended: the `status` of `coilc run`'s `summary.json` and of a
+/// sweep's journal (`"ok"`, or `"diverged at trial …: …"`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunStatus {
+    /// Every trial ended (at `T` or by its stop rule) and the error did not
+    /// grow past [`DIVERGENCE_FACTOR`] times trial 0's.
+    Ok,
+    /// Trial `trial`'s simulated state became non-finite at `time_s` (s);
+    /// the run ended there and the trials before it are its result.
+    NonFinite {
+        /// The 0-based trial that blew up.
+        trial: usize,
+        /// Simulation time of the first non-finite state, s.
+        time_s: f64,
+    },
+    /// The last trial's `sup ‖e‖₂` exceeds `μ` and [`DIVERGENCE_FACTOR`]
+    /// times trial 0's (or is not a number).
+    Grew {
+        /// The last trial (0-based).
+        trial: usize,
+        /// Its `sup ‖e‖₂`, rad.
+        error_rad: f64,
+        /// Trial 0's `sup ‖e‖₂`, rad.
+        start_rad: f64,
+    },
+}
+
+impl RunStatus {
+    /// The status of a run whose trials `0 … L` had errors `errors`
+    /// (`sup ‖e‖₂` per trial, rad) at accuracy `mu` (rad); `non_finite`:
+    /// the trial and time (s) at which the next trial's state became
+    /// non-finite, if it did.
+    pub fn assess(errors: &[f64], mu: f64, non_finite: Option<(usize, f64)>) -> Self {
+        if let Some((trial, time_s)) = non_finite {
+            return RunStatus::NonFinite { trial, time_s };
+        }
+        match (errors.first(), errors.last()) {
+            // `!(a <= b)` so that a NaN error is never `ok`.
+            (Some(&start), Some(&last))
+                if !(last <= mu || last <= DIVERGENCE_FACTOR * start) =>
+            {
+                RunStatus::Grew {
+                    trial: errors.len() - 1,
+                    error_rad: last,
+                    start_rad: start,
+                }
+            }
+            _ => RunStatus::Ok,
+        }
+    }
+
+    /// Whether the run is `ok` (neither non-finite nor grown).
+    pub fn is_ok(&self) -> bool {
+        matches!(self, RunStatus::Ok)
+    }
+
+    /// Whether the run diverged (non-finite or grown).
+    pub fn diverged(&self) -> bool {
+        !self.is_ok()
+    }
+}
+
+impl std::fmt::Display for RunStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            RunStatus::Ok => f.write_str("ok"),
+            RunStatus::NonFinite { trial, time_s } => write!(
+                f,
+                "diverged at trial {trial}: the simulated state became non-finite at t = {time_s:.3} s"
+            ),
+            RunStatus::Grew {
+                trial,
+                error_rad,
+                start_rad,
+            } => write!(
+                f,
+                "diverged at trial {trial}: its error {error_rad:.4e} rad is more than \
+                 {DIVERGENCE_FACTOR} times trial 0's ({start_rad:.4e} rad)"
+            ),
+        }
     }
 }
 
@@ -188,5 +321,65 @@ mod tests {
         assert!((s.robot_time_s.unwrap() - 0.45).abs() < 1e-15);
         assert!((s.total_time_s - 0.75).abs() < 1e-15);
         assert_eq!(run_summary(&[m], 0.8).robot_time_s, None);
+    }
+
+    /// A constructed history: accurate at trial 2, stopped (hence not
+    /// accurate, though its error is tiny) at trial 4, accurate again.
+    #[test]
+    fn accuracy_held_and_lost_over_a_constructed_history() {
+        let t = |ok: bool| (ok, 1.0);
+        let s = RunSummary::from_trials([false, false, true, true, false, true].map(t), None);
+        assert_eq!(s.first_accurate_trial, Some(2));
+        assert_eq!(s.accuracy_lost_at_trial, Some(4));
+        assert!(!s.stayed_accurate);
+        assert_eq!(s.robot_time_s, Some(3.0));
+        assert_eq!(s.total_time_s, 6.0);
+        let held = RunSummary::from_trials([false, true, true].map(t), None);
+        assert!(held.stayed_accurate);
+        assert_eq!(held.accuracy_lost_at_trial, None);
+        // A trial that blew up after accuracy loses it.
+        let blown = RunSummary::from_trials([false, true, true].map(t), Some(3));
+        assert!(!blown.stayed_accurate);
+        assert_eq!(blown.accuracy_lost_at_trial, Some(3));
+        let never = RunSummary::from_trials([false, false].map(t), Some(2));
+        assert!(!never.stayed_accurate);
+        assert_eq!((never.first_accurate_trial, never.accuracy_lost_at_trial), (None, None));
+    }
+
+    #[test]
+    fn a_stopped_trial_is_never_accurate_and_loses_accuracy() {
+        let done = |e: f64| TrialMetrics {
+            stop_time: 2.0,
+            reason: StopReason::Completed,
+            max_error_norm: e,
+            max_error: vec![e],
+            rms_error: vec![e],
+            min_bound_distance: 1.0,
+            min_bound_output: 0,
+            samples_outside: 0,
+            velocity_violations: 0,
+            saturated_samples: 0,
+        };
+        let mut stopped = done(2e-4);
+        stopped.reason = StopReason::VelocityMax(0);
+        stopped.stop_time = 0.012;
+        let s = run_summary(&[stopped.clone(), done(1e-3), stopped, done(1e-3)], 1e-2);
+        assert_eq!(s.first_accurate_trial, Some(1));
+        assert_eq!(s.accuracy_lost_at_trial, Some(2));
+        assert!(!s.stayed_accurate);
+        // Standard ILC accurate at trial 1, then 33.9 rad: lost at 2, and
+        // the run's status says it diverged.
+        let errors = [0.5, 1e-3, 33.9];
+        let s = run_summary(&errors.map(done), 1e-2);
+        assert_eq!((s.first_accurate_trial, s.accuracy_lost_at_trial), (Some(1), Some(2)));
+        let st = RunStatus::assess(&errors, 1e-2, None);
+        assert!(st.diverged());
+        assert!(st.to_string().starts_with("diverged at trial 2: its error 3.3900e1 rad"), "{st}");
+        assert!(RunStatus::assess(&[0.5, 4.9], 1e-2, None).is_ok());
+        assert!(RunStatus::assess(&[0.5, f64::NAN], 1e-2, None).diverged());
+        assert_eq!(
+            RunStatus::assess(&[0.5], 1e-2, Some((19, 7.1794))).to_string(),
+            "diverged at trial 19: the simulated state became non-finite at t = 7.179 s"
+        );
     }
 }

@@ -1,7 +1,7 @@
 //! The learning loop: trial, record, metrics, update — repeated.
 
 use crate::error::{Error, Result};
-use crate::ilc::metrics::{run_summary, trial_metrics, RunSummary, TrialMetrics};
+use crate::ilc::metrics::{trial_metrics, RunStatus, RunSummary, TrialMetrics};
 use crate::ilc::{
     admissibility, ConstraintBox, LawWorkspace, LearningLaw, LearningState, Method, StopRule,
     TrialRecord, Weighting,
@@ -147,7 +147,14 @@ pub struct IlcOutcome {
     /// (a resumed run counts the saved history's trials too, so it reports
     /// what the uninterrupted run reports).
     pub summary: RunSummary,
-    /// The learned feedforward after the last update, `N × dof`, N·m.
+    /// How the run ended: `ok`, or diverged (a trial's simulated state
+    /// became non-finite, which ends the run with the trials before it;
+    /// or the error grew past [`crate::ilc::metrics::DIVERGENCE_FACTOR`]
+    /// times trial 0's).
+    pub status: RunStatus,
+    /// The learned feedforward after the last update, `N × dof`, N·m (for
+    /// a run ended by a non-finite state, the input of the trial that blew
+    /// up).
     pub u: Signal,
 }
 
@@ -259,8 +266,12 @@ where
 /// stop rule's admissibility condition (paper eq. 11 for an error bound,
 /// eq. 13 for an output constraint); a `u0` of the wrong shape or with a
 /// non-finite value (the error names sample and joint); a resume state that
-/// does not belong to the run. Allocates per run and per trial (the
-/// learning state's copy of the input), not per sample.
+/// does not belong to the run. A trial whose simulated state becomes
+/// non-finite ends the run without an error: the outcome holds the trials
+/// before it and its [`IlcOutcome::status`] says where it blew up (the
+/// other errors of a trial — bad input, a hook's failure — are errors).
+/// Allocates per run and per trial (the learning state's copy of the
+/// input), not per sample.
 pub fn run_ilc_with(
     sim: &mut Simulator,
     reference: &Reference,
@@ -343,8 +354,22 @@ pub fn run_ilc_with(
     let mut record = TrialRecord::new(grid, dof)?;
     // Metrics are small; a budget far beyond what runs is not preallocated.
     let mut trials = Vec::with_capacity((settings.trials() - first).min(1024));
+    let mut non_finite = None;
     for l in first..settings.trials() {
-        sim.run_trial(l, reference, &u, settings.rule(), &mut record)?;
+        match sim.run_trial(l, reference, &u, settings.rule(), &mut record) {
+            Ok(()) => {}
+            Err(Error::NonFiniteState { trial, time }) => {
+                non_finite = Some((trial, time));
+                break;
+            }
+            // The record refuses a non-finite row (an acceleration or a
+            // torque that overflowed before the state did): the same blow-up.
+            Err(Error::NonFiniteSample { sample, .. }) => {
+                non_finite = Some((l, grid.time(sample)));
+                break;
+            }
+            Err(e) => return Err(e),
+        }
         let m = trial_metrics(&record, settings.bounds())?;
         if let Some(f) = hooks.observer.as_mut() {
             f(l, &record, &m, &u);
@@ -367,49 +392,44 @@ pub fn run_ilc_with(
             })?;
         }
     }
-    let summary = summary_with_history(&state, first, &trials, settings.mu());
+    let summary = summary_with_history(
+        &state,
+        first,
+        &trials,
+        settings.mu(),
+        non_finite.map(|(l, _)| l),
+    );
+    let errors: Vec<f64> = state.history()[..first]
+        .iter()
+        .map(|t| t.max_error_rad())
+        .chain(trials.iter().map(|t| t.max_error_norm))
+        .collect();
     Ok(IlcOutcome {
         method: settings.method(),
         first_trial: first,
         trials,
         summary,
+        status: RunStatus::assess(&errors, settings.mu(), non_finite),
         u,
     })
 }
 
-/// [`run_summary`] over the saved history's trials `0 … first − 1`
-/// followed by this run's trials, summing stop times in trial order (as the
-/// uninterrupted run does, so the sums agree to the bit).
+/// [`RunSummary::from_trials`] over the saved history's trials
+/// `0 … first − 1` followed by this run's trials, summing stop times in
+/// trial order (as the uninterrupted run does, so the sums agree to the
+/// bit); `broken`: the trial whose state became non-finite.
 fn summary_with_history(
     state: &LearningState,
     first: usize,
     trials: &[TrialMetrics],
     mu: f64,
+    broken: Option<usize>,
 ) -> RunSummary {
-    if first == 0 {
-        return run_summary(trials, mu);
-    }
-    let earlier = &state.history()[..first];
-    let accurate_earlier = earlier
+    let earlier = state.history()[..first]
         .iter()
-        .position(|t| t.stop_reason().is_completed() && t.max_error_rad() <= mu);
-    let times = || {
-        earlier
-            .iter()
-            .map(|t| t.stop_time_s())
-            .chain(trials.iter().map(|t| t.stop_time))
-    };
-    let first_accurate = accurate_earlier.or_else(|| {
-        trials
-            .iter()
-            .position(|t| t.is_accurate(mu))
-            .map(|i| first + i)
-    });
-    RunSummary {
-        first_accurate_trial: first_accurate,
-        robot_time_s: first_accurate.map(|f| times().take(f + 1).sum()),
-        total_time_s: times().sum(),
-    }
+        .map(|t| (t.stop_reason().is_completed() && t.max_error_rad() <= mu, t.stop_time_s()));
+    let now = trials.iter().map(|t| (t.is_accurate(mu), t.stop_time));
+    RunSummary::from_trials(earlier.chain(now), broken)
 }
 
 #[cfg(test)]
