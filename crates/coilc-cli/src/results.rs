@@ -12,7 +12,10 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use coilc::experiment::{Outcome, Plan, PlanPart, RunResult, MAIN_PART};
+use coilc::experiment::{
+    InputFile, KeptTrials, Outcome, OutputSpec, Plan, PlanPart, RunResult, SampleFormat,
+    INPUTS_DIR, MAIN_PART,
+};
 use coilc::ilc::diagnostics::Diagnostic;
 use coilc::ilc::metrics::TrialMetrics;
 use coilc::ilc::{LearningLaw, LearningSignal, Method, TrialRecord, Weighting};
@@ -76,12 +79,10 @@ pub fn run_dir(plan: &Plan, r: &RunResult) -> PathBuf {
     }
 }
 
-/// One row a sample: `t_s`, `q*_rad`, `qd*_rad_s`, `tau*_Nm`, `u*_Nm`,
-/// `e*_rad`, `yd*_rad` (the desired position, `q + e`).
-pub fn trial_csv(r: &TrialRecord) -> String {
-    let n = r.dof();
-    let mut s = String::with_capacity(r.len() * n * 6 * 10);
-    s.push_str("t_s");
+/// The columns of a per-sample file: `t_s`, `q*_rad`, `qd*_rad_s`,
+/// `tau*_Nm`, `u*_Nm`, `e*_rad`, `yd*_rad` (the desired position, `q + e`).
+pub fn trial_columns(dof: usize) -> Vec<String> {
+    let mut c = vec!["t_s".to_string()];
     for (prefix, unit) in [
         ("q", "rad"),
         ("qd", "rad_s"),
@@ -90,24 +91,64 @@ pub fn trial_csv(r: &TrialRecord) -> String {
         ("e", "rad"),
         ("yd", "rad"),
     ] {
-        for j in 1..=n {
-            let _ = write!(s, ",{prefix}{j}_{unit}");
-        }
+        c.extend((1..=dof).map(|j| format!("{prefix}{j}_{unit}")));
     }
+    c
+}
+
+/// Row `k` of a per-sample file, in [`trial_columns`] order.
+fn trial_row(r: &TrialRecord, k: usize) -> impl Iterator<Item = f64> + '_ {
+    let yd = r.q().sample(k).iter().zip(r.e().sample(k)).map(|(q, e)| q + e);
+    std::iter::once(r.t()[k])
+        .chain([r.q(), r.qd(), r.tau(), r.u(), r.e()].into_iter().flat_map(move |s| s.sample(k).iter().copied()))
+        .chain(yd)
+}
+
+/// One row a sample, the [`trial_columns`], numbers in shortest
+/// round-trip form.
+pub fn trial_csv(r: &TrialRecord) -> String {
+    let n = r.dof();
+    let mut s = String::with_capacity(r.len() * n * 6 * 10);
+    s.push_str(&trial_columns(n).join(","));
     s.push('\n');
     for k in 0..r.len() {
-        s.push_str(&num(r.t()[k]));
-        for sig in [&r.q(), &r.qd(), &r.tau(), &r.u(), &r.e()] {
-            for v in sig.sample(k) {
-                let _ = write!(s, ",{}", num(*v));
+        for (i, v) in trial_row(r, k).enumerate() {
+            if i > 0 {
+                s.push(',');
             }
-        }
-        for (q, e) in r.q().sample(k).iter().zip(r.e().sample(k)) {
-            let _ = write!(s, ",{}", num(q + e));
+            s.push_str(&num(v));
         }
         s.push('\n');
     }
     s
+}
+
+/// The same numbers as [`trial_csv`] as an `.npy` array, one row a sample.
+pub fn trial_npy(r: &TrialRecord) -> Vec<u8> {
+    let cols = 1 + 6 * r.dof();
+    npy(r.len(), cols, (0..r.len()).flat_map(|k| trial_row(r, k)))
+}
+
+/// An `.npy` file (format 1.0) of a `rows × cols` little-endian `f64`
+/// array, row-major.
+pub fn npy(rows: usize, cols: usize, data: impl Iterator<Item = f64>) -> Vec<u8> {
+    let mut header =
+        format!("{{'descr': '<f8', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
+    // Magic (6) + version (2) + length (2) + header, padded with spaces and
+    // ended by a line break to a multiple of 64 bytes.
+    let total = (10 + header.len() + 1).div_ceil(64) * 64;
+    while 10 + header.len() + 1 < total {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut out = Vec::with_capacity(total + rows * cols * 8);
+    out.extend_from_slice(b"\x93NUMPY\x01\x00");
+    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    out.extend_from_slice(header.as_bytes());
+    for x in data {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+    out
 }
 
 /// One row a trial; the first row is trial `first` (0, or where a
@@ -545,6 +586,11 @@ pub fn summary(ctx: &Ctx) -> Value {
         "command": ctx.command,
         "date": ctx.date,
         "wall_time_s": ctx.outcome.wall_time_s,
+        "inputs": p.inputs.iter().map(|f| json!({
+            "key": f.key,
+            "path": f.path,
+            "sha256": f.sha256,
+        })).collect::<Vec<_>>(),
     });
     let main = main_part(p);
     let duration = p.reference.grid().duration();
@@ -592,6 +638,57 @@ pub fn manifest(ctx: &Ctx) -> String {
     .unwrap_or_default()
 }
 
+/// Writes run `r`'s per-sample files into its folder `d`, as `[output]`
+/// says: none, or every kept trial as `trial_LLL.csv` or `trial_LLL.npy`
+/// (with the columns named in `trial_columns.txt`).
+fn write_trials(d: &Path, r: &RunResult, output: &OutputSpec) -> Result<()> {
+    if output.trials == KeptTrials::None {
+        return Ok(());
+    }
+    for k in &r.kept {
+        match output.format {
+            SampleFormat::Csv => write_atomic(
+                &d.join(format!("trial_{:03}.csv", k.trial)),
+                trial_csv(&k.record).as_bytes(),
+            )?,
+            SampleFormat::Npy => write_atomic(
+                &d.join(format!("trial_{:03}.npy", k.trial)),
+                &trial_npy(&k.record),
+            )?,
+        }
+    }
+    if output.format == SampleFormat::Npy && !r.kept.is_empty() {
+        let cols = trial_columns(r.kept[0].record.dof()).join("\n") + "\n";
+        write_atomic(&d.join("trial_columns.txt"), cols.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// Copies the files the experiment read into `dir/inputs/` (where
+/// `resolved.toml` names them) with `inputs/SHA256SUMS` (the format of
+/// `sha256sum -c`).
+fn write_inputs(dir: &Path, inputs: &[InputFile]) -> Result<()> {
+    let mut sums = String::new();
+    let mut written: Vec<&Path> = Vec::new();
+    for f in inputs {
+        if written.contains(&f.path.as_path()) {
+            continue;
+        }
+        written.push(&f.path);
+        let path = dir.join(&f.path);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        write_atomic(&path, &f.bytes)?;
+        let name = f.path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default();
+        let _ = writeln!(sums, "{}  {name}", f.sha256);
+    }
+    if !sums.is_empty() {
+        write_atomic(&dir.join(INPUTS_DIR).join("SHA256SUMS"), sums.as_bytes())?;
+    }
+    Ok(())
+}
+
 /// Writes every file of a run into `dir`.
 pub fn write_all(dir: &Path, ctx: &Ctx) -> Result<()> {
     let p = ctx.plan;
@@ -606,13 +703,9 @@ pub fn write_all(dir: &Path, ctx: &Ctx) -> Result<()> {
             &d.join("learned_input.csv"),
             input_csv(&r.outcome.u, p.reference.grid().h()).as_bytes(),
         )?;
-        for k in &r.kept {
-            write_atomic(
-                &d.join(format!("trial_{:03}.csv", k.trial)),
-                trial_csv(&k.record).as_bytes(),
-            )?;
-        }
+        write_trials(&d, r, &p.resolved.output)?;
     }
+    write_inputs(dir, &p.inputs)?;
     let text = serde_json::to_string_pretty(&summary(ctx))?;
     write_atomic(&dir.join("summary.json"), text.as_bytes())?;
     write_atomic(

@@ -373,9 +373,11 @@ pub fn example(args: ExampleArgs, out: &mut dyn Write) -> Result<()> {
     Ok(())
 }
 
-/// The command line as typed (for the report).
+/// The command line as typed (for the report), the program named `coilc`
+/// whatever path started it (no machine path in a results folder).
 fn command_line() -> String {
-    std::env::args()
+    std::iter::once("coilc".to_string())
+        .chain(std::env::args().skip(1))
         .map(|a| {
             if a.is_empty() || a.contains(|c: char| c.is_whitespace() || c == '"' || c == '\'') {
                 format!("'{}'", a.replace('\'', "'\\''"))

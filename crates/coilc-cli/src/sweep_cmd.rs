@@ -36,7 +36,7 @@ use serde_json::{json, Value};
 
 use crate::cli::{MergeArgs, SweepArgs, MAX_OVERRIDES};
 use crate::outdir::write_atomic;
-use crate::results::num;
+use crate::results::{npy, num};
 use crate::sweep_report;
 
 /// The journal.
@@ -225,28 +225,6 @@ fn journal_text(head: &str, rows: &BTreeMap<usize, Vec<String>>) -> String {
         }
     }
     s
-}
-
-/// An `.npy` file (format 1.0) of a `rows × cols` little-endian `f64`
-/// array, row-major.
-pub fn npy(rows: usize, cols: usize, data: impl Iterator<Item = f64>) -> Vec<u8> {
-    let mut header =
-        format!("{{'descr': '<f8', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
-    // Magic (6) + version (2) + length (2) + header, padded with spaces and
-    // ended by a line break to a multiple of 64 bytes.
-    let total = (10 + header.len() + 1).div_ceil(64) * 64;
-    while 10 + header.len() + 1 < total {
-        header.push(' ');
-    }
-    header.push('\n');
-    let mut out = Vec::with_capacity(total + rows * cols * 8);
-    out.extend_from_slice(b"\x93NUMPY\x01\x00");
-    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
-    out.extend_from_slice(header.as_bytes());
-    for x in data {
-        out.extend_from_slice(&x.to_le_bytes());
-    }
-    out
 }
 
 fn signal_npy(s: &Signal, rows: usize) -> Vec<u8> {

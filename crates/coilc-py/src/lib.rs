@@ -776,7 +776,9 @@ impl RunResult {
     }
 
     /// One dict per run: `part`, `method`, `delta_rad`, `eps_rad`, `main`,
-    /// `delta_study`, `first_accurate_trial` (None if never), `robot_time_s`,
+    /// `delta_study`, `status` (`ok` or `diverged at trial L: …`),
+    /// `diverged`, `first_accurate_trial` (None if never), `stayed_accurate`,
+    /// `accuracy_lost_at_trial` (None if held), `robot_time_s`,
     /// `total_time_s`, `kept_trials`.
     fn runs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let v: Vec<serde_json::Value> = self
@@ -788,7 +790,11 @@ impl RunResult {
                     "part": r.part, "method": r.r.method.as_str(),
                     "delta_rad": r.r.delta, "eps_rad": r.r.eps,
                     "main": r.main, "delta_study": r.delta_study,
+                    "status": r.r.outcome.status.to_string(),
+                    "diverged": r.r.outcome.status.diverged(),
                     "first_accurate_trial": s.first_accurate_trial,
+                    "stayed_accurate": s.stayed_accurate,
+                    "accuracy_lost_at_trial": s.accuracy_lost_at_trial,
                     "robot_time_s": s.robot_time_s, "total_time_s": s.total_time_s,
                     "kept_trials": r.r.kept.iter().map(|k| k.trial).collect::<Vec<_>>(),
                 })

@@ -172,6 +172,7 @@ prop_compose! {
             law,
             simulation: SimulationSpec::default(),
             run: RunSpec { trials, stop_when_accurate: false },
+            output: OutputSpec::default(),
             parts: vec![PartSpec {
                 key: "main".into(),
                 title: "t".into(),

@@ -88,7 +88,7 @@ class Result:
     @property
     def wall_time_s(self) -> float: ...
     def runs(self) -> List[Dict[str, Any]]:
-        """part, method, delta_rad, eps_rad, main, delta_study, first_accurate_trial, robot_time_s, total_time_s, kept_trials."""
+        """part, method, delta_rad, eps_rad, main, delta_study, status, diverged, first_accurate_trial, stayed_accurate, accuracy_lost_at_trial, robot_time_s, total_time_s, kept_trials."""
     def metrics(self, method: str, part: Optional[str] = None, delta: Optional[float] = None) -> Dict[str, Any]:
         """Per-trial arrays: trial, stop_time_s, max_error_rad, min_bound_distance_rad, samples_outside,
         velocity_violations, saturated_samples (n,); max_error_joint_rad, rms_error_joint_rad (n, dof);

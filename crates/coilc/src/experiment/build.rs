@@ -73,6 +73,56 @@ pub struct PlanPart {
     pub delta_study: bool,
 }
 
+/// A file the experiment read (a URDF, a trajectory CSV), kept whole so
+/// that a results folder can carry it: `resolved.toml` names it by
+/// [`InputFile::path`], relative to itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputFile {
+    /// The key that named it (`arm.urdf`, `estimate.urdf`, `trajectory.csv`).
+    pub key: String,
+    /// Where a results folder keeps it, relative to the folder:
+    /// `inputs/NAME` (the file's own name; `inputs/2-NAME` … when another
+    /// input with that name differs). Two keys naming the same bytes share
+    /// one path.
+    pub path: PathBuf,
+    /// The bytes read.
+    pub bytes: Vec<u8>,
+    /// SHA-256 of `bytes`, lower-case hex.
+    pub sha256: String,
+}
+
+/// The folder of a results folder that holds its [`InputFile`]s.
+pub const INPUTS_DIR: &str = "inputs";
+
+/// Records `bytes` (read from `full` for `key`) among `inputs`; returns its
+/// path in a results folder.
+fn keep_input(inputs: &mut Vec<InputFile>, key: &str, full: &Path, bytes: &[u8]) -> PathBuf {
+    let sha256 = sha256_hex(bytes);
+    let path = match inputs.iter().find(|f| f.sha256 == sha256) {
+        Some(f) => f.path.clone(),
+        None => {
+            let name = full
+                .file_name()
+                .map_or_else(|| "input".to_string(), |n| n.to_string_lossy().into_owned());
+            // Forward slashes: resolved.toml is read on any system.
+            let mut path = PathBuf::from(format!("{INPUTS_DIR}/{name}"));
+            let mut i = 2;
+            while inputs.iter().any(|f| f.path == path) {
+                path = PathBuf::from(format!("{INPUTS_DIR}/{i}-{name}"));
+                i += 1;
+            }
+            path
+        }
+    };
+    inputs.push(InputFile {
+        key: key.to_string(),
+        path: path.clone(),
+        bytes: bytes.to_vec(),
+        sha256,
+    });
+    path
+}
+
 /// Everything a run needs, checked, in model coordinates.
 #[derive(Debug, Clone)]
 pub struct Plan {
@@ -114,6 +164,9 @@ pub struct Plan {
     /// Physical-consistency findings of the arm model (published parameter
     /// sets have some; `coilc check` lists them).
     pub model_warnings: Vec<String>,
+    /// The files the experiment read, in the order read; `resolved`
+    /// names each by its [`InputFile::path`].
+    pub inputs: Vec<InputFile>,
 }
 
 impl Plan {
@@ -220,7 +273,10 @@ pub fn build(exp: &Experiment, src: &Source, base_dir: &Path) -> Result<Plan, Pr
     }
 }
 
-/// A model from one of `model`, `urdf`, `table`.
+/// A model from one of `model`, `urdf`, `table` (a URDF's bytes go to
+/// `inputs`).
+// The arm's and the estimate's keys are separate fields (see EstimateSpec).
+#[allow(clippy::too_many_arguments)]
 fn source_model(
     ck: &mut Ck,
     key: &KeyPath,
@@ -229,6 +285,7 @@ fn source_model(
     tip: &Option<String>,
     table: &Option<ArmTable>,
     base_dir: &Path,
+    inputs: &mut Vec<InputFile>,
 ) -> Option<Option<Model>> {
     let given = [model.is_some(), urdf.is_some(), table.is_some()]
         .iter()
@@ -269,7 +326,19 @@ fn source_model(
             tip: tip.clone(),
             rigid: false,
         };
-        return match crate::urdf::load_file(&full, &opts) {
+        let file = full.display().to_string();
+        let loaded = std::fs::read(&full)
+            .map_err(|e| Error::Urdf {
+                file: file.clone(),
+                element: "file".into(),
+                what: format!("cannot be read: {e}"),
+            })
+            .and_then(|bytes| {
+                let m = crate::urdf::load_bytes(&bytes, &file, &opts)?;
+                keep_input(inputs, &key.key("urdf").to_string(), &full, &bytes);
+                Ok(m)
+            });
+        return match loaded {
             Ok(m) => Some(Some(m)),
             Err(e) => {
                 ck.lib(key.key("urdf"), e);
@@ -296,7 +365,17 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     // The arm.
     let arm_key = kp!("arm");
     let a = &exp.arm;
-    let base = match source_model(ck, &arm_key, &a.model, &a.urdf, &a.tip, &a.table, base_dir)? {
+    let mut inputs = Vec::new();
+    let base = match source_model(
+        ck,
+        &arm_key,
+        &a.model,
+        &a.urdf,
+        &a.tip,
+        &a.table,
+        base_dir,
+        &mut inputs,
+    )? {
         Some(m) => m,
         None => {
             ck.err(arm_key, "needs one of `model`, `urdf` or `table`");
@@ -460,7 +539,16 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     let e = &exp.estimate;
     let est_key = kp!("estimate");
     let mut estimate =
-        match source_model(ck, &est_key, &e.model, &e.urdf, &e.tip, &e.table, base_dir)? {
+        match source_model(
+            ck,
+            &est_key,
+            &e.model,
+            &e.urdf,
+            &e.tip,
+            &e.table,
+            base_dir,
+            &mut inputs,
+        )? {
             Some(m) => m,
             None => base.clone(),
         };
@@ -484,7 +572,15 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     // The time grid and the trajectory.
     let sim = &exp.simulation;
     let h = ck.positive(kp!("simulation", "h_s"), sim.h_s)?;
-    let reference = trajectory(ck, exp, h, &offset, dof, base_dir, &mut resolved)?;
+    let reference = trajectory(ck, exp, h, &offset, dof, base_dir, &mut resolved, &mut inputs)?;
+    // resolved.toml names every file by its copy in the results folder.
+    for f in &inputs {
+        match f.key.as_str() {
+            "arm.urdf" => resolved.arm.urdf = Some(f.path.clone()),
+            "estimate.urdf" => resolved.estimate.urdf = Some(f.path.clone()),
+            _ => {}
+        }
+    }
 
     // Accuracy.
     let mu = ck.positive(kp!("accuracy", "mu_rad"), exp.accuracy.mu_rad)?;
@@ -855,6 +951,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         jobs,
         warnings,
         model_warnings,
+        inputs,
     })
 }
 
@@ -1201,6 +1298,7 @@ impl SplitMix64 {
 }
 
 /// The desired trajectory on the grid, in model coordinates.
+#[allow(clippy::too_many_arguments)] // the pieces of the plan a trajectory needs
 fn trajectory(
     ck: &mut Ck,
     exp: &Experiment,
@@ -1209,6 +1307,7 @@ fn trajectory(
     dof: usize,
     base_dir: &Path,
     resolved: &mut Experiment,
+    inputs: &mut Vec<InputFile>,
 ) -> Option<Reference> {
     let t = &exp.trajectory;
     let key = kp!("trajectory");
@@ -1289,7 +1388,8 @@ fn trajectory(
                     return None;
                 }
             }
-            resolved.trajectory.csv = Some(std::fs::canonicalize(&full).unwrap_or(full.clone()));
+            resolved.trajectory.csv =
+                Some(keep_input(inputs, "trajectory.csv", &full, &bytes));
             resolved.trajectory.csv_sha256 = Some(digest);
             let name = full.display().to_string();
             match read_trajectory_csv(&name, &bytes, h, dof) {

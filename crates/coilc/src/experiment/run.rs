@@ -10,6 +10,7 @@ use crate::ilc::{LearningState, Method, TrialRecord};
 use crate::sim::{run_ilc_with, IlcOutcome, RunHooks, Simulator};
 
 use super::build::Plan;
+use super::spec::KeptTrials;
 
 /// A trial kept whole (every recorded row), for per-sample files and
 /// figures.
@@ -36,7 +37,9 @@ pub struct RunResult {
     pub eps: f64,
     /// Per-trial metrics, summary and the learned input.
     pub outcome: IlcOutcome,
-    /// The trials kept whole (see [`keep_trial`]).
+    /// The trials kept whole: per `[output] trials`, every trial, the
+    /// [`keep_trial`] selection, or (`none`) only those the trajectory
+    /// figures draw (which then get no file).
     pub kept: Vec<KeptTrial>,
 }
 
@@ -119,8 +122,11 @@ pub fn keep_trial(trial: usize, trials: usize, first_accurate: bool, detailed: b
 }
 
 /// Runs every job of `plan`; `progress(job, trial)` is called after each
-/// trial (from worker threads). The first error ends the run (jobs in
-/// flight finish).
+/// trial (from worker threads). A job whose simulated state becomes
+/// non-finite, or whose error grows tenfold, is not an error: its
+/// [`IlcOutcome::status`] says where it diverged, its result holds the
+/// trials that ran, and the other jobs run on. Any other error ends the run
+/// (jobs in flight finish).
 pub fn run_plan<F>(plan: &Plan, opts: &RunOptions, progress: F) -> Result<Outcome>
 where
     F: Fn(usize, usize) + Sync,
@@ -205,6 +211,7 @@ fn run_job<F: Fn(usize, usize)>(
     )?;
     let trials = job.settings.trials();
     let detailed = plan.parts[job.part].key == super::MAIN_PART;
+    let policy = plan.resolved.output.trials;
     let mut kept = Vec::new();
     let mut seen_accurate = false;
     let mut hooks = RunHooks::new()
@@ -212,7 +219,13 @@ fn run_job<F: Fn(usize, usize)>(
             progress(i, trial);
             let first_accurate = !seen_accurate && m.is_accurate(plan.mu);
             seen_accurate |= first_accurate;
-            if keep_trial(trial, trials, first_accurate, detailed) {
+            let keep = match policy {
+                KeptTrials::All => true,
+                KeptTrials::Selected => keep_trial(trial, trials, first_accurate, detailed),
+                // The trajectory figures still draw theirs.
+                KeptTrials::None => detailed && matches!(trial, 0 | 1 | 2 | 5 | 10),
+            };
+            if keep {
                 kept.push(KeptTrial {
                     trial,
                     record: record.clone(),

@@ -117,6 +117,9 @@ pub struct Experiment {
     /// Iteration budget and termination.
     #[serde(default)]
     pub run: RunSpec,
+    /// What the results folder keeps of each trial.
+    #[serde(default)]
+    pub output: OutputSpec,
     /// The parts of the experiment; none means one part `main` with
     /// standard ILC, BEA and COILC.
     #[serde(default, rename = "part", skip_serializing_if = "Vec::is_empty")]
@@ -584,6 +587,50 @@ impl Default for SimulationSpec {
             disturbance: None,
         }
     }
+}
+
+/// What a results folder keeps (`[output]`): which trials get a
+/// per-sample file, and in which format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Which trials get a per-sample file (default `selected`).
+    #[serde(default)]
+    pub trials: KeptTrials,
+    /// The per-sample files' format (default `csv`).
+    #[serde(default)]
+    pub format: SampleFormat,
+}
+
+/// Which trials a results folder keeps sample by sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KeptTrials {
+    /// None (the per-trial numbers, the learned input and the figures are
+    /// still written).
+    None,
+    /// The first, the last and the first accurate trial of every run; in
+    /// the main comparison also trials 1, 2, 5 and 10, which the trajectory
+    /// figures draw (default).
+    #[default]
+    Selected,
+    /// Every trial (held in memory until the run ends: about
+    /// `8 · 6 · dof · (N + 2)` bytes a trial).
+    All,
+}
+
+/// The format of a per-sample file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SampleFormat {
+    /// `trial_LLL.csv`: a header row, then one row a sample, numbers in
+    /// shortest round-trip form (default).
+    #[default]
+    Csv,
+    /// `trial_LLL.npy`: a little-endian float64 NumPy array, one row a
+    /// sample, the CSV's columns in the CSV's order (named in
+    /// `trial_columns.txt` beside it); exact and about half the size.
+    Npy,
 }
 
 /// Iteration budget and termination.
