@@ -185,6 +185,16 @@ pub fn trials_csv(trials: &[TrialMetrics], first: usize) -> String {
     s
 }
 
+/// The learned feedforward as an `.npy` array, the columns of
+/// [`input_csv`] (`t_s`, `u*_Nm`), one row an input interval.
+pub fn input_npy(u: &Signal, h: f64) -> Vec<u8> {
+    npy(
+        u.samples(),
+        1 + u.dof(),
+        (0..u.samples()).flat_map(|k| std::iter::once(k as f64 * h).chain(u.sample(k).iter().copied())),
+    )
+}
+
 /// The learned feedforward, one row an input interval: `t_s`, `u*_Nm`.
 pub fn input_csv(u: &Signal, h: f64) -> String {
     let mut s = String::from("t_s");
@@ -699,10 +709,21 @@ pub fn write_all(dir: &Path, ctx: &Ctx) -> Result<()> {
             &d.join("trials.csv"),
             trials_csv(&r.outcome.trials, r.outcome.first_trial).as_bytes(),
         )?;
-        write_atomic(
-            &d.join("learned_input.csv"),
-            input_csv(&r.outcome.u, p.reference.grid().h()).as_bytes(),
-        )?;
+        let h = p.reference.grid().h();
+        match p.resolved.output.format {
+            SampleFormat::Csv => write_atomic(
+                &d.join("learned_input.csv"),
+                input_csv(&r.outcome.u, h).as_bytes(),
+            )?,
+            SampleFormat::Npy => {
+                write_atomic(&d.join("learned_input.npy"), &input_npy(&r.outcome.u, h))?;
+                let cols: String = std::iter::once("t_s".to_string())
+                    .chain((1..=r.outcome.u.dof()).map(|j| format!("u{j}_Nm")))
+                    .map(|c| c + "\n")
+                    .collect();
+                write_atomic(&d.join("learned_input_columns.txt"), cols.as_bytes())?;
+            }
+        }
         write_trials(&d, r, &p.resolved.output)?;
     }
     write_inputs(dir, &p.inputs)?;

@@ -142,8 +142,10 @@ fn resolved_csv_trajectory_records_its_checksum() {
     ]));
     let resolved = std::fs::read_to_string(out.join("resolved.toml")).unwrap();
     assert!(resolved.contains("csv_sha256 = \""), "{resolved}");
-    // A changed trajectory file no longer matches the resolved experiment.
-    let csv = dir.join("csv-trajectory.csv");
+    // A changed trajectory file no longer matches the resolved experiment
+    // (which names its copy in the results folder).
+    assert!(resolved.contains("csv = \"inputs/csv-trajectory.csv\""), "{resolved}");
+    let csv = out.join("inputs/csv-trajectory.csv");
     let mut text = std::fs::read_to_string(&csv).unwrap();
     text.push_str("3.41,0,0.3\n");
     std::fs::write(&csv, text).unwrap();
@@ -464,7 +466,8 @@ fn a_results_folder_is_never_left_half_written() {
         "--out",
         out.to_str().unwrap(),
     ]));
-    assert!(out.join("coilc").join("trial_011.csv").exists());
+    // paper.toml writes per-sample files as .npy.
+    assert!(out.join("coilc").join("trial_011.npy").exists());
     let first = summary(&out);
     ok(&coilc(&[
         "run",
@@ -477,7 +480,7 @@ fn a_results_folder_is_never_left_half_written() {
         out.to_str().unwrap(),
     ]));
     assert!(
-        !out.join("coilc").join("trial_011.csv").exists(),
+        !out.join("coilc").join("trial_011.npy").exists(),
         "stale files are gone"
     );
     let second = summary(&out);
@@ -616,8 +619,9 @@ fn save_kill_resume_gives_the_uninterrupted_results() {
             "{m}: trial rows"
         );
         assert_eq!(
-            std::fs::read(a.join(m).join("learned_input.csv")).unwrap(),
-            std::fs::read(b.join(m).join("learned_input.csv")).unwrap(),
+            // paper.toml writes per-sample files as .npy.
+            std::fs::read(a.join(m).join("learned_input.npy")).unwrap(),
+            std::fs::read(b.join(m).join("learned_input.npy")).unwrap(),
             "{m}: learned input"
         );
     }

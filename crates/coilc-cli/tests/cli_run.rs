@@ -35,8 +35,11 @@ fn csv(path: &PathBuf) -> (Vec<String>, Vec<Vec<String>>) {
 #[test]
 fn short_run_writes_a_consistent_report() {
     let out = tmp("short");
+    // The sample files as text (paper.toml writes .npy) to read them here.
     let o = coilc(&[
         "run",
+        "--set",
+        "output.format=\"csv\"",
         "--trials",
         "3",
         "--quiet",

@@ -24,6 +24,7 @@ use crate::sim::{ComputedTorque, Disturbance, IlcSettings, SimConfig, MAX_TRIALS
 use crate::trajectory::Waypoints;
 
 use super::csv::{read_trajectory_csv, sha256_hex};
+use super::feasibility;
 use super::load::{kp, KeyPath, Problem, Problems, Source};
 use super::spec::*;
 
@@ -582,6 +583,26 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         }
     }
 
+    // Can y_d be followed at all? Before accuracy and laws: no law helps.
+    let torque_src = if lim.torque_nm.is_some() {
+        "`limits.torque_nm`"
+    } else {
+        "the arm model's"
+    };
+    let feasible = feasibility_findings(&truth, &estimate, &reference, &torque, torque_src);
+    let mut infeasible = false;
+    for (error, text) in feasible {
+        if error {
+            ck.err(kp!("trajectory"), text);
+            infeasible = true;
+        } else {
+            warnings.push(format!("trajectory: {text}"));
+        }
+    }
+    if infeasible {
+        return None;
+    }
+
     // Accuracy.
     let mu = ck.positive(kp!("accuracy", "mu_rad"), exp.accuracy.mu_rad)?;
     let delta = match (exp.accuracy.delta_rad, exp.accuracy.eps_rad) {
@@ -727,11 +748,39 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         Ok(_) => {}
         Err(e) => ck.lib(kp!("trajectory"), e),
     }
-    if let Err(e) = admissibility::check_velocity(&reference, &bounds, 0.0) {
-        ck.err(
-            kp!("trajectory"),
-            format!("is too fast for `limits.velocity_rad_s`: {e}"),
-        );
+    // Desired speeds in plain units: the worst joint against its limit.
+    if let Ok(Some(w)) = admissibility::velocity_margin(&reference, &bounds) {
+        let j = w.output;
+        let v = reference.qd().get(w.sample, j);
+        let limit = match (bounds.qd_min(), bounds.qd_max()) {
+            (Some(lo), _) if v < 0.0 => -lo[j],
+            (_, Some(hi)) => hi[j],
+            _ => f64::INFINITY,
+        };
+        let src = if lim.velocity_rad_s.is_some() {
+            "`limits.velocity_rad_s`"
+        } else {
+            "the arm model's"
+        };
+        if w.margin < 0.0 {
+            ck.err(
+                kp!("trajectory"),
+                format!(
+                    "is too fast: desired speed {:.3} rad/s > limit {limit} rad/s at t = {:.3} s, joint {} ({src}); slow the trajectory down",
+                    v.abs(),
+                    w.time,
+                    j + 1
+                ),
+            );
+        } else if v.abs() > feasibility::WARN_FRACTION * limit {
+            warnings.push(format!(
+                "trajectory: desired speed {:.3} rad/s at t = {:.3} s, joint {}, is {:.0} % of its limit {limit} rad/s ({src}): trials that lag stop at that limit (COILC) or count velocity violations",
+                v.abs(),
+                w.time,
+                j + 1,
+                100.0 * v.abs() / limit
+            ));
+        }
     }
     if let Some((lo, hi)) = &desired_limits {
         if let Ok(b) = ConstraintBox::positions(lo.clone(), hi.clone()) {
@@ -953,6 +1002,53 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         model_warnings,
         inputs,
     })
+}
+
+/// The feasibility findings of `reference` (model coordinates) as
+/// `(is_error, text)`: the simulated arm's torque need above a limit is an
+/// error, above [`feasibility::WARN_FRACTION`] of it a warning; the
+/// estimate's feedforward above a limit a warning (learning corrects the
+/// feedforward toward what the arm needs, so only the arm's need is
+/// binding). `torque_src` says where the limits come from. (Desired speeds
+/// are checked with the admissibility rules, below.)
+fn feasibility_findings(
+    truth: &Model,
+    estimate: &Model,
+    reference: &Reference,
+    torque: &[Option<f64>],
+    torque_src: &str,
+) -> Vec<(bool, String)> {
+    use feasibility::{torque_needs, WARN_FRACTION};
+    let mut out = Vec::new();
+    let pct = |n: &feasibility::Need| 100.0 * n.ratio();
+    match torque_needs(truth, reference, torque) {
+        Ok(needs) => {
+            for n in needs {
+                let j = n.joint + 1;
+                if !(n.ratio() <= 1.0) {
+                    out.push((true, format!(
+                        "needs {:.1} N·m at joint {j} (t = {:.3} s) on the simulated arm (payload and friction included), above its torque limit {} N·m ({torque_src}): no learning law can follow it; slow the trajectory down, lighten the payload or raise the limit",
+                        n.needed, n.time_s, n.allowed
+                    )));
+                } else if n.ratio() > WARN_FRACTION {
+                    out.push((false, format!(
+                        "needs {:.1} N·m at joint {j} (t = {:.3} s) on the simulated arm, {:.0} % of its torque limit {} N·m ({torque_src}): little headroom for the feedback and the learned correction",
+                        n.needed, n.time_s, pct(&n), n.allowed
+                    )));
+                }
+            }
+        }
+        Err(e) => out.push((true, format!("its inverse dynamics on the simulated arm failed: {e}"))),
+    }
+    if let Ok(needs) = torque_needs(estimate, reference, torque) {
+        for n in needs.into_iter().filter(|n| !(n.ratio() <= 1.0)) {
+            out.push((false, format!(
+                "the controller's estimate feeds forward {:.1} N·m at joint {} (t = {:.3} s), above its torque limit {} N·m ({torque_src}): its computed torque saturates there until learning corrects the feedforward",
+                n.needed, n.joint + 1, n.time_s, n.allowed
+            )));
+        }
+    }
+    out
 }
 
 /// What a law's gains and checks depend on.

@@ -50,6 +50,7 @@
 
 mod build;
 mod csv;
+pub mod feasibility;
 mod examples;
 #[doc(hidden)]
 pub mod fuzz;

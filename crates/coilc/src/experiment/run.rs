@@ -110,15 +110,15 @@ pub fn job_key(plan: &Plan, job: usize) -> String {
 /// The message the cancel hook ends a job with.
 const CANCELLED: &str = "cancelled";
 
-/// Whether trial `trial` of a run of `trials` is kept whole: the first,
-/// the last and the first accurate one (`first_accurate`); in the main
-/// comparison (`detailed`) also trials 1, 2, 5 and 10, which the
-/// trajectory figures draw.
+/// Whether trial `trial` of a run of `trials` is kept whole (`[output]
+/// trials = "selected"`): the last and the first accurate one
+/// (`first_accurate`); in the main comparison (`detailed`) also trials 0,
+/// 1, 2, 5 and 10, which the trajectory figures draw. (The other parts'
+/// figures are per-trial numbers; their trial 0 is the main comparison's
+/// when the law is the same, and keeping it would double a results folder's
+/// size.)
 pub fn keep_trial(trial: usize, trials: usize, first_accurate: bool, detailed: bool) -> bool {
-    trial == 0
-        || trial + 1 == trials
-        || first_accurate
-        || (detailed && matches!(trial, 1 | 2 | 5 | 10))
+    trial + 1 == trials || first_accurate || (detailed && matches!(trial, 0 | 1 | 2 | 5 | 10))
 }
 
 /// Runs every job of `plan`; `progress(job, trial)` is called after each

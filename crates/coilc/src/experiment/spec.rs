@@ -609,8 +609,8 @@ pub enum KeptTrials {
     /// None (the per-trial numbers, the learned input and the figures are
     /// still written).
     None,
-    /// The first, the last and the first accurate trial of every run; in
-    /// the main comparison also trials 1, 2, 5 and 10, which the trajectory
+    /// The last and the first accurate trial of every run; in the main
+    /// comparison also trials 0, 1, 2, 5 and 10, which the trajectory
     /// figures draw (default).
     #[default]
     Selected,
@@ -627,9 +627,10 @@ pub enum SampleFormat {
     /// shortest round-trip form (default).
     #[default]
     Csv,
-    /// `trial_LLL.npy`: a little-endian float64 NumPy array, one row a
-    /// sample, the CSV's columns in the CSV's order (named in
-    /// `trial_columns.txt` beside it); exact and about half the size.
+    /// `trial_LLL.npy` and `learned_input.npy`: little-endian float64
+    /// NumPy arrays, one row a sample, the CSV's columns in the CSV's order
+    /// (named in `trial_columns.txt` and `learned_input_columns.txt` beside
+    /// them); exact, and 40 % of the CSV's size.
     Npy,
 }
 
