@@ -144,7 +144,10 @@ fn resolved_csv_trajectory_records_its_checksum() {
     assert!(resolved.contains("csv_sha256 = \""), "{resolved}");
     // A changed trajectory file no longer matches the resolved experiment
     // (which names its copy in the results folder).
-    assert!(resolved.contains("csv = \"inputs/csv-trajectory.csv\""), "{resolved}");
+    assert!(
+        resolved.contains("csv = \"inputs/csv-trajectory.csv\""),
+        "{resolved}"
+    );
     let csv = out.join("inputs/csv-trajectory.csv");
     let mut text = std::fs::read_to_string(&csv).unwrap();
     text.push_str("3.41,0,0.3\n");

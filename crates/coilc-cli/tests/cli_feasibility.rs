@@ -33,9 +33,21 @@ fn torque_errors(err: &str) -> Vec<(usize, f64, f64, f64)> {
         .filter_map(|l| {
             let rest = &l[l.find("`trajectory` needs ")? + "`trajectory` needs ".len()..];
             let needed: f64 = rest.split(' ').next()?.parse().ok()?;
-            let joint: usize = rest[rest.find("at joint ")? + 9..].split(' ').next()?.parse().ok()?;
-            let t: f64 = rest[rest.find("(t = ")? + 5..].split(' ').next()?.parse().ok()?;
-            let allowed: f64 = rest[rest.find("torque limit ")? + 13..].split(' ').next()?.parse().ok()?;
+            let joint: usize = rest[rest.find("at joint ")? + 9..]
+                .split(' ')
+                .next()?
+                .parse()
+                .ok()?;
+            let t: f64 = rest[rest.find("(t = ")? + 5..]
+                .split(' ')
+                .next()?
+                .parse()
+                .ok()?;
+            let allowed: f64 = rest[rest.find("torque limit ")? + 13..]
+                .split(' ')
+                .next()?
+                .parse()
+                .ok()?;
             Some((joint, t, needed, allowed))
         })
         .collect()
@@ -58,11 +70,19 @@ fn a_torque_infeasible_file_fails_check_naming_joint_time_and_torque() {
     let need = |j: usize| errors.iter().find(|e| e.0 == j).unwrap().2;
     // The need is the binding one: 1 % above it passes (with a warning:
     // less than 10 % headroom), 1 % below it fails on that joint alone.
-    let above = format!("limits.torque_nm=[{:.3}, {:.3}]", need(1) * 1.01, need(2) * 1.01);
+    let above = format!(
+        "limits.torque_nm=[{:.3}, {:.3}]",
+        need(1) * 1.01,
+        need(2) * 1.01
+    );
     let (code, out, err) = check(&f, &above);
     assert_eq!(code, Some(0), "{err}");
     assert!(out.contains("% of its torque limit"), "{out}");
-    let below = format!("limits.torque_nm=[{:.3}, {:.3}]", need(1) * 1.01, need(2) * 0.99);
+    let below = format!(
+        "limits.torque_nm=[{:.3}, {:.3}]",
+        need(1) * 1.01,
+        need(2) * 0.99
+    );
     let (code, _, err) = check(&f, &below);
     assert_eq!(code, Some(2), "{err}");
     let e = torque_errors(&err);

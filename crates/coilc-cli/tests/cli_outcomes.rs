@@ -12,8 +12,7 @@ use common::{coilc, ok, tmp};
 use serde_json::Value;
 
 fn json(path: &Path) -> Value {
-    let text =
-        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     serde_json::from_str(&text).unwrap()
 }
 
@@ -44,7 +43,13 @@ fn a_diverging_standard_run_keeps_the_other_methods_results() {
     let d = tmp("outcomes", "diverge");
     let f = diverging(&d);
     let out = d.join("out");
-    let mut args = vec!["run", f.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()];
+    let mut args = vec![
+        "run",
+        f.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
     args.extend(DIVERGING);
     let o = coilc(&args);
     let stdout = ok(&o);
@@ -77,16 +82,29 @@ fn a_diverging_standard_run_keeps_the_other_methods_results() {
     for m in ["bea", "coilc"] {
         assert_eq!(s["methods"][m]["status"], "ok", "{m}");
         assert_eq!(s["methods"][m]["diverged"], false, "{m}");
-        assert_eq!(s["methods"][m]["trials"].as_array().unwrap().len(), 8, "{m}");
+        assert_eq!(
+            s["methods"][m]["trials"].as_array().unwrap().len(),
+            8,
+            "{m}"
+        );
         assert!(out.join(m).join("trials.csv").is_file(), "{m}");
     }
 
     // Dropping the method as the warning says gives BEA and COILC the same
     // results: the blow-up did not touch them.
     let out2 = d.join("out2");
-    let mut args = vec!["run", f.to_str().unwrap(), "--quiet", "--out", out2.to_str().unwrap()];
+    let mut args = vec![
+        "run",
+        f.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out2.to_str().unwrap(),
+    ];
     args.extend(DIVERGING);
-    args.extend(["--set", r#"part=[{ key = "main", methods = ["bea", "coilc"] }]"#]);
+    args.extend([
+        "--set",
+        r#"part=[{ key = "main", methods = ["bea", "coilc"] }]"#,
+    ]);
     ok(&coilc(&args));
     let s2 = json(&out2.join("summary.json"));
     assert!(s2["methods"]["standard"].is_null());
@@ -125,10 +143,22 @@ fn the_summary_says_whether_accuracy_held_and_qualifies_a_stopped_error() {
             .map(|t| t["stop_reason"] == "completed" && t["max_error_rad"].as_f64().unwrap() <= mu)
             .collect();
         let first = accurate.iter().position(|&a| a);
-        assert_eq!(m["first_accurate_trial"].as_u64().map(|x| x as usize), first, "{name}");
+        assert_eq!(
+            m["first_accurate_trial"].as_u64().map(|x| x as usize),
+            first,
+            "{name}"
+        );
         let lost = first.and_then(|f| (f + 1..accurate.len()).find(|&l| !accurate[l]));
-        assert_eq!(m["accuracy_lost_at_trial"].as_u64().map(|x| x as usize), lost, "{name}");
-        assert_eq!(m["stayed_accurate"], first.is_some() && lost.is_none(), "{name}");
+        assert_eq!(
+            m["accuracy_lost_at_trial"].as_u64().map(|x| x as usize),
+            lost,
+            "{name}"
+        );
+        assert_eq!(
+            m["stayed_accurate"],
+            first.is_some() && lost.is_none(),
+            "{name}"
+        );
         let last = trials.last().unwrap();
         assert_eq!(m["final_max_error_rad"], last["max_error_rad"], "{name}");
         assert_eq!(m["final_stop_time_s"], last["stop_time_s"], "{name}");

@@ -13,12 +13,14 @@ use common::{coilc, ok, tmp};
 use serde_json::Value;
 
 fn json(path: &Path) -> Value {
-    let text =
-        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     serde_json::from_str(&text).unwrap()
 }
 
-const UR5: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../coilc/tests/fixtures/ur5.urdf");
+const UR5: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../coilc/tests/fixtures/ur5.urdf"
+);
 
 /// A UR5 experiment (URDF) following a CSV trajectory: every joint moves
 /// `0.1·(1 − cos(π t / T))` rad from a pose with the upper arm level.
@@ -103,8 +105,14 @@ fn a_moved_results_folder_reruns_to_the_same_summary() {
     let urdf_sha = coilc::experiment::sha256_hex(&urdf);
     assert!(sums.contains(&format!("{urdf_sha}  ur5.urdf\n")), "{sums}");
     let resolved = std::fs::read_to_string(r1.join("resolved.toml")).unwrap();
-    assert!(resolved.contains(r#"urdf = "inputs/ur5.urdf""#), "{resolved}");
-    assert!(resolved.contains(r#"csv = "inputs/path.csv""#), "{resolved}");
+    assert!(
+        resolved.contains(r#"urdf = "inputs/ur5.urdf""#),
+        "{resolved}"
+    );
+    assert!(
+        resolved.contains(r#"csv = "inputs/path.csv""#),
+        "{resolved}"
+    );
 
     // No output names this machine's folders; the command is as typed.
     let root = d.to_str().unwrap();
@@ -205,7 +213,9 @@ fn output_trials_and_format_give_the_files_they_promise() {
         let npys = sample_files(&npy.join(m), ".npy");
         assert!(!csvs.is_empty());
         assert_eq!(
-            csvs.iter().map(|n| n.replace(".csv", ".npy")).collect::<Vec<_>>(),
+            csvs.iter()
+                .map(|n| n.replace(".csv", ".npy"))
+                .collect::<Vec<_>>(),
             npys,
             "{m}"
         );
@@ -223,9 +233,17 @@ fn output_trials_and_format_give_the_files_they_promise() {
             let ((r, k), data) = read_npy(&std::fs::read(npy.join(m).join(n)).unwrap());
             assert_eq!((r, k), (rows.len(), header.len()), "{m} {n}");
             let flat: Vec<f64> = rows.into_iter().flatten().collect();
-            assert!(flat.iter().zip(&data).all(|(a, b)| a.to_bits() == b.to_bits()), "{m} {n}");
+            assert!(
+                flat.iter()
+                    .zip(&data)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{m} {n}"
+            );
         }
     }
     let rtoml = std::fs::read_to_string(npy.join("resolved.toml")).unwrap();
-    assert!(rtoml.contains("[output]") && rtoml.contains(r#"format = "npy""#), "{rtoml}");
+    assert!(
+        rtoml.contains("[output]") && rtoml.contains(r#"format = "npy""#),
+        "{rtoml}"
+    );
 }

@@ -98,9 +98,18 @@ pub fn trial_columns(dof: usize) -> Vec<String> {
 
 /// Row `k` of a per-sample file, in [`trial_columns`] order.
 fn trial_row(r: &TrialRecord, k: usize) -> impl Iterator<Item = f64> + '_ {
-    let yd = r.q().sample(k).iter().zip(r.e().sample(k)).map(|(q, e)| q + e);
+    let yd = r
+        .q()
+        .sample(k)
+        .iter()
+        .zip(r.e().sample(k))
+        .map(|(q, e)| q + e);
     std::iter::once(r.t()[k])
-        .chain([r.q(), r.qd(), r.tau(), r.u(), r.e()].into_iter().flat_map(move |s| s.sample(k).iter().copied()))
+        .chain(
+            [r.q(), r.qd(), r.tau(), r.u(), r.e()]
+                .into_iter()
+                .flat_map(move |s| s.sample(k).iter().copied()),
+        )
         .chain(yd)
 }
 
@@ -191,7 +200,8 @@ pub fn input_npy(u: &Signal, h: f64) -> Vec<u8> {
     npy(
         u.samples(),
         1 + u.dof(),
-        (0..u.samples()).flat_map(|k| std::iter::once(k as f64 * h).chain(u.sample(k).iter().copied())),
+        (0..u.samples())
+            .flat_map(|k| std::iter::once(k as f64 * h).chain(u.sample(k).iter().copied())),
     )
 }
 
@@ -690,7 +700,11 @@ fn write_inputs(dir: &Path, inputs: &[InputFile]) -> Result<()> {
             std::fs::create_dir_all(parent)?;
         }
         write_atomic(&path, &f.bytes)?;
-        let name = f.path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default();
+        let name = f
+            .path
+            .file_name()
+            .map(|n| n.to_string_lossy())
+            .unwrap_or_default();
         let _ = writeln!(sums, "{}  {name}", f.sha256);
     }
     if !sums.is_empty() {

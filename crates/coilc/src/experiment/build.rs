@@ -539,20 +539,19 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     // The estimate.
     let e = &exp.estimate;
     let est_key = kp!("estimate");
-    let mut estimate =
-        match source_model(
-            ck,
-            &est_key,
-            &e.model,
-            &e.urdf,
-            &e.tip,
-            &e.table,
-            base_dir,
-            &mut inputs,
-        )? {
-            Some(m) => m,
-            None => base.clone(),
-        };
+    let mut estimate = match source_model(
+        ck,
+        &est_key,
+        &e.model,
+        &e.urdf,
+        &e.tip,
+        &e.table,
+        base_dir,
+        &mut inputs,
+    )? {
+        Some(m) => m,
+        None => base.clone(),
+    };
     if estimate.dof() != dof {
         ck.err(
             est_key,
@@ -573,7 +572,16 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     // The time grid and the trajectory.
     let sim = &exp.simulation;
     let h = ck.positive(kp!("simulation", "h_s"), sim.h_s)?;
-    let reference = trajectory(ck, exp, h, &offset, dof, base_dir, &mut resolved, &mut inputs)?;
+    let reference = trajectory(
+        ck,
+        exp,
+        h,
+        &offset,
+        dof,
+        base_dir,
+        &mut resolved,
+        &mut inputs,
+    )?;
     // resolved.toml names every file by its copy in the results folder.
     for f in &inputs {
         match f.key.as_str() {
@@ -1038,7 +1046,10 @@ fn feasibility_findings(
                 }
             }
         }
-        Err(e) => out.push((true, format!("its inverse dynamics on the simulated arm failed: {e}"))),
+        Err(e) => out.push((
+            true,
+            format!("its inverse dynamics on the simulated arm failed: {e}"),
+        )),
     }
     if let Ok(needs) = torque_needs(estimate, reference, torque) {
         for n in needs.into_iter().filter(|n| !(n.ratio() <= 1.0)) {
@@ -1484,8 +1495,7 @@ fn trajectory(
                     return None;
                 }
             }
-            resolved.trajectory.csv =
-                Some(keep_input(inputs, "trajectory.csv", &full, &bytes));
+            resolved.trajectory.csv = Some(keep_input(inputs, "trajectory.csv", &full, &bytes));
             resolved.trajectory.csv_sha256 = Some(digest);
             let name = full.display().to_string();
             match read_trajectory_csv(&name, &bytes, h, dof) {

@@ -96,7 +96,14 @@ mod tests {
         let rows = |x: &[f64]| Signal::from_fn(5, 6, |_, row| row.copy_from_slice(x));
         let r = Reference::new(grid, rows(&q), rows(&[0.0; 6]), rows(&[0.0; 6])).unwrap();
         let g = m.gravity_torque(&q).unwrap();
-        let lim: Vec<Option<f64>> = vec![Some(10.0), Some(20.0), None, Some(1.0), Some(1.0), Some(1.0)];
+        let lim: Vec<Option<f64>> = vec![
+            Some(10.0),
+            Some(20.0),
+            None,
+            Some(1.0),
+            Some(1.0),
+            Some(1.0),
+        ];
         let needs = torque_needs(&m, &r, &lim).unwrap();
         assert_eq!(needs.len(), 5, "joint 3 has no limit");
         let j2 = needs.iter().find(|n| n.joint == 1).unwrap();

@@ -50,8 +50,8 @@
 
 mod build;
 mod csv;
-pub mod feasibility;
 mod examples;
+pub mod feasibility;
 #[doc(hidden)]
 pub mod fuzz;
 pub(crate) mod load;

@@ -215,9 +215,7 @@ impl RunStatus {
         }
         match (errors.first(), errors.last()) {
             // `!(a <= b)` so that a NaN error is never `ok`.
-            (Some(&start), Some(&last))
-                if !(last <= mu || last <= DIVERGENCE_FACTOR * start) =>
-            {
+            (Some(&start), Some(&last)) if !(last <= mu || last <= DIVERGENCE_FACTOR * start) => {
                 RunStatus::Grew {
                     trial: errors.len() - 1,
                     error_rad: last,
@@ -343,7 +341,10 @@ mod tests {
         assert_eq!(blown.accuracy_lost_at_trial, Some(3));
         let never = RunSummary::from_trials([false, false].map(t), Some(2));
         assert!(!never.stayed_accurate);
-        assert_eq!((never.first_accurate_trial, never.accuracy_lost_at_trial), (None, None));
+        assert_eq!(
+            (never.first_accurate_trial, never.accuracy_lost_at_trial),
+            (None, None)
+        );
     }
 
     #[test]
@@ -371,10 +372,17 @@ mod tests {
         // the run's status says it diverged.
         let errors = [0.5, 1e-3, 33.9];
         let s = run_summary(&errors.map(done), 1e-2);
-        assert_eq!((s.first_accurate_trial, s.accuracy_lost_at_trial), (Some(1), Some(2)));
+        assert_eq!(
+            (s.first_accurate_trial, s.accuracy_lost_at_trial),
+            (Some(1), Some(2))
+        );
         let st = RunStatus::assess(&errors, 1e-2, None);
         assert!(st.diverged());
-        assert!(st.to_string().starts_with("diverged at trial 2: its error 3.3900e1 rad"), "{st}");
+        assert!(
+            st.to_string()
+                .starts_with("diverged at trial 2: its error 3.3900e1 rad"),
+            "{st}"
+        );
         assert!(RunStatus::assess(&[0.5, 4.9], 1e-2, None).is_ok());
         assert!(RunStatus::assess(&[0.5, f64::NAN], 1e-2, None).diverged());
         assert_eq!(

@@ -425,9 +425,12 @@ fn summary_with_history(
     mu: f64,
     broken: Option<usize>,
 ) -> RunSummary {
-    let earlier = state.history()[..first]
-        .iter()
-        .map(|t| (t.stop_reason().is_completed() && t.max_error_rad() <= mu, t.stop_time_s()));
+    let earlier = state.history()[..first].iter().map(|t| {
+        (
+            t.stop_reason().is_completed() && t.max_error_rad() <= mu,
+            t.stop_time_s(),
+        )
+    });
     let now = trials.iter().map(|t| (t.is_accurate(mu), t.stop_time));
     RunSummary::from_trials(earlier.chain(now), broken)
 }
