@@ -1033,7 +1033,7 @@ fn feasibility_findings(
         Ok(needs) => {
             for n in needs {
                 let j = n.joint + 1;
-                if !(n.ratio() <= 1.0) {
+                if n.exceeds() {
                     out.push((true, format!(
                         "needs {:.1} N·m at joint {j} (t = {:.3} s) on the simulated arm (payload and friction included), above its torque limit {} N·m ({torque_src}): no learning law can follow it; slow the trajectory down, lighten the payload or raise the limit",
                         n.needed, n.time_s, n.allowed
@@ -1052,7 +1052,7 @@ fn feasibility_findings(
         )),
     }
     if let Ok(needs) = torque_needs(estimate, reference, torque) {
-        for n in needs.into_iter().filter(|n| !(n.ratio() <= 1.0)) {
+        for n in needs.into_iter().filter(feasibility::Need::exceeds) {
             out.push((false, format!(
                 "the controller's estimate feeds forward {:.1} N·m at joint {} (t = {:.3} s), above its torque limit {} N·m ({torque_src}): its computed torque saturates there until learning corrects the feedforward",
                 n.needed, n.joint + 1, n.time_s, n.allowed

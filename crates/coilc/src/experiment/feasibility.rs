@@ -31,6 +31,14 @@ impl Need {
     pub fn ratio(&self) -> f64 {
         self.needed / self.allowed
     }
+
+    /// Whether the need is over its limit (a NaN need is).
+    pub fn exceeds(&self) -> bool {
+        matches!(
+            self.ratio().partial_cmp(&1.0),
+            Some(std::cmp::Ordering::Greater) | None
+        )
+    }
 }
 
 /// Per joint with a limit, the sample of `reference` where `|f_j| / limit_j`
@@ -53,7 +61,11 @@ fn worst(
                 allowed: lim,
             };
             // A NaN need replaces any other, so it cannot hide.
-            if out[j].is_none_or(|o| n.ratio() > o.ratio() || n.needed.is_nan()) {
+            let replace = match out[j] {
+                None => true,
+                Some(o) => n.ratio() > o.ratio() || n.needed.is_nan(),
+            };
+            if replace {
                 out[j] = Some(n);
             }
         }
@@ -110,5 +122,30 @@ mod tests {
         assert!((j2.needed - g[1].abs()).abs() < 1e-9 * g[1].abs().max(1.0));
         assert!((j2.ratio() - g[1].abs() / 20.0).abs() < 1e-9);
         assert!(g[1].abs() > 1.0, "the shoulder carries the arm");
+        // 20 N·m against the shoulder's need: over exactly when below it.
+        assert_eq!(j2.exceeds(), g[1].abs() > 20.0);
+        let over = Need {
+            joint: 0,
+            time_s: 0.0,
+            needed: 2.0,
+            allowed: 1.0,
+        };
+        assert!(over.exceeds());
+        assert!(
+            Need {
+                needed: f64::NAN,
+                ..over
+            }
+            .exceeds(),
+            "NaN never passes"
+        );
+        assert!(
+            !Need {
+                needed: 1.0,
+                ..over
+            }
+            .exceeds(),
+            "at the limit is allowed"
+        );
     }
 }
