@@ -167,11 +167,20 @@ fn the_summary_says_whether_accuracy_held_and_qualifies_a_stopped_error() {
         let want = last["stop_time_s"].as_f64().unwrap() / duration;
         assert!((frac - want).abs() < 1e-12, "{name}: {frac} vs {want}");
     }
-    // COILC's early trials stop before T in the paper's setup; in a run of
-    // 4 trials its last trial stopped, and the table qualifies its error.
-    let coilc_last = &s["methods"]["coilc"]["trials"].as_array().unwrap()[3];
-    if coilc_last["stop_reason"] != "completed" {
-        let stdout = String::from_utf8_lossy(&o.stdout);
-        assert!(stdout.contains("% of T)"), "{stdout}");
+    // BEA's and COILC's first trials stop before T in the paper's setup
+    // (error bound, position limit): the table gives the last one's error
+    // with its stop time and the fraction of T, as summary.json has them.
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    for name in ["bea", "coilc"] {
+        let m = &s["methods"][name];
+        assert_ne!(m["final_stop_reason"], "completed", "{name}");
+        let stop = m["final_stop_time_s"].as_f64().unwrap();
+        let want = format!(
+            "{:.4} over [0, {stop:.3} s] ({:.1} % of T)",
+            m["final_max_error_rad"].as_f64().unwrap(),
+            100.0 * stop / duration
+        );
+        assert!(stdout.contains(&want), "{name}: {want}\n{stdout}");
+        assert_eq!(m["stayed_accurate"], false, "{name}: never accurate");
     }
 }
