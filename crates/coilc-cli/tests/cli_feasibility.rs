@@ -33,17 +33,17 @@ fn torque_errors(err: &str) -> Vec<(usize, f64, f64, f64)> {
         .filter_map(|l| {
             let rest = &l[l.find("`trajectory` needs ")? + "`trajectory` needs ".len()..];
             let needed: f64 = rest.split(' ').next()?.parse().ok()?;
-            let joint: usize = rest[rest.find("at joint ")? + 9..]
+            let joint: usize = rest[rest.find("on joint ")? + 9..]
                 .split(' ')
                 .next()?
                 .parse()
                 .ok()?;
-            let t: f64 = rest[rest.find("(t = ")? + 5..]
+            let t: f64 = rest[rest.find("at t = ")? + 7..]
                 .split(' ')
                 .next()?
                 .parse()
                 .ok()?;
-            let allowed: f64 = rest[rest.find("torque limit ")? + 13..]
+            let allowed: f64 = rest[rest.find("`limits.torque_nm` ")? + 19..]
                 .split(' ')
                 .next()?
                 .parse()
@@ -77,7 +77,7 @@ fn a_torque_infeasible_file_fails_check_naming_joint_time_and_torque() {
     );
     let (code, out, err) = check(&f, &above);
     assert_eq!(code, Some(0), "{err}");
-    assert!(out.contains("% of its torque limit"), "{out}");
+    assert!(out.contains("little torque is left"), "{out}");
     let below = format!(
         "limits.torque_nm=[{:.3}, {:.3}]",
         need(1) * 1.01,

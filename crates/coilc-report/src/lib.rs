@@ -10,8 +10,10 @@
 //!   `.npy`, then [`sweep_report`]'s summary, figures and report;
 //! * [`outdir`]: a results folder a run owns (staged beside the target,
 //!   renamed into place) and the atomic write every file goes through;
-//! * [`plot`]: the figures (plotters, SVG backend); [`report`]: the HTML
-//!   page and its tables (std only).
+//! * [`plot`]: the figure model — one layout (ranges, ticks, where each
+//!   limit lies, legend boxes) read by the SVG writer (plotters, SVG
+//!   backend) and the Vega-Lite writer (`STEM.vl.json` beside each
+//!   `STEM.svg`); [`report`]: the HTML page and its tables (std only).
 //!
 //! Nothing here computes a result: every file is drawn from what the
 //! library's runners returned.

@@ -14,8 +14,8 @@ use crate::arm::ArmTable;
 use crate::error::Error;
 use crate::ilc::diagnostics::{acceleration_diagnostic, linearised_loop_diagnostic, Diagnostic};
 use crate::ilc::{
-    admissibility, AfterStop, ConstraintBox, LearningLaw, LearningSignal, Method, QFilter,
-    StopRule, Weighting, MAX_LEAD,
+    admissibility, AfterStop, ConstraintBox, LearningLaw, LearningSignal, Method, ModelUncertainty,
+    QFilter, StopRule, Weighting, MAX_LEAD,
 };
 use crate::model::{CoulombLaw, JointLimits, Model};
 use crate::models;
@@ -24,7 +24,6 @@ use crate::sim::{ComputedTorque, Disturbance, IlcSettings, SimConfig, MAX_TRIALS
 use crate::trajectory::Waypoints;
 
 use super::csv::{read_trajectory_csv, sha256_hex};
-use super::feasibility;
 use super::load::{kp, KeyPath, Problem, Problems, Source};
 use super::spec::*;
 
@@ -168,6 +167,20 @@ pub struct Plan {
     /// The files the experiment read, in the order read; `resolved`
     /// names each by its [`InputFile::path`].
     pub inputs: Vec<InputFile>,
+    /// Methods left out because the trajectory is not admissible for them
+    /// while other methods of their part can run (also in `warnings`).
+    pub dropped_methods: Vec<DroppedMethod>,
+}
+
+/// A method [`build`] left out of a part (see [`Plan::dropped_methods`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DroppedMethod {
+    /// The part's key.
+    pub part: String,
+    /// The method.
+    pub method: Method,
+    /// Why, with the setting that would make it admissible.
+    pub reason: String,
 }
 
 impl Plan {
@@ -568,6 +581,28 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     if let Some(p) = &e.perturb {
         estimate = perturb(ck, &estimate, p)?;
     }
+    // What the controller knows for the braking bound: its estimate, its
+    // actuators' limits (the file's, else the arm model's datasheet values:
+    // a controller knows its torque limits) and the stated uncertainty —
+    // never the simulated arm's inertial parameters or payload.
+    let known_limits: Vec<JointLimits> = estimate
+        .links()
+        .iter()
+        .zip(truth.links())
+        .map(|(e, t)| JointLimits {
+            torque: t.limits.torque,
+            velocity: t.limits.velocity,
+            ..e.limits
+        })
+        .collect();
+    let controller_model = match estimate.with_limits(&known_limits) {
+        Ok(m) => m,
+        Err(e) => {
+            ck.lib(est_key, e);
+            return None;
+        }
+    };
+    let uncertainty = uncertainty(ck, exp.uncertainty.as_ref(), dof)?;
 
     // The time grid and the trajectory.
     let sim = &exp.simulation;
@@ -589,26 +624,6 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
             "estimate.urdf" => resolved.estimate.urdf = Some(f.path.clone()),
             _ => {}
         }
-    }
-
-    // Can y_d be followed at all? Before accuracy and laws: no law helps.
-    let torque_src = if lim.torque_nm.is_some() {
-        "`limits.torque_nm`"
-    } else {
-        "the arm model's"
-    };
-    let feasible = feasibility_findings(&truth, &estimate, &reference, &torque, torque_src);
-    let mut infeasible = false;
-    for (error, text) in feasible {
-        if error {
-            ck.err(kp!("trajectory"), text);
-            infeasible = true;
-        } else {
-            warnings.push(format!("trajectory: {text}"));
-        }
-    }
-    if infeasible {
-        return None;
     }
 
     // Accuracy.
@@ -780,14 +795,6 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
                     j + 1
                 ),
             );
-        } else if v.abs() > feasibility::WARN_FRACTION * limit {
-            warnings.push(format!(
-                "trajectory: desired speed {:.3} rad/s at t = {:.3} s, joint {}, is {:.0} % of its limit {limit} rad/s ({src}): trials that lag stop at that limit (COILC) or count velocity violations",
-                v.abs(),
-                w.time,
-                j + 1,
-                100.0 * v.abs() / limit
-            ));
         }
     }
     if let Some((lo, hi)) = &desired_limits {
@@ -807,6 +814,26 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
             }
         }
     }
+
+    // Can the arm follow y_d at all (torque, speed, start pose)?
+    feasibility_checks(
+        ck,
+        &mut warnings,
+        &Feasible {
+            truth: &truth,
+            estimate: &estimate,
+            reference: &reference,
+            torque: &torque,
+            torque_in_file: lim.torque_nm.is_some(),
+            velocity: if lim.coilc_stops_on_velocity {
+                velocity.as_deref()
+            } else {
+                None
+            },
+            kp: &controller.kp,
+            mu,
+        },
+    );
 
     // Parts and jobs.
     if exp.parts.is_empty() {
@@ -834,6 +861,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         reference: &reference,
     };
     let main_law = law(ck, &kp!("law"), &exp.law, &ctx);
+    let mut refused: Vec<Refusal> = Vec::new();
     for (pi, part) in resolved.parts.clone().iter().enumerate() {
         let pk = KeyPath::default().key("part").index(pi);
         let valid_key = !part.key.is_empty()
@@ -930,7 +958,9 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
                     Method::Standard => Ok(StopRule::Never),
                     Method::Bea => Method::Bea.stop_rule(&bounds, eps),
                     Method::Coilc => Method::Coilc.stop_rule(&coilc_box, eps),
-                    Method::CoilcBraking => braking_rule(ck, &pk, part, &coilc_box, &truth),
+                    Method::CoilcBraking => {
+                        braking_rule(ck, &pk, part, &coilc_box, &controller_model, &uncertainty)
+                    }
                 };
                 let rule = match rule {
                     Ok(r) => r,
@@ -959,16 +989,41 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
                     } else {
                         e.to_string()
                     };
-                    let rule = match m.0 {
-                        Method::Bea => {
-                            " (paper eq. 11: y_d stays at least ε inside every position bound)"
-                        }
-                        _ => " (paper eq. 13: y_d stays more than μ inside every position bound)",
+                    let margin = admissibility::position_margin(&reference, &position_box)
+                        .map_or(0.0, |w| w.margin);
+                    let (rule, fix) = match m.0 {
+                        Method::Bea => (
+                            " (paper eq. 11: y_d stays at least ε inside every position bound)",
+                            format!(
+                                "; a BEA margin `accuracy.delta_rad` ≤ {:.4} rad would be admissible (ε ≤ {margin:.4} rad)",
+                                margin - mu
+                            ),
+                        ),
+                        _ => (
+                            " (paper eq. 13: y_d stays more than μ inside every position bound)",
+                            format!(
+                                "; `accuracy.mu_rad` < {margin:.4} rad would be admissible, or keep y_d further inside the box"
+                            ),
+                        ),
                     };
-                    ck.err(
-                        mkey.clone(),
-                        format!("cannot run this trajectory: {what}{rule}"),
-                    );
+                    refused.push(Refusal {
+                        part: index,
+                        method: m.0,
+                        // A part the file does not write has no key of its
+                        // own: name the setting the user wrote instead.
+                        key: if exp.parts.is_empty() {
+                            match m.0 {
+                                Method::Bea => kp!("accuracy", "delta_rad"),
+                                _ => kp!("accuracy", "mu_rad"),
+                            }
+                        } else {
+                            mkey.clone()
+                        },
+                        message: format!(
+                            "`{}` cannot run this trajectory: {what}{rule}{fix}",
+                            m.0.as_str()
+                        ),
+                    });
                     continue;
                 }
                 match IlcSettings::new(rule, part_law.clone(), bounds.clone(), mu, trials) {
@@ -985,6 +1040,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
             }
         }
     }
+    let dropped_methods = drop_or_refuse(ck, &mut warnings, &parts, &jobs, refused);
     resolved.accuracy = AccuracySpec {
         mu_rad: mu,
         delta_rad: Some(delta),
@@ -1008,58 +1064,47 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         jobs,
         warnings,
         model_warnings,
+        dropped_methods,
         inputs,
     })
 }
 
-/// The feasibility findings of `reference` (model coordinates) as
-/// `(is_error, text)`: the simulated arm's torque need above a limit is an
-/// error, above [`feasibility::WARN_FRACTION`] of it a warning; the
-/// estimate's feedforward above a limit a warning (learning corrects the
-/// feedforward toward what the arm needs, so only the arm's need is
-/// binding). `torque_src` says where the limits come from. (Desired speeds
-/// are checked with the admissibility rules, below.)
-fn feasibility_findings(
-    truth: &Model,
-    estimate: &Model,
-    reference: &Reference,
-    torque: &[Option<f64>],
-    torque_src: &str,
-) -> Vec<(bool, String)> {
-    use feasibility::{torque_needs, WARN_FRACTION};
-    let mut out = Vec::new();
-    let pct = |n: &feasibility::Need| 100.0 * n.ratio();
-    match torque_needs(truth, reference, torque) {
-        Ok(needs) => {
-            for n in needs {
-                let j = n.joint + 1;
-                if n.exceeds() {
-                    out.push((true, format!(
-                        "needs {:.1} N·m at joint {j} (t = {:.3} s) on the simulated arm (payload and friction included), above its torque limit {} N·m ({torque_src}): no learning law can follow it; slow the trajectory down, lighten the payload or raise the limit",
-                        n.needed, n.time_s, n.allowed
-                    )));
-                } else if n.ratio() > WARN_FRACTION {
-                    out.push((false, format!(
-                        "needs {:.1} N·m at joint {j} (t = {:.3} s) on the simulated arm, {:.0} % of its torque limit {} N·m ({torque_src}): little headroom for the feedback and the learned correction",
-                        n.needed, n.time_s, pct(&n), n.allowed
-                    )));
-                }
-            }
-        }
-        Err(e) => out.push((
-            true,
-            format!("its inverse dynamics on the simulated arm failed: {e}"),
-        )),
-    }
-    if let Ok(needs) = torque_needs(estimate, reference, torque) {
-        for n in needs.into_iter().filter(feasibility::Need::exceeds) {
-            out.push((false, format!(
-                "the controller's estimate feeds forward {:.1} N·m at joint {} (t = {:.3} s), above its torque limit {} N·m ({torque_src}): its computed torque saturates there until learning corrects the feedforward",
-                n.needed, n.joint + 1, n.time_s, n.allowed
-            )));
+/// A method the trajectory is not admissible for (paper eqs. 11, 13).
+struct Refusal {
+    part: usize,
+    method: Method,
+    key: KeyPath,
+    message: String,
+}
+
+/// A part keeps the methods that can run: an inadmissible method is
+/// dropped with a warning when another method of its part runs, and is an
+/// error otherwise (a part with nothing to run). Returns what was dropped.
+fn drop_or_refuse(
+    ck: &mut Ck,
+    warnings: &mut Vec<String>,
+    parts: &[PlanPart],
+    jobs: &[Job],
+    refused: Vec<Refusal>,
+) -> Vec<DroppedMethod> {
+    let mut dropped = Vec::new();
+    for r in refused {
+        if jobs.iter().any(|j| j.part == r.part) {
+            let part = parts[r.part].key.clone();
+            warnings.push(format!(
+                "{}; it is dropped from part `{part}`, the other methods run",
+                r.message
+            ));
+            dropped.push(DroppedMethod {
+                part,
+                method: r.method,
+                reason: r.message,
+            });
+        } else {
+            ck.err(r.key, r.message);
         }
     }
-    out
+    dropped
 }
 
 /// What a law's gains and checks depend on.
@@ -1267,15 +1312,17 @@ fn signal_name(s: SignalKind) -> &'static str {
 }
 
 /// The braking-safe rule of a part ([`StopRule::braking_for`]): the
-/// deceleration per joint is the file's `a_max_rad_s2`, or bounded from the
-/// simulated arm's model and torque limits over the box; the margin is the
+/// deceleration per joint is the file's `a_max_rad_s2`, or bounded from
+/// what the controller knows — its model (the estimate with the actuators'
+/// limits) and the stated `[uncertainty]` — over the box; the margin is the
 /// file's (default [`crate::paper::BRAKING_MARGIN`]).
 fn braking_rule(
     ck: &mut Ck,
     pk: &KeyPath,
     part: &PartSpec,
     bounds: &ConstraintBox,
-    truth: &Model,
+    known: &Model,
+    uncertainty: &ModelUncertainty,
 ) -> crate::error::Result<StopRule> {
     let dof = bounds.dof();
     let b = part.braking.clone().unwrap_or_default();
@@ -1291,7 +1338,59 @@ fn braking_rule(
         ),
     };
     let margin = b.margin_rad.unwrap_or(crate::paper::BRAKING_MARGIN);
-    StopRule::braking_for(truth, bounds, margin, a_max)
+    StopRule::braking_for(known, uncertainty, bounds, margin, a_max)
+}
+
+/// The `[uncertainty]` section as a checked [`ModelUncertainty`] (none when
+/// absent); problems name the key.
+fn uncertainty(
+    ck: &mut Ck,
+    spec: Option<&UncertaintySpec>,
+    dof: usize,
+) -> Option<ModelUncertainty> {
+    let Some(u) = spec else {
+        return Some(ModelUncertainty::none());
+    };
+    let key = kp!("uncertainty");
+    let (mass, position) = match (u.payload_mass_kg, &u.payload_position_m) {
+        (None, None) => ([0.0, 0.0], [[0.0; 3]; 2]),
+        (Some(m), Some(p)) => (m, p.bounds()),
+        (Some(_), None) => {
+            ck.err(
+                key.key("payload_position_m"),
+                "is needed with `payload_mass_kg`: where the payload may sit, a point [x, y, z] or { min = [..], max = [..] } (m, last link frame)",
+            );
+            return None;
+        }
+        (None, Some(_)) => {
+            ck.err(
+                key.key("payload_mass_kg"),
+                "is needed with `payload_position_m`: the payload's mass range [min, max] (kg)",
+            );
+            return None;
+        }
+    };
+    let scales = match &u.link_mass_scale {
+        None => Vec::new(),
+        Some(ScaleSpan::All(r)) => vec![*r],
+        Some(ScaleSpan::Each { min, max }) => {
+            let lo = ck.vec(key.key("link_mass_scale").key("min"), min, dof)?;
+            let hi = ck.vec(key.key("link_mass_scale").key("max"), max, dof)?;
+            lo.into_iter().zip(hi).map(|(a, b)| [a, b]).collect()
+        }
+    };
+    match ModelUncertainty::new(mass, position, scales) {
+        Ok(u) => Some(u),
+        Err(e) => {
+            let name = match &e {
+                Error::InvalidParameter { name, .. } => name.clone(),
+                _ => String::new(),
+            };
+            let k = if name.is_empty() { key } else { key.key(&name) };
+            ck.lib(k, e);
+            None
+        }
+    }
 }
 
 /// The arm with a payload (point mass plus its own inertia).
@@ -1475,7 +1574,7 @@ fn trajectory(
         }
         (false, Some(path)) => {
             let full = base_dir.join(path);
-            let bytes = match std::fs::read(&full) {
+            let bytes = match crate::persist::read_capped(&full, crate::persist::MAX_INPUT_BYTES) {
                 Ok(b) => b,
                 Err(e) => {
                     ck.err(
@@ -1554,6 +1653,96 @@ fn grid(ck: &mut Ck, key: KeyPath, h: f64, duration: f64) -> Option<TimeGrid> {
                 ),
             );
             None
+        }
+    }
+}
+
+/// What the feasibility checks look at.
+struct Feasible<'a> {
+    truth: &'a Model,
+    estimate: &'a Model,
+    reference: &'a Reference,
+    torque: &'a [Option<f64>],
+    /// `limits.torque_nm` was written (else the limits are the model's).
+    torque_in_file: bool,
+    /// Velocity limits where COILC stops on them.
+    velocity: Option<&'a [f64]>,
+    kp: &'a [f64],
+    mu: f64,
+}
+
+/// Torque of `y_d` on the simulated arm and the estimate against the
+/// limits, desired speeds against velocity limits COILC stops on, and the
+/// start pose's sag under the unmodelled load (see [`super::feasibility`]).
+fn feasibility_checks(ck: &mut Ck, warnings: &mut Vec<String>, f: &Feasible) {
+    use super::feasibility::{
+        speed_peak, start_sag, torque_peak, SPEED_WARNING_FRACTION, TORQUE_WARNING_FRACTION,
+    };
+    let limit_key = if f.torque_in_file {
+        "`limits.torque_nm`"
+    } else {
+        "the arm model's torque limit"
+    };
+    if let Some(p) = torque_peak(f.truth, f.reference, f.torque) {
+        let what = format!(
+            "needs {:.1} N·m on joint {} at t = {:.3} s on the simulated arm (payload included), {:.0} % of {limit_key} {:.1} N·m",
+            p.needed.abs(),
+            p.joint + 1,
+            p.time,
+            100.0 * p.fraction(),
+            p.allowed
+        );
+        if p.fraction() > 1.0 {
+            ck.err(
+                kp!("trajectory"),
+                format!(
+                    "{what}: no law can track it; slow the trajectory down or lighten the payload"
+                ),
+            );
+        } else if p.fraction() > TORQUE_WARNING_FRACTION {
+            warnings.push(format!(
+                "the trajectory {what}: little torque is left for the feedback, expect saturation"
+            ));
+        }
+    }
+    if let Some(p) = torque_peak(f.estimate, f.reference, f.torque) {
+        if p.fraction() > TORQUE_WARNING_FRACTION {
+            warnings.push(format!(
+                "the controller's model commands {:.1} N·m on joint {} at t = {:.3} s for the trajectory, {:.0} % of {limit_key} {:.1} N·m: its feedforward saturates before learning",
+                p.needed.abs(),
+                p.joint + 1,
+                p.time,
+                100.0 * p.fraction(),
+                p.allowed
+            ));
+        }
+    }
+    if let Some(v) = f.velocity {
+        if let Some((j, t, speed, lim)) = speed_peak(f.reference, v) {
+            if speed.abs() > SPEED_WARNING_FRACTION * lim {
+                warnings.push(format!(
+                    "desired speed {:.3} rad/s is {:.0} % of the limit {lim:.3} rad/s at t = {t:.3} s, joint {}: COILC stops on velocity limits (`limits.coilc_stops_on_velocity`) and its trials will stall there; slow the trajectory down or stop on positions only",
+                    speed.abs(),
+                    100.0 * speed.abs() / lim,
+                    j + 1
+                ));
+            }
+        }
+    }
+    if let Some(sag) = start_sag(f.truth, f.estimate, f.kp, f.reference.q().sample(0)) {
+        if let Some((j, e)) = sag
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        {
+            if e.abs() > f.mu {
+                warnings.push(format!(
+                    "the feedback holds the start pose against the unmodelled load only with a sag of {:.4} rad on joint {} (more than μ = {} rad): trial 0 starts with that error, and learning must remove it",
+                    e.abs(),
+                    j + 1,
+                    f.mu
+                ));
+            }
         }
     }
 }

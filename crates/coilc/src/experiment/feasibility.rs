@@ -1,151 +1,118 @@
-//! Whether the desired trajectory can be followed at all: the torque the
-//! arm needs along `y_d` (inverse dynamics, payload and friction included)
-//! against the torque limits. A trajectory that needs more torque than the
-//! motors give cannot be learned by any law (the simulator saturates, and
-//! every method ends `never`). (`y_d`'s speed against the velocity limits
-//! is [`crate::ilc::admissibility::velocity_margin`].)
+//! Can the arm follow the desired trajectory at all? Checks made before
+//! any trial runs, so that a file that cannot work says so in `coilc
+//! check` instead of ending every method at `never`.
+//!
+//! - **Torque.** The inverse dynamics of `y_d` on the simulated arm
+//!   (payload and friction included), `τ_d(t) = M(q_d)q̈_d + C(q_d, q̇_d)q̇_d
+//!   + g(q_d) + τ_f(q̇_d)`, is the torque a perfect controller would
+//!   command; where `|τ_d,j(t)|` exceeds joint `j`'s limit no law can track
+//!   the path (an error), above [`TORQUE_WARNING_FRACTION`] of it the motors
+//!   have no room left for feedback (a warning). The same for the
+//!   estimate's feedforward `τ̂_d(t)`, the torque the controller commands
+//!   before learning (a warning: the learned input can correct it).
+//! - **Speed.** Where a method stops on velocity limits (COILC with
+//!   `limits.coilc_stops_on_velocity`), a desired speed above
+//!   [`SPEED_WARNING_FRACTION`] of the limit leaves the feedback no room:
+//!   trials stop at the limit with a small error and the stop time stalls.
+//! - **Start pose.** Under computed torque on the estimate, the arm at rest
+//!   at `q_d(0)` settles where `K_p e = M̂⁻¹(q)(g(q) − ĝ(q))`: the
+//!   unmodelled load's sag. Above `μ` trial 0 starts with that error.
 
-use crate::error::Result;
+use crate::data::Data;
 use crate::model::Model;
 use crate::signal::Reference;
 
-/// Above this fraction of a limit a need is worth a warning: the feedback
-/// and the learned correction need headroom on top of the feedforward.
-pub const WARN_FRACTION: f64 = 0.9;
+/// Fraction of a torque limit above which a path's torque is warned of.
+pub const TORQUE_WARNING_FRACTION: f64 = 0.9;
+/// Fraction of a velocity limit above which a desired speed is warned of
+/// (for methods that stop on velocity limits).
+pub const SPEED_WARNING_FRACTION: f64 = 0.9;
 
-/// The largest need of one joint relative to its limit along `y_d`.
+/// The largest `|τ_j(t)| / limit_j` along a trajectory.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Need {
-    /// 0-based joint.
+pub struct TorquePeak {
+    /// Joint index (from 0).
     pub joint: usize,
-    /// Time of the largest ratio, s.
-    pub time_s: f64,
-    /// `|τ_j|` there, N·m.
+    /// Time of the peak, s.
+    pub time: f64,
+    /// The torque needed there, N·m (signed).
     pub needed: f64,
     /// The joint's limit, N·m.
     pub allowed: f64,
 }
 
-impl Need {
-    /// `needed / allowed`.
-    pub fn ratio(&self) -> f64 {
-        self.needed / self.allowed
-    }
-
-    /// Whether the need is over its limit (a NaN need is).
-    pub fn exceeds(&self) -> bool {
-        matches!(
-            self.ratio().partial_cmp(&1.0),
-            Some(std::cmp::Ordering::Greater) | None
-        )
+impl TorquePeak {
+    /// `|needed| / allowed`.
+    pub fn fraction(&self) -> f64 {
+        self.needed.abs() / self.allowed
     }
 }
 
-/// Per joint with a limit, the sample of `reference` where `|f_j| / limit_j`
-/// is largest, for `f(k)` (len `dof`) sample by sample.
-fn worst(
-    reference: &Reference,
-    limits: &[Option<f64>],
-    mut f: impl FnMut(usize) -> Result<Vec<f64>>,
-) -> Result<Vec<Need>> {
-    let grid = reference.grid();
-    let mut out: Vec<Option<Need>> = vec![None; limits.len()];
-    for k in 0..grid.samples() {
-        let v = f(k)?;
-        for (j, (x, lim)) in v.iter().zip(limits).enumerate() {
-            let Some(lim) = *lim else { continue };
-            let n = Need {
-                joint: j,
-                time_s: grid.time(k),
-                needed: x.abs(),
-                allowed: lim,
-            };
-            // A NaN need replaces any other, so it cannot hide.
-            let replace = match out[j] {
-                None => true,
-                Some(o) => n.ratio() > o.ratio() || n.needed.is_nan(),
-            };
-            if replace {
-                out[j] = Some(n);
-            }
-        }
-    }
-    Ok(out.into_iter().flatten().collect())
-}
-
-/// Per joint with a torque limit (N·m, `None`: unlimited), the largest
-/// `|τ_j(t)| / limit_j` of `τ = M(y_d) ÿ_d + c(y_d, ẏ_d) + g(y_d) + τ_f(ẏ_d)`
-/// on `model` (the simulated arm with its payload, or the controller's
-/// estimate) along `reference` (model coordinates).
-pub fn torque_needs(
+/// The sample of `reference` where `model`'s inverse dynamics comes
+/// closest to (or furthest past) a torque limit; `None` when no joint has
+/// a limit or the model cannot be evaluated (a non-finite sample: the
+/// plan's other checks name it).
+pub fn torque_peak(
     model: &Model,
     reference: &Reference,
     limits: &[Option<f64>],
-) -> Result<Vec<Need>> {
-    worst(reference, limits, |k| {
-        model.inverse_dynamics(
+) -> Option<TorquePeak> {
+    let mut data = Data::new(model);
+    let grid = reference.grid();
+    let mut best: Option<TorquePeak> = None;
+    for k in 0..grid.samples() {
+        let tau = crate::rnea(
+            model,
+            &mut data,
             reference.q().sample(k),
             reference.qd().sample(k),
             reference.qdd().sample(k),
         )
-    })
+        .ok()?;
+        for (j, (&t, lim)) in tau.iter().zip(limits).enumerate() {
+            let Some(l) = *lim else { continue };
+            let peak = TorquePeak {
+                joint: j,
+                time: grid.time(k),
+                needed: t,
+                allowed: l,
+            };
+            if best.is_none_or(|b| peak.fraction() > b.fraction()) {
+                best = Some(peak);
+            }
+        }
+    }
+    best
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::models;
-    use crate::signal::{Signal, TimeGrid};
-
-    /// A held pose needs exactly gravity (and no friction at rest): the
-    /// need is `|g_j(q)|` at every sample, checked against the model's own
-    /// gravity torque.
-    #[test]
-    fn a_held_pose_needs_its_gravity_torque() {
-        let m = models::by_name("puma560").unwrap();
-        let q = [0.0, 0.5, -0.3, 0.0, 0.2, 0.0];
-        let grid = TimeGrid::new(0.01, 4).unwrap();
-        let rows = |x: &[f64]| Signal::from_fn(5, 6, |_, row| row.copy_from_slice(x));
-        let r = Reference::new(grid, rows(&q), rows(&[0.0; 6]), rows(&[0.0; 6])).unwrap();
-        let g = m.gravity_torque(&q).unwrap();
-        let lim: Vec<Option<f64>> = vec![
-            Some(10.0),
-            Some(20.0),
-            None,
-            Some(1.0),
-            Some(1.0),
-            Some(1.0),
-        ];
-        let needs = torque_needs(&m, &r, &lim).unwrap();
-        assert_eq!(needs.len(), 5, "joint 3 has no limit");
-        let j2 = needs.iter().find(|n| n.joint == 1).unwrap();
-        assert!((j2.needed - g[1].abs()).abs() < 1e-9 * g[1].abs().max(1.0));
-        assert!((j2.ratio() - g[1].abs() / 20.0).abs() < 1e-9);
-        assert!(g[1].abs() > 1.0, "the shoulder carries the arm");
-        // 20 N·m against the shoulder's need: over exactly when below it.
-        assert_eq!(j2.exceeds(), g[1].abs() > 20.0);
-        let over = Need {
-            joint: 0,
-            time_s: 0.0,
-            needed: 2.0,
-            allowed: 1.0,
-        };
-        assert!(over.exceeds());
-        assert!(
-            Need {
-                needed: f64::NAN,
-                ..over
+/// The largest desired speed as a fraction of its limit: (joint, time s,
+/// speed rad/s, limit rad/s).
+pub fn speed_peak(reference: &Reference, limits: &[f64]) -> Option<(usize, f64, f64, f64)> {
+    let grid = reference.grid();
+    let mut best: Option<(usize, f64, f64, f64)> = None;
+    for k in 0..grid.samples() {
+        for (j, (&v, &l)) in reference.qd().sample(k).iter().zip(limits).enumerate() {
+            if l > 0.0 && best.is_none_or(|b| v.abs() / l > b.2.abs() / b.3) {
+                best = Some((j, grid.time(k), v, l));
             }
-            .exceeds(),
-            "NaN never passes"
-        );
-        assert!(
-            !Need {
-                needed: 1.0,
-                ..over
-            }
-            .exceeds(),
-            "at the limit is allowed"
-        );
+        }
     }
+    best
+}
+
+/// The static error at which computed torque on `estimate` with
+/// proportional gains `kp` (1/s²) holds `truth` at rest near `q`:
+/// `e = M̂⁻¹(q)(g(q) − ĝ(q)) / K_p` per joint, rad (the first-order sag,
+/// `e = y_d − y`). `None` when a gain is zero or a model cannot be
+/// evaluated.
+pub fn start_sag(truth: &Model, estimate: &Model, kp: &[f64], q: &[f64]) -> Option<Vec<f64>> {
+    let g = truth.gravity_torque(q).ok()?;
+    let g_hat = estimate.gravity_torque(q).ok()?;
+    let m_hat = estimate.mass_matrix(q).ok()?;
+    let dg = nalgebra::DVector::from_iterator(g.len(), g.iter().zip(&g_hat).map(|(a, b)| a - b));
+    let acc = m_hat.lu().solve(&dg)?;
+    acc.iter()
+        .zip(kp)
+        .map(|(a, &k)| (k > 0.0).then(|| a / k))
+        .collect()
 }
