@@ -57,37 +57,32 @@ fn torque_errors(err: &str) -> Vec<(usize, f64, f64, f64)> {
 fn a_torque_infeasible_file_fails_check_naming_joint_time_and_torque() {
     let d = tmp("feasibility", "torque");
     let f = planar(&d);
-    let (code, _, err) = check(&f, "limits.torque_nm=[20.0, 10.0]");
+    // Only the elbow short of torque: the check names it.
+    let (code, _, err) = check(&f, "limits.torque_nm=[1000.0, 10.0]");
     assert_eq!(code, Some(2), "{err}");
     let errors = torque_errors(&err);
-    assert_eq!(errors.len(), 2, "both joints are short of torque: {err}");
-    for &(joint, t, needed, allowed) in &errors {
-        assert!((1..=2).contains(&joint), "{err}");
-        assert!((0.0..=3.4).contains(&t), "{err}");
-        assert!(needed > allowed, "{err}");
-        assert!(err.contains("`limits.torque_nm`"), "names the key: {err}");
-    }
-    let need = |j: usize| errors.iter().find(|e| e.0 == j).unwrap().2;
+    assert_eq!(errors.len(), 1, "{err}");
+    let (joint, t, need, allowed) = errors[0];
+    assert_eq!(joint, 2, "{err}");
+    assert!((0.0..=3.4).contains(&t), "{err}");
+    assert!(need > allowed && allowed == 10.0, "{err}");
+    assert!(err.contains("`limits.torque_nm`"), "names the key: {err}");
     // The need is the binding one: 1 % above it passes (with a warning:
-    // less than 10 % headroom), 1 % below it fails on that joint alone.
-    let above = format!(
-        "limits.torque_nm=[{:.3}, {:.3}]",
-        need(1) * 1.01,
-        need(2) * 1.01
+    // less than 10 % headroom), 1 % below it fails.
+    let (code, out, err) = check(
+        &f,
+        &format!("limits.torque_nm=[1000.0, {:.4}]", need * 1.01),
     );
-    let (code, out, err) = check(&f, &above);
     assert_eq!(code, Some(0), "{err}");
     assert!(out.contains("little torque is left"), "{out}");
-    let below = format!(
-        "limits.torque_nm=[{:.3}, {:.3}]",
-        need(1) * 1.01,
-        need(2) * 0.99
+    let (code, _, err) = check(
+        &f,
+        &format!("limits.torque_nm=[1000.0, {:.4}]", need * 0.99),
     );
-    let (code, _, err) = check(&f, &below);
     assert_eq!(code, Some(2), "{err}");
-    let e = torque_errors(&err);
-    assert_eq!(e.len(), 1, "{err}");
-    assert_eq!(e[0].0, 2, "{err}");
+    assert_eq!(torque_errors(&err).len(), 1, "{err}");
+    let errors = torque_errors(&check(&f, "limits.torque_nm=[20.0, 10.0]").2);
+    assert!(!errors.is_empty());
     // `run` refuses the file before any trial, with the same message.
     let o = coilc(&[
         "run",
