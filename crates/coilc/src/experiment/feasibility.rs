@@ -3,8 +3,8 @@
 //! check` instead of ending every method at `never`.
 //!
 //! - **Torque.** The inverse dynamics of `y_d` on the simulated arm
-//!   (payload and friction included), `τ_d(t) = M(q_d)q̈_d + C(q_d, q̇_d)q̇_d
-//!   + g(q_d) + τ_f(q̇_d)`, is the torque a perfect controller would
+//!   (payload and friction included),
+//!   `τ_d(t) = M(q_d)q̈_d + C(q_d, q̇_d)q̇_d + g(q_d) + τ_f(q̇_d)`, is the torque a perfect controller would
 //!   command; where `|τ_d,j(t)|` exceeds joint `j`'s limit no law can track
 //!   the path (an error), above [`TORQUE_WARNING_FRACTION`] of it the motors
 //!   have no room left for feedback (a warning). The same for the
@@ -77,7 +77,7 @@ pub fn torque_peak(
                 needed: t,
                 allowed: l,
             };
-            if best.is_none_or(|b| peak.fraction() > b.fraction()) {
+            if best.map_or(true, |b| peak.fraction() > b.fraction()) {
                 best = Some(peak);
             }
         }
@@ -92,7 +92,7 @@ pub fn speed_peak(reference: &Reference, limits: &[f64]) -> Option<(usize, f64, 
     let mut best: Option<(usize, f64, f64, f64)> = None;
     for k in 0..grid.samples() {
         for (j, (&v, &l)) in reference.qd().sample(k).iter().zip(limits).enumerate() {
-            if l > 0.0 && best.is_none_or(|b| v.abs() / l > b.2.abs() / b.3) {
+            if l > 0.0 && best.map_or(true, |b| v.abs() / l > b.2.abs() / b.3) {
                 best = Some((j, grid.time(k), v, l));
             }
         }
