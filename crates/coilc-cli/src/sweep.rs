@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use anyhow::{anyhow, bail, Context, Result};
 use coilc::experiment::{StudyProgress, Sweep};
-use coilc_report::provenance::command_line;
+use coilc_report::provenance::cli_command;
 use coilc_report::sweep_dir::{self, SweepOptions};
 
 use crate::cli::{MergeArgs, SweepArgs, MAX_OVERRIDES};
@@ -79,7 +79,7 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
             threads: args.threads,
             cancel: &cancel,
             progress: &progress,
-            command: &command_line(std::env::args()),
+            command: &cli_command(),
         },
     );
     bar.finish();
@@ -112,8 +112,7 @@ pub fn run(args: SweepArgs, out: &mut dyn Write) -> Result<()> {
 
 /// `coilc merge DIR… --out DIR`.
 pub fn merge(args: MergeArgs, out: &mut dyn Write) -> Result<()> {
-    let (n, scenarios, summary) =
-        sweep_dir::merge(&args.dirs, &args.out, &command_line(std::env::args()))?;
+    let (n, scenarios, summary) = sweep_dir::merge(&args.dirs, &args.out, &cli_command())?;
     write!(out, "{}", sweep_dir::methods_table(&summary).to_text())?;
     writeln!(
         out,

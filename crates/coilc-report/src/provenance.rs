@@ -46,6 +46,12 @@ impl Provenance {
     }
 }
 
+/// This process's command line as typed, with the program named `coilc`
+/// whatever path started it (no machine path in a results folder).
+pub fn cli_command() -> String {
+    command_line(std::iter::once("coilc".to_string()).chain(std::env::args().skip(1)))
+}
+
 /// A command line from its words, each quoted for a POSIX shell when it
 /// needs it (empty, white space, quotes).
 pub fn command_line(words: impl IntoIterator<Item = String>) -> String {

@@ -12,7 +12,10 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use coilc::experiment::{Outcome, Plan, PlanPart, RunResult, MAIN_PART};
+use coilc::experiment::{
+    InputFile, KeptTrials, Outcome, OutputSpec, Plan, PlanPart, RunResult, SampleFormat,
+    INPUTS_DIR, MAIN_PART,
+};
 use coilc::ilc::diagnostics::Diagnostic;
 use coilc::ilc::metrics::TrialMetrics;
 use coilc::ilc::{LearningLaw, LearningSignal, Method, TrialRecord, Weighting};
@@ -77,12 +80,10 @@ pub fn run_dir(plan: &Plan, r: &RunResult) -> PathBuf {
     }
 }
 
-/// One row a sample: `t_s`, `q*_rad`, `qd*_rad_s`, `tau*_Nm`, `u*_Nm`,
-/// `e*_rad`, `yd*_rad` (the desired position, `q + e`).
-pub fn trial_csv(r: &TrialRecord) -> String {
-    let n = r.dof();
-    let mut s = String::with_capacity(r.len() * n * 6 * 10);
-    s.push_str("t_s");
+/// The columns of a per-sample file: `t_s`, `q*_rad`, `qd*_rad_s`,
+/// `tau*_Nm`, `u*_Nm`, `e*_rad`, `yd*_rad` (the desired position, `q + e`).
+pub fn trial_columns(dof: usize) -> Vec<String> {
+    let mut c = vec!["t_s".to_string()];
     for (prefix, unit) in [
         ("q", "rad"),
         ("qd", "rad_s"),
@@ -91,24 +92,73 @@ pub fn trial_csv(r: &TrialRecord) -> String {
         ("e", "rad"),
         ("yd", "rad"),
     ] {
-        for j in 1..=n {
-            let _ = write!(s, ",{prefix}{j}_{unit}");
-        }
+        c.extend((1..=dof).map(|j| format!("{prefix}{j}_{unit}")));
     }
+    c
+}
+
+/// Row `k` of a per-sample file, in [`trial_columns`] order.
+fn trial_row(r: &TrialRecord, k: usize) -> impl Iterator<Item = f64> + '_ {
+    let yd = r
+        .q()
+        .sample(k)
+        .iter()
+        .zip(r.e().sample(k))
+        .map(|(q, e)| q + e);
+    std::iter::once(r.t()[k])
+        .chain(
+            [r.q(), r.qd(), r.tau(), r.u(), r.e()]
+                .into_iter()
+                .flat_map(move |s| s.sample(k).iter().copied()),
+        )
+        .chain(yd)
+}
+
+/// One row a sample, the [`trial_columns`], numbers in shortest
+/// round-trip form.
+pub fn trial_csv(r: &TrialRecord) -> String {
+    let n = r.dof();
+    let mut s = String::with_capacity(r.len() * n * 6 * 10);
+    s.push_str(&trial_columns(n).join(","));
     s.push('\n');
     for k in 0..r.len() {
-        s.push_str(&num(r.t()[k]));
-        for sig in [&r.q(), &r.qd(), &r.tau(), &r.u(), &r.e()] {
-            for v in sig.sample(k) {
-                let _ = write!(s, ",{}", num(*v));
+        for (i, v) in trial_row(r, k).enumerate() {
+            if i > 0 {
+                s.push(',');
             }
-        }
-        for (q, e) in r.q().sample(k).iter().zip(r.e().sample(k)) {
-            let _ = write!(s, ",{}", num(q + e));
+            s.push_str(&num(v));
         }
         s.push('\n');
     }
     s
+}
+
+/// The same numbers as [`trial_csv`] as an `.npy` array, one row a sample.
+pub fn trial_npy(r: &TrialRecord) -> Vec<u8> {
+    let cols = 1 + 6 * r.dof();
+    npy(r.len(), cols, (0..r.len()).flat_map(|k| trial_row(r, k)))
+}
+
+/// An `.npy` file (format 1.0) of a `rows × cols` little-endian `f64`
+/// array, row-major.
+pub fn npy(rows: usize, cols: usize, data: impl Iterator<Item = f64>) -> Vec<u8> {
+    let mut header =
+        format!("{{'descr': '<f8', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
+    // Magic (6) + version (2) + length (2) + header, padded with spaces and
+    // ended by a line break to a multiple of 64 bytes.
+    let total = (10 + header.len() + 1).div_ceil(64) * 64;
+    while 10 + header.len() + 1 < total {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut out = Vec::with_capacity(total + rows * cols * 8);
+    out.extend_from_slice(b"\x93NUMPY\x01\x00");
+    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    out.extend_from_slice(header.as_bytes());
+    for x in data {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+    out
 }
 
 /// One row a trial; the first row is trial `first` (0, or where a
@@ -143,6 +193,17 @@ pub fn trials_csv(trials: &[TrialMetrics], first: usize) -> String {
         s.push('\n');
     }
     s
+}
+
+/// The learned feedforward as an `.npy` array, the columns of
+/// [`input_csv`] (`t_s`, `u*_Nm`), one row an input interval.
+pub fn input_npy(u: &Signal, h: f64) -> Vec<u8> {
+    npy(
+        u.samples(),
+        1 + u.dof(),
+        (0..u.samples())
+            .flat_map(|k| std::iter::once(k as f64 * h).chain(u.sample(k).iter().copied())),
+    )
 }
 
 /// The learned feedforward, one row an input interval: `t_s`, `u*_Nm`.
@@ -278,10 +339,38 @@ pub fn diag_text(d: &Diagnostic) -> String {
     )
 }
 
+/// Whether accuracy held after the first accurate trial: `yes`, `no (lost
+/// at trial L)`, or `-` when no trial was accurate.
+fn held_text(r: &RunResult) -> String {
+    let s = &r.outcome.summary;
+    match (s.first_accurate_trial, s.accuracy_lost_at_trial) {
+        (None, _) => "-".into(),
+        (Some(_), None) => "yes".into(),
+        (Some(_), Some(l)) => format!("no (lost at trial {l})"),
+    }
+}
+
+/// The last trial's `sup ‖e‖₂`, with its stop time and the fraction of `T`
+/// it covers when it stopped early (its error covers `[0, S_l]` only).
+fn final_text(r: &RunResult, duration: f64) -> String {
+    match r.outcome.trials.last() {
+        None => "-".into(),
+        Some(m) if m.reason.is_completed() => format!("{:.4}", m.max_error_norm),
+        Some(m) => format!(
+            "{:.4} over [0, {:.3} s] ({:.1} % of T)",
+            m.max_error_norm,
+            m.stop_time,
+            100.0 * m.stop_time / duration
+        ),
+    }
+}
+
 fn summary_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
     let mut t = Table::new([
         "method",
+        "status",
         "first accurate trial",
+        "stayed accurate",
         "robot time Σ S_l (s)",
         "violations (samples outside box)",
         "velocity violations",
@@ -289,26 +378,28 @@ fn summary_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
         "final max|e| (rad)",
         "diagnostic",
     ]);
+    let duration = ctx.plan.reference.grid().duration();
     for r in rs {
         let s = &r.outcome.summary;
         t.push_row([
             r.method.as_str().to_string(),
+            r.outcome.status.to_string(),
             fmt_opt(s.first_accurate_trial),
+            held_text(r),
             s.robot_time_s.map_or("-".into(), |v| format!("{v:.3}")),
             violations(r).to_string(),
             velocity_violations(r).to_string(),
             saturated(r).to_string(),
-            r.outcome
-                .trials
-                .last()
-                .map_or("-".into(), |m| format!("{:.4}", m.max_error_norm)),
+            final_text(r, duration),
             diag_text(&part.diagnostic),
         ]);
     }
     t.caption(format!(
-        "μ = {} rad, ε = {} rad; trials counted from 0 (the paper counts iterations from 1)",
+        "μ = {} rad, ε = {} rad; trials counted from 0 (the paper counts iterations from 1); \
+         a trial is accurate only if it ran to T = {} s",
         ctx.plan.mu,
-        ctx.plan.eps()
+        ctx.plan.eps(),
+        duration
     ))
 }
 
@@ -317,7 +408,9 @@ fn delta_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
         "method",
         "δ (rad)",
         "ε (rad)",
+        "status",
         "first accurate trial",
+        "stayed accurate",
         "robot time Σ S_l (s)",
         "violations (samples outside box)",
     ]);
@@ -328,7 +421,9 @@ fn delta_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
             r.method.as_str().to_string(),
             format!("{:.3}", r.delta),
             format!("{:.3}", r.eps),
+            r.outcome.status.to_string(),
             fmt_opt(r.outcome.summary.first_accurate_trial),
+            held_text(r),
             r.outcome
                 .summary
                 .robot_time_s
@@ -466,17 +561,26 @@ fn settings_json(ctx: &Ctx, part: &PlanPart) -> Value {
     })
 }
 
-fn method_json(r: &RunResult) -> Value {
+fn method_json(r: &RunResult, duration: f64) -> Value {
     let s = &r.outcome.summary;
+    let last = r.outcome.trials.last();
     json!({
+        "status": r.outcome.status.to_string(),
+        "diverged": r.outcome.status.diverged(),
         "first_accurate_trial": s.first_accurate_trial,
+        "stayed_accurate": s.stayed_accurate,
+        "accuracy_lost_at_trial": s.accuracy_lost_at_trial,
         "robot_time_s": s.robot_time_s,
         "violations": violations(r),
         "velocity_violations": velocity_violations(r),
         "saturated_samples": saturated(r),
         "early_stops": early_stops(r),
         "total_time_s": s.total_time_s,
-        "final_max_error_rad": r.outcome.trials.last().map(|m| m.max_error_norm),
+        // A stopped trial's error covers [0, S_l] only: never alone.
+        "final_max_error_rad": last.map(|m| m.max_error_norm),
+        "final_stop_time_s": last.map(|m| m.stop_time),
+        "final_fraction_of_T": last.map(|m| m.stop_time / duration),
+        "final_stop_reason": last.map(|m| m.reason.to_string()),
         "first_trial": r.outcome.first_trial,
         "trials": trial_rows(r).map(|(l, m)| json!({
             "trial": l,
@@ -499,13 +603,19 @@ pub fn summary(ctx: &Ctx) -> Value {
     let mut s = json!({
         "experiment": p.resolved.name,
         "description": p.resolved.description,
+        "inputs": p.inputs.iter().map(|f| json!({
+            "key": f.key,
+            "path": f.path,
+            "sha256": f.sha256,
+        })).collect::<Vec<_>>(),
     });
     let main = main_part(p);
+    let duration = p.reference.grid().duration();
     for (pi, part) in p.parts.iter().enumerate() {
         let rs = runs_of(ctx, pi);
         let methods: serde_json::Map<String, Value> = rs
             .iter()
-            .map(|r| (r.method.as_str().to_string(), method_json(r)))
+            .map(|r| (r.method.as_str().to_string(), method_json(r, duration)))
             .collect();
         if Some(pi) == main {
             s["settings"] = settings_json(ctx, part);
@@ -516,7 +626,7 @@ pub fn summary(ctx: &Ctx) -> Value {
             s[part.key.as_str()] = Value::Array(
                 v.iter()
                     .map(|r| {
-                        let mut m = method_json(r);
+                        let mut m = method_json(r, duration);
                         m["method"] = json!(r.method.as_str());
                         m["delta_rad"] = json!(r.delta);
                         m["eps_rad"] = json!(r.eps);
@@ -545,6 +655,61 @@ pub fn manifest(ctx: &Ctx) -> String {
     .unwrap_or_default()
 }
 
+/// Writes run `r`'s per-sample files into its folder `d`, as `[output]`
+/// says: none, or every kept trial as `trial_LLL.csv` or `trial_LLL.npy`
+/// (with the columns named in `trial_columns.txt`).
+fn write_trials(d: &Path, r: &RunResult, output: &OutputSpec) -> Result<()> {
+    if output.trials == KeptTrials::None {
+        return Ok(());
+    }
+    for k in &r.kept {
+        match output.format {
+            SampleFormat::Csv => write_atomic(
+                &d.join(format!("trial_{:03}.csv", k.trial)),
+                trial_csv(&k.record).as_bytes(),
+            )?,
+            SampleFormat::Npy => write_atomic(
+                &d.join(format!("trial_{:03}.npy", k.trial)),
+                &trial_npy(&k.record),
+            )?,
+        }
+    }
+    if output.format == SampleFormat::Npy && !r.kept.is_empty() {
+        let cols = trial_columns(r.kept[0].record.dof()).join("\n") + "\n";
+        write_atomic(&d.join("trial_columns.txt"), cols.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// Copies the files the experiment read into `dir/inputs/` (where
+/// `resolved.toml` names them) with `inputs/SHA256SUMS` (the format of
+/// `sha256sum -c`).
+fn write_inputs(dir: &Path, inputs: &[InputFile]) -> Result<()> {
+    let mut sums = String::new();
+    let mut written: Vec<&Path> = Vec::new();
+    for f in inputs {
+        if written.contains(&f.path.as_path()) {
+            continue;
+        }
+        written.push(&f.path);
+        let path = dir.join(&f.path);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        write_atomic(&path, &f.bytes)?;
+        let name = f
+            .path
+            .file_name()
+            .map(|n| n.to_string_lossy())
+            .unwrap_or_default();
+        let _ = writeln!(sums, "{}  {name}", f.sha256);
+    }
+    if !sums.is_empty() {
+        write_atomic(&dir.join(INPUTS_DIR).join("SHA256SUMS"), sums.as_bytes())?;
+    }
+    Ok(())
+}
+
 /// Writes every file of a run into `dir`.
 pub fn write_all(dir: &Path, ctx: &Ctx) -> Result<()> {
     let p = ctx.plan;
@@ -555,17 +720,24 @@ pub fn write_all(dir: &Path, ctx: &Ctx) -> Result<()> {
             &d.join("trials.csv"),
             trials_csv(&r.outcome.trials, r.outcome.first_trial).as_bytes(),
         )?;
-        write_atomic(
-            &d.join("learned_input.csv"),
-            input_csv(&r.outcome.u, p.reference.grid().h()).as_bytes(),
-        )?;
-        for k in &r.kept {
-            write_atomic(
-                &d.join(format!("trial_{:03}.csv", k.trial)),
-                trial_csv(&k.record).as_bytes(),
-            )?;
+        let h = p.reference.grid().h();
+        match p.resolved.output.format {
+            SampleFormat::Csv => write_atomic(
+                &d.join("learned_input.csv"),
+                input_csv(&r.outcome.u, h).as_bytes(),
+            )?,
+            SampleFormat::Npy => {
+                write_atomic(&d.join("learned_input.npy"), &input_npy(&r.outcome.u, h))?;
+                let cols: String = std::iter::once("t_s".to_string())
+                    .chain((1..=r.outcome.u.dof()).map(|j| format!("u{j}_Nm")))
+                    .map(|c| c + "\n")
+                    .collect();
+                write_atomic(&d.join("learned_input_columns.txt"), cols.as_bytes())?;
+            }
         }
+        write_trials(&d, r, &p.resolved.output)?;
     }
+    write_inputs(dir, &p.inputs)?;
     let text = serde_json::to_string_pretty(&summary(ctx))?;
     write_atomic(&dir.join("summary.json"), text.as_bytes())?;
     write_atomic(

@@ -74,6 +74,56 @@ pub struct PlanPart {
     pub delta_study: bool,
 }
 
+/// A file the experiment read (a URDF, a trajectory CSV), kept whole so
+/// that a results folder can carry it: `resolved.toml` names it by
+/// [`InputFile::path`], relative to itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputFile {
+    /// The key that named it (`arm.urdf`, `estimate.urdf`, `trajectory.csv`).
+    pub key: String,
+    /// Where a results folder keeps it, relative to the folder:
+    /// `inputs/NAME` (the file's own name; `inputs/2-NAME` … when another
+    /// input with that name differs). Two keys naming the same bytes share
+    /// one path.
+    pub path: PathBuf,
+    /// The bytes read.
+    pub bytes: Vec<u8>,
+    /// SHA-256 of `bytes`, lower-case hex.
+    pub sha256: String,
+}
+
+/// The folder of a results folder that holds its [`InputFile`]s.
+pub const INPUTS_DIR: &str = "inputs";
+
+/// Records `bytes` (read from `full` for `key`) among `inputs`; returns its
+/// path in a results folder.
+fn keep_input(inputs: &mut Vec<InputFile>, key: &str, full: &Path, bytes: &[u8]) -> PathBuf {
+    let sha256 = sha256_hex(bytes);
+    let path = match inputs.iter().find(|f| f.sha256 == sha256) {
+        Some(f) => f.path.clone(),
+        None => {
+            let name = full
+                .file_name()
+                .map_or_else(|| "input".to_string(), |n| n.to_string_lossy().into_owned());
+            // Forward slashes: resolved.toml is read on any system.
+            let mut path = PathBuf::from(format!("{INPUTS_DIR}/{name}"));
+            let mut i = 2;
+            while inputs.iter().any(|f| f.path == path) {
+                path = PathBuf::from(format!("{INPUTS_DIR}/{i}-{name}"));
+                i += 1;
+            }
+            path
+        }
+    };
+    inputs.push(InputFile {
+        key: key.to_string(),
+        path: path.clone(),
+        bytes: bytes.to_vec(),
+        sha256,
+    });
+    path
+}
+
 /// Everything a run needs, checked, in model coordinates.
 #[derive(Debug, Clone)]
 pub struct Plan {
@@ -119,6 +169,9 @@ pub struct Plan {
     /// Physical-consistency findings of the arm model (published parameter
     /// sets have some; `coilc check` lists them).
     pub model_warnings: Vec<String>,
+    /// The files the experiment read, in the order read; `resolved`
+    /// names each by its [`InputFile::path`].
+    pub inputs: Vec<InputFile>,
     /// Methods left out because the trajectory is not admissible for them
     /// while other methods of their part can run (also in `warnings`).
     pub dropped_methods: Vec<DroppedMethod>,
@@ -239,7 +292,10 @@ pub fn build(exp: &Experiment, src: &Source, base_dir: &Path) -> Result<Plan, Pr
     }
 }
 
-/// A model from one of `model`, `urdf`, `table`.
+/// A model from one of `model`, `urdf`, `table` (a URDF's bytes go to
+/// `inputs`).
+// The arm's and the estimate's keys are separate fields (see EstimateSpec).
+#[allow(clippy::too_many_arguments)]
 fn source_model(
     ck: &mut Ck,
     key: &KeyPath,
@@ -248,6 +304,7 @@ fn source_model(
     tip: &Option<String>,
     table: &Option<ArmTable>,
     base_dir: &Path,
+    inputs: &mut Vec<InputFile>,
 ) -> Option<Option<Model>> {
     let given = [model.is_some(), urdf.is_some(), table.is_some()]
         .iter()
@@ -288,7 +345,19 @@ fn source_model(
             tip: tip.clone(),
             rigid: false,
         };
-        return match crate::urdf::load_file(&full, &opts) {
+        let file = full.display().to_string();
+        let loaded = std::fs::read(&full)
+            .map_err(|e| Error::Urdf {
+                file: file.clone(),
+                element: "file".into(),
+                what: format!("cannot be read: {e}"),
+            })
+            .and_then(|bytes| {
+                let m = crate::urdf::load_bytes(&bytes, &file, &opts)?;
+                keep_input(inputs, &key.key("urdf").to_string(), &full, &bytes);
+                Ok(m)
+            });
+        return match loaded {
             Ok(m) => Some(Some(m)),
             Err(e) => {
                 ck.lib(key.key("urdf"), e);
@@ -315,7 +384,17 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     // The arm.
     let arm_key = kp!("arm");
     let a = &exp.arm;
-    let base = match source_model(ck, &arm_key, &a.model, &a.urdf, &a.tip, &a.table, base_dir)? {
+    let mut inputs = Vec::new();
+    let base = match source_model(
+        ck,
+        &arm_key,
+        &a.model,
+        &a.urdf,
+        &a.tip,
+        &a.table,
+        base_dir,
+        &mut inputs,
+    )? {
         Some(m) => m,
         None => {
             ck.err(arm_key, "needs one of `model`, `urdf` or `table`");
@@ -485,11 +564,19 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     // The estimate.
     let e = &exp.estimate;
     let est_key = kp!("estimate");
-    let mut estimate =
-        match source_model(ck, &est_key, &e.model, &e.urdf, &e.tip, &e.table, base_dir)? {
-            Some(m) => m,
-            None => base.clone(),
-        };
+    let mut estimate = match source_model(
+        ck,
+        &est_key,
+        &e.model,
+        &e.urdf,
+        &e.tip,
+        &e.table,
+        base_dir,
+        &mut inputs,
+    )? {
+        Some(m) => m,
+        None => base.clone(),
+    };
     if estimate.dof() != dof {
         ck.err(
             est_key,
@@ -532,7 +619,24 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
     // The time grid and the trajectory.
     let sim = &exp.simulation;
     let h = ck.positive(kp!("simulation", "h_s"), sim.h_s)?;
-    let reference = trajectory(ck, exp, h, &offset, dof, base_dir, &mut resolved)?;
+    let reference = trajectory(
+        ck,
+        exp,
+        h,
+        &offset,
+        dof,
+        base_dir,
+        &mut resolved,
+        &mut inputs,
+    )?;
+    // resolved.toml names every file by its copy in the results folder.
+    for f in &inputs {
+        match f.key.as_str() {
+            "arm.urdf" => resolved.arm.urdf = Some(f.path.clone()),
+            "estimate.urdf" => resolved.estimate.urdf = Some(f.path.clone()),
+            _ => {}
+        }
+    }
 
     // Accuracy.
     let mu = ck.positive(kp!("accuracy", "mu_rad"), exp.accuracy.mu_rad)?;
@@ -679,11 +783,31 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         Ok(_) => {}
         Err(e) => ck.lib(kp!("trajectory"), e),
     }
-    if let Err(e) = admissibility::check_velocity(&reference, &bounds, 0.0) {
-        ck.err(
-            kp!("trajectory"),
-            format!("is too fast for `limits.velocity_rad_s`: {e}"),
-        );
+    // Desired speeds in plain units: the worst joint against its limit.
+    if let Ok(Some(w)) = admissibility::velocity_margin(&reference, &bounds) {
+        let j = w.output;
+        let v = reference.qd().get(w.sample, j);
+        let limit = match (bounds.qd_min(), bounds.qd_max()) {
+            (Some(lo), _) if v < 0.0 => -lo[j],
+            (_, Some(hi)) => hi[j],
+            _ => f64::INFINITY,
+        };
+        let src = if lim.velocity_rad_s.is_some() {
+            "`limits.velocity_rad_s`"
+        } else {
+            "the arm model's"
+        };
+        if w.margin < 0.0 {
+            ck.err(
+                kp!("trajectory"),
+                format!(
+                    "is too fast: desired speed {:.3} rad/s > limit {limit} rad/s at t = {:.3} s, joint {} ({src}); slow the trajectory down",
+                    v.abs(),
+                    w.time,
+                    j + 1
+                ),
+            );
+        }
     }
     if let Some((lo, hi)) = &desired_limits {
         if let Ok(b) = ConstraintBox::positions(lo.clone(), hi.clone()) {
@@ -954,6 +1078,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         warnings,
         model_warnings,
         dropped_methods,
+        inputs,
     })
 }
 
@@ -1373,6 +1498,7 @@ fn perturb(ck: &mut Ck, m: &Model, p: &Perturbation) -> Option<Model> {
 }
 
 /// The desired trajectory on the grid, in model coordinates.
+#[allow(clippy::too_many_arguments)] // the pieces of the plan a trajectory needs
 fn trajectory(
     ck: &mut Ck,
     exp: &Experiment,
@@ -1381,6 +1507,7 @@ fn trajectory(
     dof: usize,
     base_dir: &Path,
     resolved: &mut Experiment,
+    inputs: &mut Vec<InputFile>,
 ) -> Option<Reference> {
     let t = &exp.trajectory;
     let key = kp!("trajectory");
@@ -1461,7 +1588,7 @@ fn trajectory(
                     return None;
                 }
             }
-            resolved.trajectory.csv = Some(std::fs::canonicalize(&full).unwrap_or(full.clone()));
+            resolved.trajectory.csv = Some(keep_input(inputs, "trajectory.csv", &full, &bytes));
             resolved.trajectory.csv_sha256 = Some(digest);
             let name = full.display().to_string();
             match read_trajectory_csv(&name, &bytes, h, dof) {

@@ -117,6 +117,9 @@ pub struct Experiment {
     /// Iteration budget and termination.
     #[serde(default)]
     pub run: RunSpec,
+    /// What the results folder keeps of each trial.
+    #[serde(default)]
+    pub output: OutputSpec,
     /// What the controller states it does not know about the arm (ranges
     /// around `[estimate]`); the braking-safe rule's deceleration bound
     /// covers every arm in it. Absent: the estimate is taken as exact.
@@ -589,6 +592,51 @@ impl Default for SimulationSpec {
             disturbance: None,
         }
     }
+}
+
+/// What a results folder keeps (`[output]`): which trials get a
+/// per-sample file, and in which format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Which trials get a per-sample file (default `selected`).
+    #[serde(default)]
+    pub trials: KeptTrials,
+    /// The per-sample files' format (default `csv`).
+    #[serde(default)]
+    pub format: SampleFormat,
+}
+
+/// Which trials a results folder keeps sample by sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KeptTrials {
+    /// None (the per-trial numbers, the learned input and the figures are
+    /// still written).
+    None,
+    /// The last and the first accurate trial of every run; in the main
+    /// comparison also trials 0, 1, 2, 5 and 10, which the trajectory
+    /// figures draw (default).
+    #[default]
+    Selected,
+    /// Every trial (held in memory until the run ends: about
+    /// `8 · 6 · dof · (N + 2)` bytes a trial).
+    All,
+}
+
+/// The format of a per-sample file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SampleFormat {
+    /// `trial_LLL.csv`: a header row, then one row a sample, numbers in
+    /// shortest round-trip form (default).
+    #[default]
+    Csv,
+    /// `trial_LLL.npy` and `learned_input.npy`: little-endian float64
+    /// NumPy arrays, one row a sample, the CSV's columns in the CSV's order
+    /// (named in `trial_columns.txt` and `learned_input_columns.txt` beside
+    /// them); exact, and 40 % of the CSV's size.
+    Npy,
 }
 
 /// Iteration budget and termination.
