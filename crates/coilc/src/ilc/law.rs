@@ -82,6 +82,20 @@ pub struct QFilter {
     pub cutoff_hz: f64,
 }
 
+impl QFilter {
+    /// The zero-phase filter's real gain `|H(e^{jωh})|²` at `omega` (rad/s)
+    /// for step `h` (s), the forward–backward Butterworth of
+    /// [`LearningLaw::update`] away from the trial's ends (1 at DC, ½ at
+    /// the cutoff).
+    pub fn gain(&self, omega: f64, h: f64) -> f64 {
+        let b = Biquad::butterworth(self.cutoff_hz, h);
+        let z = nalgebra::Complex::new(0.0, -omega * h).exp(); // z⁻¹
+        let num = b.b[0] + z * b.b[1] + z * z * b.b[2];
+        let den = 1.0 + z * b.a[0] + z * z * b.a[1];
+        (num / den).norm_sqr()
+    }
+}
+
 /// What the updated input is on `(S_l, T]`, where the trial did not run
 /// (`"keep"`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]

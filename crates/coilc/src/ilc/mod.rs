@@ -9,6 +9,7 @@
 
 pub mod admissibility;
 mod braking;
+pub mod convergence;
 pub mod diagnostics;
 mod law;
 pub mod metrics;
