@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use coilc::experiment::{Outcome, Plan, PlanPart, RunResult, MAIN_PART};
+use coilc::ilc::convergence::ConvergenceVerdict;
 use coilc::ilc::diagnostics::Diagnostic;
 use coilc::ilc::metrics::TrialMetrics;
 use coilc::ilc::{LearningLaw, LearningSignal, Method, TrialRecord, Weighting};
@@ -263,6 +264,14 @@ fn trial_table(rs: &[&RunResult]) -> Table {
 
 /// A diagnostic in one phrase: kind, value, and what it predicts.
 pub fn diag_text(d: &Diagnostic) -> String {
+    if let Some(v) = &d.verdict {
+        return format!(
+            "{} {:.4} (per-joint, exact estimate); verdict: {}",
+            d.kind.as_str(),
+            d.value,
+            v.text()
+        );
+    }
     format!(
         "{} {:.4}, {}",
         d.kind.as_str(),
@@ -374,6 +383,7 @@ fn diagnostic_json(d: &Diagnostic) -> Value {
         "predicts_divergence": d.predicts_divergence,
         "monotone": d.monotone,
         "warning": d.warning(),
+        "verdict": d.verdict.as_ref().map(verdict_json),
         "joints": d.joints.iter().map(|j| json!({
             "joint": j.joint + 1,
             "asymptotic_factor": j.asymptotic,
@@ -383,6 +393,36 @@ fn diagnostic_json(d: &Diagnostic) -> Value {
             "continuous_omega_rad_s": j.continuous_omega,
         })).collect::<Vec<_>>(),
     })
+}
+
+fn verdict_json(v: &ConvergenceVerdict) -> Value {
+    let f = &v.frequency;
+    json!({
+        "kind": v.kind.as_str(),
+        "text": v.text(),
+        "plant": v.plant,
+        "trials": v.trials,
+        "growth": finite_or_null(v.growth),
+        "peak_trial": v.peak_trial,
+        "diverged_at_trial": v.diverged_at,
+        "predicted_max_error_rad": v.predicted_errors.iter().map(|e| finite_or_null(*e)).collect::<Vec<_>>(),
+        "frequency": {
+            "factor": finite_or_null(f.factor),
+            "omega_rad_s": f.omega_rad_s,
+            "time_s": f.time_s,
+            "joint": f.joint + 1,
+            "band_rad_s": f.band_rad_s.map(|(lo, hi)| [lo, hi]),
+        },
+    })
+}
+
+/// A JSON number, or null for a non-finite value (JSON has no infinity).
+fn finite_or_null(x: f64) -> Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        Value::Null
+    }
 }
 
 fn law_json(law: &LearningLaw) -> Value {

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 
 use crate::arm::ArmTable;
 use crate::error::Error;
+use crate::ilc::convergence::{worst_verdict, VerdictCase};
 use crate::ilc::diagnostics::{acceleration_diagnostic, linearised_loop_diagnostic, Diagnostic};
 use crate::ilc::{
     admissibility, AfterStop, ConstraintBox, LearningLaw, LearningSignal, Method, QFilter,
@@ -681,6 +682,8 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         reference: &reference,
     };
     let main_law = law(ck, &kp!("law"), &exp.law, &ctx);
+    // Parts that share a law and a trial count share its verdict.
+    let mut verdicts: Vec<(LearningLaw, usize, Diagnostic)> = Vec::new();
     for (pi, part) in resolved.parts.clone().iter().enumerate() {
         let pk = KeyPath::default().key("part").index(pi);
         let valid_key = !part.key.is_empty()
@@ -726,9 +729,6 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         let Some((part_law, diagnostic)) = part_law else {
             continue;
         };
-        if let Some(w) = diagnostic.warning() {
-            warnings.push(format!("part `{}`: {w}", part.key));
-        }
         let trials = part.trials.unwrap_or(exp.run.trials);
         if !(1..=MAX_TRIALS).contains(&trials) {
             ck.err(
@@ -736,6 +736,29 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
                 format!("must be 1 … {MAX_TRIALS}, got {trials}"),
             );
             continue;
+        }
+        let diagnostic = match verdicts
+            .iter()
+            .find(|(l, t, _)| *l == part_law && *t == trials)
+        {
+            Some((_, _, d)) => d.clone(),
+            None => {
+                let d = with_verdict(
+                    diagnostic,
+                    &part_law,
+                    &ctx,
+                    &u0,
+                    &sim_config,
+                    trials,
+                    &mut warnings,
+                    &part.key,
+                );
+                verdicts.push((part_law.clone(), trials, d.clone()));
+                d
+            }
+        };
+        if let Some(w) = diagnostic.warning() {
+            warnings.push(format!("part `{}`: {w}", part.key));
         }
         let stop_when_accurate = part
             .stop_when_accurate
@@ -1050,6 +1073,47 @@ fn law(
         Err(e) => {
             ck.lib(key.clone(), e);
             None
+        }
+    }
+}
+
+/// `diagnostic` with the convergence verdict of `law` over `trials`
+/// ([`crate::ilc::convergence`]) on the plants: the simulated arm (and,
+/// when the experiment gives an uncertainty, its draws — not yet: the
+/// `[uncertainty]` section is the hook, each draw's model is one more
+/// entry of `plants`). A verdict that cannot be computed is a warning, not
+/// an error: a diagnostic never stops a run.
+#[allow(clippy::too_many_arguments)]
+fn with_verdict(
+    diagnostic: Diagnostic,
+    law: &LearningLaw,
+    c: &LawCtx,
+    u0: &Signal,
+    sim: &SimConfig,
+    trials: usize,
+    warnings: &mut Vec<String>,
+    part: &str,
+) -> Diagnostic {
+    let case = VerdictCase {
+        law,
+        estimate: c.estimate,
+        controller: c.controller,
+        reference: c.reference,
+        u0,
+        initial_error: sim
+            .initial_error
+            .as_ref()
+            .map(|(q, v)| (q.as_slice(), v.as_slice())),
+        trials,
+    };
+    let plants: [(&str, &Model); 1] = [("the simulated arm", c.truth)];
+    match worst_verdict(&case, &plants) {
+        Ok(v) => diagnostic.with_verdict(v),
+        Err(e) => {
+            warnings.push(format!(
+                "part `{part}`: the convergence verdict could not be computed: {e}"
+            ));
+            diagnostic
         }
     }
 }

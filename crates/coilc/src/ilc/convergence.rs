@@ -28,7 +28,7 @@ use crate::ilc::law::{LawWorkspace, LearningLaw, LearningSignal, Weighting};
 use crate::ilc::record::{StopReason, TrialRecord};
 use crate::signal::{Reference, Signal};
 use crate::sim::ComputedTorque;
-use crate::{crba, rnea, Data, Model};
+use crate::{crba, rnea, CoulombLaw, Data, Model};
 
 /// Predicted growth at or above which the verdict is
 /// [`VerdictKind::TransientGrowth`]: the error of some trial exceeds the
@@ -47,6 +47,10 @@ pub const BLOW_UP_RAD: f64 = 1e3;
 /// not trusted to resolve growth below [`GROWTH_FACTOR`]: any predicted
 /// increase is then reported as transient growth, never as monotone.
 pub const LINEAR_RANGE_RAD: f64 = 0.2;
+
+/// Smoothing velocity (rad/s) of a discontinuous Coulomb law in the
+/// linearisation, when the simulated arm gives none.
+const LINEARISATION_V_S: f64 = 1e-2;
 
 /// Central-difference step of the linearisation, rad and rad/s.
 const FD_STEP: f64 = 1e-6;
@@ -127,12 +131,31 @@ pub struct ConvergenceVerdict {
     pub diverged_at: Option<usize>,
     /// The frozen-time frequency analysis.
     pub frequency: FrequencyPeak,
+    /// The first predicted torque beyond the simulated arm's limits: the
+    /// actuator clips there, which the linear prediction does not model.
+    pub saturation: Option<PredictedSaturation>,
 }
 
 impl ConvergenceVerdict {
     /// One phrase: `monotone …`, `transient growth ×G within N trials …` or
     /// `diverges within N trials …`, with the joint, band and plant.
     pub fn text(&self) -> String {
+        let mut t = self.text_linear();
+        if let Some(s) = &self.saturation {
+            t.push_str(&format!(
+                "; but the torque saturates from trial {}: joint {} needs {:.1} N·m > {:.1} N·m at t = {:.3} s, \
+                 and the prediction does not hold beyond",
+                s.trial,
+                s.joint + 1,
+                s.torque_nm.abs(),
+                s.limit_nm,
+                s.time_s
+            ));
+        }
+        t
+    }
+
+    fn text_linear(&self) -> String {
         let f = &self.frequency;
         let band = match f.band_rad_s {
             Some((lo, hi)) => format!(
@@ -162,12 +185,28 @@ impl ConvergenceVerdict {
                 sig(ratio(last)),
                 self.plant
             ),
+            VerdictKind::TransientGrowth if self.growth < GROWTH_FACTOR => format!(
+                "transient growth ×{} possible within {} trials (peak at trial {}, ×{} at trial {last}; \
+                 the first trial's predicted error {:.3} rad is beyond the linear range, {LINEAR_RANGE_RAD} rad; \
+                 {band}) on {}",
+                sig(self.growth),
+                self.peak_trial + 1,
+                self.peak_trial,
+                sig(ratio(last)),
+                self.predicted_errors[0],
+                self.plant
+            ),
             VerdictKind::TransientGrowth => format!(
                 "transient growth ×{} within {} trials (peak at trial {}, ×{} at trial {last}; {band}) on {}",
                 sig(self.growth),
                 self.peak_trial + 1,
                 self.peak_trial,
                 sig(ratio(last)),
+                self.plant
+            ),
+            VerdictKind::Diverges if self.diverged_at == Some(0) => format!(
+                "diverges within 1 trial: the feedback loop itself is unstable on this plant \
+                 (the first trial's predicted error blows up; {band}) on {}",
                 self.plant
             ),
             VerdictKind::Diverges => format!(
@@ -224,6 +263,9 @@ pub struct LinearisedLoop {
     a21: Vec<DMatrix<f64>>,
     a22: Vec<DMatrix<f64>>,
     bc: Vec<DMatrix<f64>>,
+    m: Vec<DMatrix<f64>>,
+    tau_d: Vec<f64>,
+    torque_limit: Vec<Option<f64>>,
     r: Vec<DVector<f64>>,
     de: Vec<f64>,
     dv: Vec<f64>,
@@ -250,6 +292,20 @@ impl LinearisedLoop {
             }
         }
         controller.validate(n)?;
+        // A discontinuous Coulomb term has no derivative at q̇ = 0 (the
+        // rests of y_d): a difference quotient across it is a stiffness of
+        // order Tc/step that no arm has. At rest the controller's sign(q̇)
+        // chatters about the smoothed value, so both models are linearised
+        // with the simulated arm's smoothing (the tanh law when it has none).
+        let smooth = match truth.coulomb_law() {
+            CoulombLaw::Discontinuous => CoulombLaw::Tanh { v_s: LINEARISATION_V_S },
+            law => law,
+        };
+        let smoothed = |m: &Model| match m.coulomb_law() {
+            CoulombLaw::Discontinuous => m.with_coulomb_law(smooth),
+            _ => Ok(m.clone()),
+        };
+        let (truth, estimate) = (&smoothed(truth)?, &smoothed(estimate)?);
         let grid = reference.grid();
         let (h, samples) = (grid.h, grid.samples());
         let (mut dt, mut de) = (Data::new(truth), Data::new(estimate));
@@ -278,6 +334,9 @@ impl LinearisedLoop {
             a21: Vec::with_capacity(samples),
             a22: Vec::with_capacity(samples),
             bc: Vec::with_capacity(samples),
+            m: Vec::with_capacity(samples),
+            tau_d: vec![0.0; samples * n],
+            torque_limit: truth.torque_limits(),
             r: Vec::with_capacity(samples),
             de: vec![0.0; samples * n],
             dv: vec![0.0; samples * n],
@@ -286,7 +345,7 @@ impl LinearisedLoop {
         let (mut e, mut ed) = (vec![0.0; n], vec![0.0; n]);
         let (mut fp, mut fm, mut f0) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         for k in 0..samples {
-            let m = crba(truth, &mut dm, reference.q().sample(k))?;
+            let m = crba(truth, &mut dm, reference.q().sample(k))?.clone();
             let m_inv = m.clone().try_inverse().ok_or_else(|| Error::InvalidParameter {
                 name: "true model".into(),
                 reason: format!(
@@ -336,6 +395,15 @@ impl LinearisedLoop {
             lin.a21.push(a21);
             lin.a22.push(a22);
             lin.bc.push(-m_inv);
+            lin.m.push(m);
+            let td = rnea(
+                truth,
+                &mut dm,
+                reference.q().sample(k),
+                reference.qd().sample(k),
+                reference.qdd().sample(k),
+            )?;
+            lin.tau_d[k * n..(k + 1) * n].copy_from_slice(td);
             lin.r.push(r);
             if k + 1 < samples {
                 let (q0, q1) = (reference.q().sample(k), reference.q().sample(k + 1));
@@ -377,6 +445,7 @@ impl LinearisedLoop {
         let (mut e, mut ed) = (e0.0.to_vec(), e0.1.to_vec());
         let (mut q, mut v, mut acc, mut a) =
             (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut tau = vec![0.0; n];
         let h = self.h;
         for k in 0..=grid.intervals {
             let uk = u.sample(k.min(grid.intervals - 1));
@@ -405,7 +474,15 @@ impl LinearisedLoop {
             {
                 return Ok(false);
             }
-            record.push(grid.time(k), true, &q, &v, &acc, uk, uk, &e)?;
+            // τ = τ_id(q, q̇, q̈_d) − M ë ≈ τ_d − M ë (first order in the
+            // correction, the configuration's change neglected).
+            for i in 0..n {
+                tau[i] = self.tau_d[k * n + i];
+                for j in 0..n {
+                    tau[i] -= self.m[k][(i, j)] * a[j];
+                }
+            }
+            record.push(grid.time(k), true, &q, &v, &acc, &tau, uk, &e)?;
             if k == grid.intervals {
                 break;
             }
@@ -419,9 +496,10 @@ impl LinearisedLoop {
     }
 
     /// The predicted `sup_t ‖e‖₂` of trials `0 … trials − 1` of standard
-    /// ILC with `law` (the real update between trials) from `u0`, and
-    /// whether the prediction blew up (then the list ends at the trial that
-    /// did). `initial_error` is the simulator's `x_l(0) − x_d(0)`.
+    /// ILC with `law` (the real update between trials) from `u0`, whether
+    /// the prediction blew up (then the list ends at the trial that did),
+    /// and the first predicted torque beyond the simulated arm's limits.
+    /// `initial_error` is the simulator's `x_l(0) − x_d(0)`.
     pub fn predicted_errors(
         &self,
         law: &LearningLaw,
@@ -430,7 +508,7 @@ impl LinearisedLoop {
         u0: &Signal,
         initial_error: Option<(&[f64], &[f64])>,
         trials: usize,
-    ) -> Result<(Vec<f64>, bool)> {
+    ) -> Result<Prediction> {
         let n = self.dof;
         let (e0, ed0): (Vec<f64>, Vec<f64>) = match initial_error {
             Some((dq, dv)) => (
@@ -445,20 +523,56 @@ impl LinearisedLoop {
         };
         let mut record = TrialRecord::new(reference.grid(), n)?;
         let mut u = u0.clone();
-        let mut errors = Vec::with_capacity(trials);
+        let mut p = Prediction {
+            errors: Vec::with_capacity(trials),
+            blew_up: false,
+            saturation: None,
+        };
         for l in 0..trials {
             if !self.run_trial(reference, &u, (&e0, &ed0), &mut record)? {
-                errors.push(f64::INFINITY);
-                return Ok((errors, true));
+                p.errors.push(f64::INFINITY);
+                p.blew_up = true;
+                return Ok(p);
             }
-            errors.push(record.max_error_norm());
+            p.errors.push(record.max_error_norm());
+            if p.saturation.is_none() {
+                p.saturation = self.first_saturation(&record, l);
+            }
             if l + 1 < trials && law.update(&record, reference, u0, &mut u, &mut ws).is_err() {
                 // The learned input overflowed: a blow-up.
-                errors.push(f64::INFINITY);
-                return Ok((errors, true));
+                p.errors.push(f64::INFINITY);
+                p.blew_up = true;
+                return Ok(p);
             }
         }
-        Ok((errors, false))
+        Ok(p)
+    }
+
+    /// The sample and joint of `record` (trial `trial`) whose predicted
+    /// torque exceeds the simulated arm's limit the most (by ratio), if any.
+    fn first_saturation(&self, record: &TrialRecord, trial: usize) -> Option<PredictedSaturation> {
+        let mut worst: Option<(f64, PredictedSaturation)> = None;
+        for k in 0..record.grid_rows() {
+            for (j, lim) in self.torque_limit.iter().enumerate() {
+                let (Some(l), t) = (lim, record.tau().get(k, j)) else {
+                    continue;
+                };
+                let ratio = t.abs() / l;
+                if ratio > 1.0 && worst.as_ref().is_none_or(|(r, _)| ratio > *r) {
+                    worst = Some((
+                        ratio,
+                        PredictedSaturation {
+                            trial,
+                            time_s: record.t()[k],
+                            joint: j,
+                            torque_nm: t,
+                            limit_nm: *l,
+                        },
+                    ));
+                }
+            }
+        }
+        worst.map(|(_, s)| s)
     }
 
     /// The frozen-time frequency analysis of `law` (see [`FrequencyPeak`]);
@@ -621,6 +735,35 @@ impl LinearisedLoop {
     }
 }
 
+/// What [`LinearisedLoop::predicted_errors`] predicts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prediction {
+    /// `sup_t ‖e‖₂` per trial, rad.
+    pub errors: Vec<f64>,
+    /// The prediction exceeded [`BLOW_UP_RAD`] (the last entry of
+    /// `errors` is then infinite).
+    pub blew_up: bool,
+    /// The first trial whose predicted torque exceeds the simulated arm's
+    /// limits, at its worst sample.
+    pub saturation: Option<PredictedSaturation>,
+}
+
+/// A predicted torque beyond a joint's limit: the linear prediction does not
+/// hold from there on (the actuator clips).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PredictedSaturation {
+    /// The trial (0-based).
+    pub trial: usize,
+    /// When, s.
+    pub time_s: f64,
+    /// The 0-based joint.
+    pub joint: usize,
+    /// The torque the loop would need, N·m.
+    pub torque_nm: f64,
+    /// The joint's limit, N·m.
+    pub limit_nm: f64,
+}
+
 /// Everything the verdict needs besides the plant.
 #[derive(Debug, Clone, Copy)]
 pub struct VerdictCase<'a> {
@@ -652,7 +795,7 @@ pub fn verdict_for(case: &VerdictCase, name: &str, plant: &Model) -> Result<Conv
         });
     }
     let lin = LinearisedLoop::along(plant, case.estimate, case.controller, case.reference)?;
-    let (errors, blew_up) = lin.predicted_errors(
+    let p = lin.predicted_errors(
         case.law,
         case.estimate,
         case.reference,
@@ -661,7 +804,9 @@ pub fn verdict_for(case: &VerdictCase, name: &str, plant: &Model) -> Result<Conv
         case.trials,
     )?;
     let frequency = lin.frequency_peak(case.law, case.estimate, case.reference)?;
-    Ok(classify(errors, blew_up, case.trials, name, frequency))
+    let mut v = classify(p.errors, p.blew_up, case.trials, name, frequency);
+    v.saturation = p.saturation;
+    Ok(v)
 }
 
 /// The verdict from the predicted errors.
@@ -681,7 +826,7 @@ fn classify(
             (peak_trial, peak) = (l, *e);
         }
     }
-    let growth = peak / e0;
+    let growth = if blew_up { f64::INFINITY } else { peak / e0 };
     let diverged_at = errors.iter().position(|e| *e >= DIVERGENCE_FACTOR * e0);
     let last = errors[errors.len() - 1];
     let kind = if blew_up || last >= DIVERGENCE_FACTOR * e0 {
@@ -704,6 +849,7 @@ fn classify(
             None
         },
         frequency,
+        saturation: None,
     }
 }
 

@@ -17,6 +17,7 @@
 use nalgebra::{Complex, DMatrix};
 
 use crate::error::{check_vec, Error, Result};
+use crate::ilc::convergence::{ConvergenceVerdict, VerdictKind};
 use crate::ilc::law::{LearningLaw, LearningSignal, Weighting};
 use crate::signal::Reference;
 use crate::{crba, Data, Model};
@@ -104,12 +105,39 @@ pub struct Diagnostic {
     /// below 1 at every frequency of the sweep (linearised loop). A
     /// convergent but non-monotone law shows transient growth.
     pub monotone: bool,
+    /// The convergence verdict on the coupled linearisation of the
+    /// simulated arm under the estimate's controller
+    /// ([`crate::ilc::convergence`]), when it was computed (an experiment
+    /// plan computes it for every part; [`Diagnostic::with_verdict`]). It
+    /// overrides the flags above and [`Diagnostic::warning`]: the
+    /// per-joint closed forms assume a perfect estimate.
+    pub verdict: Option<ConvergenceVerdict>,
 }
 
 impl Diagnostic {
+    /// This diagnostic with `verdict`: `monotone`, `predicts_divergence` and
+    /// `predicts_convergence` then say what the verdict says (a
+    /// transient growth converges as far as the verdict can tell).
+    pub fn with_verdict(mut self, verdict: ConvergenceVerdict) -> Self {
+        self.monotone = verdict.kind == VerdictKind::Monotone;
+        self.predicts_divergence = verdict.kind == VerdictKind::Diverges;
+        self.predicts_convergence = verdict.kind != VerdictKind::Diverges;
+        self.verdict = Some(verdict);
+        self
+    }
+
     /// A warning line for a report, or `None` when the diagnostic predicts
     /// monotone convergence.
     pub fn warning(&self) -> Option<String> {
+        if let Some(v) = &self.verdict {
+            return match v.kind {
+                VerdictKind::Monotone if v.saturation.is_none() => None,
+                VerdictKind::Monotone => Some(format!("convergence verdict: {}", v.text())),
+                VerdictKind::TransientGrowth | VerdictKind::Diverges => {
+                    Some(format!("convergence verdict: {}", v.text()))
+                }
+            };
+        }
         if let Some(c) = &self.caveat {
             return Some(format!("{}: {c}", self.kind.as_str()));
         }
@@ -269,6 +297,7 @@ pub fn acceleration_diagnostic(
         predicts_convergence: caveat.is_none() && rho < 1.0,
         monotone: caveat.is_none() && rho < 1.0,
         caveat,
+        verdict: None,
     })
 }
 
@@ -522,6 +551,7 @@ pub fn linearised_loop_diagnostic(
         monotone: mono < 1.0,
         caveat: None,
         joints,
+        verdict: None,
     })
 }
 
