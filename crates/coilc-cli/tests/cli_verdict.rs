@@ -93,7 +93,11 @@ fn pd_law_with_a_q_filter_is_not_called_divergent_and_summary_has_the_verdict() 
     assert!(e.iter().all(|x| *x <= e[0]), "standard ILC errors {e:?}");
     // The prediction's first trial is the simulated one's within 10 %.
     let p0 = d["predicted_max_error_rad"][0].as_f64().unwrap();
-    assert!((p0 - e[0]).abs() <= 0.1 * e[0], "predicted {p0}, simulated {}", e[0]);
+    assert!(
+        (p0 - e[0]).abs() <= 0.1 * e[0],
+        "predicted {p0}, simulated {}",
+        e[0]
+    );
 }
 
 #[test]
@@ -111,5 +115,8 @@ fn readme_two_link_example_verdict_says_the_torque_saturates() {
     let nm: f64 = needs.split(' ').next().unwrap().parse().unwrap();
     assert!((75.0..90.0).contains(&nm), "{nm} N·m in {v}");
     assert!(v.contains("> 60.0 N·m"), "{v}");
-    assert!(out.contains("warning: part `main`: convergence verdict:"), "{out}");
+    assert!(
+        out.contains("warning: part `main`: convergence verdict:"),
+        "{out}"
+    );
 }

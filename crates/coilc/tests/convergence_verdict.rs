@@ -329,3 +329,180 @@ fn verdict_agrees_with_the_simulated_trials() {
         bad.join("\n")
     );
 }
+
+/// A gravity-free planar 2R arm (point masses) and a reference resting at
+/// `q` for `n` samples.
+fn resting(q: [f64; 2], n: usize) -> (Model, coilc::Reference) {
+    let arm = ModelBuilder::new("flat", DhConvention::Standard)
+        .gravity([0.0, 0.0, 0.0])
+        .link(
+            LinkSpec::revolute(
+                "l1",
+                DhRow {
+                    a: 0.5,
+                    ..DhRow::default()
+                },
+            )
+            .with_inertial(
+                2.0,
+                [-0.25, 0.0, 0.0],
+                [[0.01, 0.0, 0.0], [0.0, 0.02, 0.0], [0.0, 0.0, 0.03]],
+            ),
+        )
+        .link(
+            LinkSpec::revolute(
+                "l2",
+                DhRow {
+                    a: 0.4,
+                    ..DhRow::default()
+                },
+            )
+            .with_inertial(
+                1.0,
+                [-0.2, 0.0, 0.0],
+                [[0.01, 0.0, 0.0], [0.0, 0.02, 0.0], [0.0, 0.0, 0.02]],
+            ),
+        )
+        .build()
+        .unwrap();
+    let grid = TimeGrid::new(1e-3, n).unwrap();
+    let qs = Signal::from_fn(n + 1, 2, |_, r| r.copy_from_slice(&q));
+    let z = Signal::zeros(n + 1, 2);
+    (arm, coilc::Reference::new(grid, qs, z.clone(), z).unwrap())
+}
+
+/// A copy of `m` with every mass and inertia scaled by `c`.
+fn scaled(c: f64) -> Model {
+    let arm = ModelBuilder::new("flat", DhConvention::Standard)
+        .gravity([0.0, 0.0, 0.0])
+        .link(
+            LinkSpec::revolute(
+                "l1",
+                DhRow {
+                    a: 0.5,
+                    ..DhRow::default()
+                },
+            )
+            .with_inertial(
+                2.0 * c,
+                [-0.25, 0.0, 0.0],
+                [
+                    [0.01 * c, 0.0, 0.0],
+                    [0.0, 0.02 * c, 0.0],
+                    [0.0, 0.0, 0.03 * c],
+                ],
+            ),
+        )
+        .link(
+            LinkSpec::revolute(
+                "l2",
+                DhRow {
+                    a: 0.4,
+                    ..DhRow::default()
+                },
+            )
+            .with_inertial(
+                1.0 * c,
+                [-0.2, 0.0, 0.0],
+                [
+                    [0.01 * c, 0.0, 0.0],
+                    [0.0, 0.02 * c, 0.0],
+                    [0.0, 0.0, 0.02 * c],
+                ],
+            ),
+        )
+        .build()
+        .unwrap();
+    arm
+}
+
+#[test]
+fn linearisation_at_rest_is_the_feedback_through_m_inverse_m_hat() {
+    use coilc::ilc::convergence::LinearisedLoop;
+    let (truth, reference) = resting([0.3, 0.9], 10);
+    let ct = ComputedTorque {
+        kp: vec![100.0, 64.0],
+        kd: vec![20.0, 16.0],
+    };
+    // Exact estimate: ë = −K_p e − K_d ė.
+    // Estimate with every inertia ×c, at rest without gravity: ∂_q τ_id = 0
+    // and the Coriolis term is quadratic in q̇, so A21 = −c K_p, A22 = −c K_d
+    // (M⁻¹M̂ = c I).
+    for c in [1.0, 0.6, 1.3] {
+        let lin = LinearisedLoop::along(&truth, &scaled(c), &ct, &reference).unwrap();
+        let (a21, a22, bc) = lin.at(5);
+        for i in 0..2 {
+            for j in 0..2 {
+                let d = if i == j { 1.0 } else { 0.0 };
+                assert!(
+                    (a21[(i, j)] + c * d * ct.kp[i]).abs() < 1e-6,
+                    "c {c}: A21 {a21}"
+                );
+                assert!(
+                    (a22[(i, j)] + c * d * ct.kd[i]).abs() < 1e-6,
+                    "c {c}: A22 {a22}"
+                );
+            }
+        }
+        let m = truth.mass_matrix(&[0.3, 0.9]).unwrap();
+        assert!(
+            (bc * m + nalgebra::DMatrix::<f64>::identity(2, 2)).norm() < 1e-9,
+            "Bc = −M⁻¹"
+        );
+    }
+}
+
+#[test]
+fn frequency_peak_with_an_exact_estimate_is_the_per_joint_factor() {
+    use coilc::ilc::convergence::LinearisedLoop;
+    use coilc::ilc::diagnostics::joint_loop_factor;
+    let (truth, reference) = resting([0.3, 0.9], 200);
+    let ct = ComputedTorque {
+        kp: vec![100.0; 2],
+        kd: vec![20.0; 2],
+    };
+    // Equal gains on every joint: E(z) = M diag(p) M⁻¹ + (1−γ)I = (1−γ+z p)I
+    // for model-based weighting, so σ_max is the scalar factor of the
+    // per-joint closed form, peaking at Nyquist for this D law.
+    for gd in [30.0, 150.0] {
+        let mut law = LearningLaw::new(LearningSignal::D { gd: vec![gd; 2] });
+        law.weighting = Weighting::ModelBased;
+        let lin = LinearisedLoop::along(&truth, &truth, &ct, &reference).unwrap();
+        let peak = lin.frequency_peak(&law, &truth, &reference).unwrap();
+        let old = joint_loop_factor(0, 0.0, gd, 100.0, 20.0, 0.0, 1, 1e-3).unwrap();
+        // Γd = 150 > 2K_d peaks just below Nyquist (the 160-point grid finds
+        // it to 1e-3); Γd = 30 tends to
+        // 1 as ω → 0, below the verdict's lowest frequency 2π/T.
+        assert!(
+            peak.factor <= old.monotone_factor + 1e-9,
+            "Γd {gd}: {} vs {}",
+            peak.factor,
+            old.monotone_factor
+        );
+        if gd > 40.0 {
+            assert!(
+                (peak.factor - old.monotone_factor).abs() < 1e-3 * old.monotone_factor,
+                "Γd {gd}: {} vs {}",
+                peak.factor,
+                old.monotone_factor
+            );
+        }
+        assert_eq!(peak.band_rad_s.is_some(), old.monotone_factor > 1.0);
+    }
+}
+
+#[test]
+fn predicted_first_trial_is_the_simulated_first_trial() {
+    // A mild mismatch: the linearisation is right to first order, so the
+    // first trial's error agrees closely with the simulator's.
+    let c = random_case(7);
+    let (_, e) = observe(&c);
+    let v = predict(&c);
+    assert!(
+        (v.predicted_errors[0] - e[0]).abs() < 0.05 * e[0],
+        "{}: predicted {} simulated {}",
+        c.label,
+        v.predicted_errors[0],
+        e[0]
+    );
+}

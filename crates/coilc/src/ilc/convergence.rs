@@ -298,7 +298,9 @@ impl LinearisedLoop {
         // chatters about the smoothed value, so both models are linearised
         // with the simulated arm's smoothing (the tanh law when it has none).
         let smooth = match truth.coulomb_law() {
-            CoulombLaw::Discontinuous => CoulombLaw::Tanh { v_s: LINEARISATION_V_S },
+            CoulombLaw::Discontinuous => CoulombLaw::Tanh {
+                v_s: LINEARISATION_V_S,
+            },
             law => law,
         };
         let smoothed = |m: &Model| match m.coulomb_law() {
