@@ -204,11 +204,24 @@ impl Ck<'_> {
 /// Builds the plan of `exp`, parsed from `src`, with files relative to
 /// `base_dir`. Returns every problem found when it cannot run.
 pub fn build(exp: &Experiment, src: &Source, base_dir: &Path) -> Result<Plan, Problems> {
+    build_with(exp, src, base_dir, true)
+}
+
+/// [`build`], computing the convergence verdict of every part
+/// ([`crate::ilc::convergence`]) only when `verdict` is set: a sweep builds
+/// one plan per draw and reports its outcomes, not a prediction, so it
+/// skips the cost (about `run.trials` linearised trials per law).
+pub fn build_with(
+    exp: &Experiment,
+    src: &Source,
+    base_dir: &Path,
+    verdict: bool,
+) -> Result<Plan, Problems> {
     let mut ck = Ck {
         src,
         problems: Vec::new(),
     };
-    let plan = build_inner(exp, &mut ck, base_dir);
+    let plan = build_inner(exp, &mut ck, base_dir, verdict);
     match plan {
         Some(p) if ck.problems.is_empty() => Ok(p),
         _ => {
@@ -290,7 +303,7 @@ fn source_model(
     Some(None)
 }
 
-fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
+fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) -> Option<Plan> {
     let mut resolved = exp.clone();
     let mut warnings = Vec::new();
 
@@ -741,6 +754,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
             .iter()
             .find(|(l, t, _)| *l == part_law && *t == trials)
         {
+            _ if !verdict => diagnostic,
             Some((_, _, d)) => d.clone(),
             None => {
                 let d = with_verdict(

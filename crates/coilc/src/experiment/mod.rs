@@ -60,7 +60,7 @@ pub mod sweep;
 
 use std::path::Path;
 
-pub use build::{build, Job, Plan, PlanPart, MAIN_PART, MAX_INTERVALS, MAX_SUBSTEPS};
+pub use build::{build, build_with, Job, Plan, PlanPart, MAIN_PART, MAX_INTERVALS, MAX_SUBSTEPS};
 pub use csv::{read_trajectory_csv, sha256_hex};
 pub use examples::{example, examples, Example};
 pub use load::{parse, KeyPath, Problem, Problems, Seg, Source};

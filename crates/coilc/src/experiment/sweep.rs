@@ -14,7 +14,7 @@
 
 use toml::Value;
 
-use super::build::{build, Plan};
+use super::build::{build, build_with, Plan};
 use super::load::{parse, parse_with_values, KeyPath, Problem, Problems, Source};
 use super::spec::{Distribution, Experiment, RandomKey, StallSpec, SweepSpec};
 use crate::ilc::metrics::TrialMetrics;
@@ -233,7 +233,7 @@ impl Sweep {
             return Err(Problems(problems));
         }
         // The base must run as it is.
-        build(&base, &src, base_dir)?;
+        build_with(&base, &src, base_dir, false)?;
         Ok(Self {
             origin: origin.to_string(),
             text: text.to_string(),
@@ -315,7 +315,7 @@ impl Sweep {
                 redraws,
             };
             let plan = parse_with_values(&self.origin, &self.text, &self.overrides, &values)
-                .and_then(|(e, s)| build(&e, &s, &self.base_dir));
+                .and_then(|(e, s)| build_with(&e, &s, &self.base_dir, false));
             match plan {
                 Err(p) if !self.spec.random.is_empty() && redraws < self.spec.max_redraws => {
                     let _ = p;
@@ -361,7 +361,7 @@ impl Sweep {
                     ) {
                         Err(p) => problems.extend(p.0),
                         Ok((e, s)) => {
-                            if let Err(p) = build(&e, &s, &self.base_dir) {
+                            if let Err(p) = build_with(&e, &s, &self.base_dir, false) {
                                 warnings.push(format!(
                                     "`{k}` = {}: such a draw is refused and redrawn: {}",
                                     number_text(&v),
@@ -383,7 +383,7 @@ impl Sweep {
 
     fn build_values(&self, values: &[(KeyPath, Value)]) -> Result<Plan, Problems> {
         let (e, s) = parse_with_values(&self.origin, &self.text, &self.overrides, values)?;
-        build(&e, &s, &self.base_dir)
+        build_with(&e, &s, &self.base_dir, false)
     }
 
     /// The plan of the base experiment (the file with `--set` overrides).
