@@ -333,47 +333,17 @@ fn verdict_agrees_with_the_simulated_trials() {
 /// A gravity-free planar 2R arm (point masses) and a reference resting at
 /// `q` for `n` samples.
 fn resting(q: [f64; 2], n: usize) -> (Model, coilc::Reference) {
-    let arm = ModelBuilder::new("flat", DhConvention::Standard)
-        .gravity([0.0, 0.0, 0.0])
-        .link(
-            LinkSpec::revolute(
-                "l1",
-                DhRow {
-                    a: 0.5,
-                    ..DhRow::default()
-                },
-            )
-            .with_inertial(
-                2.0,
-                [-0.25, 0.0, 0.0],
-                [[0.01, 0.0, 0.0], [0.0, 0.02, 0.0], [0.0, 0.0, 0.03]],
-            ),
-        )
-        .link(
-            LinkSpec::revolute(
-                "l2",
-                DhRow {
-                    a: 0.4,
-                    ..DhRow::default()
-                },
-            )
-            .with_inertial(
-                1.0,
-                [-0.2, 0.0, 0.0],
-                [[0.01, 0.0, 0.0], [0.0, 0.02, 0.0], [0.0, 0.0, 0.02]],
-            ),
-        )
-        .build()
-        .unwrap();
+    let arm = scaled(1.0);
     let grid = TimeGrid::new(1e-3, n).unwrap();
     let qs = Signal::from_fn(n + 1, 2, |_, r| r.copy_from_slice(&q));
     let z = Signal::zeros(n + 1, 2);
     (arm, coilc::Reference::new(grid, qs, z.clone(), z).unwrap())
 }
 
-/// A copy of `m` with every mass and inertia scaled by `c`.
+/// The gravity-free planar 2R arm of [`resting`] with every mass and
+/// inertia scaled by `c`.
 fn scaled(c: f64) -> Model {
-    let arm = ModelBuilder::new("flat", DhConvention::Standard)
+    ModelBuilder::new("flat", DhConvention::Standard)
         .gravity([0.0, 0.0, 0.0])
         .link(
             LinkSpec::revolute(
@@ -412,8 +382,7 @@ fn scaled(c: f64) -> Model {
             ),
         )
         .build()
-        .unwrap();
-    arm
+        .unwrap()
 }
 
 #[test]
