@@ -587,7 +587,17 @@ fn save_kill_resume_gives_the_uninterrupted_results() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(250));
+    // Kill it mid-run: once its first state is saved (building the plan,
+    // the convergence verdict included, takes a moment on a loaded
+    // machine), or after 20 s.
+    let t0 = std::time::Instant::now();
+    while !sb.is_dir() && t0.elapsed() < Duration::from_secs(20) {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(100));
     child.kill().unwrap();
     child.wait().unwrap();
     ok(&run(args(&b, "--resume-state", &sb)));

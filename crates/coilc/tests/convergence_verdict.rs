@@ -323,6 +323,12 @@ fn verdict_agrees_with_the_simulated_trials() {
         missed.is_empty(),
         "called monotone, but the run grew: {missed:?}"
     );
+    assert_eq!(
+        table[VerdictKind::Diverges as usize][Observed::NoGrowth as usize],
+        0,
+        "a run that did not grow was called divergent:\n{}",
+        bad.join("\n")
+    );
     assert!(
         agree as f64 >= 0.9 * cases as f64,
         "agreement {agree}/{cases} < 90 %:\n{}",
