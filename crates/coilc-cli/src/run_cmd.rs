@@ -11,7 +11,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use coilc::experiment::{self, Experiment, Plan, Problems, RunOptions, Source};
 use coilc::Error;
 use coilc_report::outdir::Staging;
-use coilc_report::results;
+use coilc_report::results::{self, command_line, utc_now};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::cli::{CheckArgs, ExampleArgs, RunArgs, MAX_OVERRIDES};
@@ -241,10 +241,7 @@ fn resume_states(
             if !path.exists() {
                 return Ok(None);
             }
-            let text = std::fs::read_to_string(&path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            let state = coilc::ilc::LearningState::from_json(&text)
-                .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+            let state = coilc::ilc::LearningState::read_file(&path).map_err(|e| anyhow!("{e}"))?;
             let job = &plan.jobs[j];
             state
                 .check_compatible(job.settings.law(), plan.reference.grid(), plan.dof())
@@ -335,42 +332,4 @@ pub fn example(args: ExampleArgs, out: &mut dyn Write) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// The command line as typed (for the report).
-fn command_line() -> String {
-    std::env::args()
-        .map(|a| {
-            if a.is_empty() || a.contains(|c: char| c.is_whitespace() || c == '"' || c == '\'') {
-                format!("'{}'", a.replace('\'', "'\\''"))
-            } else {
-                a
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-/// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ` (civil-from-days,
-/// Howard Hinnant's algorithm; no time-zone database needed).
-fn utc_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs()) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
 }

@@ -253,14 +253,15 @@ impl Sweep {
     /// Reads and checks the sweep file at `path`.
     pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<Self, Problems> {
         let origin = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| {
-            Problems(vec![Problem {
-                origin: origin.clone(),
-                location: None,
-                key: None,
-                message: format!("cannot read the file: {e}"),
-            }])
-        })?;
+        let bytes =
+            crate::persist::read_capped(path, crate::persist::MAX_INPUT_BYTES).map_err(|e| {
+                Problems(vec![Problem {
+                    origin: origin.clone(),
+                    location: None,
+                    key: None,
+                    message: format!("cannot read the file: {e}"),
+                }])
+            })?;
         let text = super::text_of(&bytes).map_err(|m| {
             Problems(vec![Problem {
                 origin: origin.clone(),
@@ -318,7 +319,21 @@ impl Sweep {
                 redraws,
             };
             let plan = parse_with_values(&self.origin, &self.text, &self.overrides, &values)
-                .and_then(|(e, s)| build_with(&e, &s, &self.base_dir, false));
+                .and_then(|(e, s)| build_with(&e, &s, &self.base_dir, false))
+                .and_then(|p| {
+                    // Every scenario runs the base's methods (the journal
+                    // has one row per method): a draw that would drop one
+                    // is refused like an inadmissible draw.
+                    match p.dropped_methods.first() {
+                        None => Ok(p),
+                        Some(d) => Err(Problems(vec![Problem {
+                            origin: self.origin.clone(),
+                            location: None,
+                            key: None,
+                            message: d.reason.clone(),
+                        }])),
+                    }
+                });
             match plan {
                 Err(p) if !self.spec.random.is_empty() && redraws < self.spec.max_redraws => {
                     let _ = p;
