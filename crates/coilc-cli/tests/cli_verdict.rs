@@ -102,19 +102,31 @@ fn pd_law_with_a_q_filter_is_not_called_divergent_and_summary_has_the_verdict() 
 
 #[test]
 fn readme_two_link_example_verdict_says_the_torque_saturates() {
+    // As shipped, the path needs more torque than its limits: the
+    // feasibility check refuses it before any verdict.
     let f = fixture("readme-two-link.toml");
+    let o = coilc(&["check", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    // With limits just above y_d's own torque (80.6 N·m, 33.1 N·m), the
+    // verdict says the learning transient still saturates joint 1: the
+    // linearised loop's first trial needs about 82 N·m.
+    let text = std::fs::read_to_string(&f)
+        .unwrap()
+        .replace("torque_nm = [60.0, 30.0]", "torque_nm = [82.0, 34.0]");
+    let dir = tmp("verdict", "readme82");
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("exp.toml");
+    std::fs::write(&f, text).unwrap();
     let out = ok(&coilc(&["check", f.to_str().unwrap()]));
     let v = verdict_line(&out);
     assert!(v.contains("on the simulated arm"), "{v}");
-    // Joint 1 needs about 81 N·m against its 60 N·m limit (issue figure);
-    // the needed torque printed is the linearised loop's first-trial peak.
     let needs = v
         .split("joint 1 needs ")
         .nth(1)
         .unwrap_or_else(|| panic!("no saturation in {v}"));
     let nm: f64 = needs.split(' ').next().unwrap().parse().unwrap();
-    assert!((75.0..90.0).contains(&nm), "{nm} N·m in {v}");
-    assert!(v.contains("> 60.0 N·m"), "{v}");
+    assert!((82.0..90.0).contains(&nm), "{nm} N·m in {v}");
+    assert!(v.contains("> 82.0 N·m"), "{v}");
     assert!(
         out.contains("warning: part `main`: convergence verdict:"),
         "{out}"
