@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 
 use crate::arm::ArmTable;
 use crate::error::Error;
+use crate::ilc::convergence::{worst_verdict, VerdictCase};
 use crate::ilc::diagnostics::{acceleration_diagnostic, linearised_loop_diagnostic, Diagnostic};
 use crate::ilc::{
     admissibility, AfterStop, ConstraintBox, LearningLaw, LearningSignal, Method, ModelUncertainty,
@@ -275,11 +276,24 @@ impl Ck<'_> {
 /// Builds the plan of `exp`, parsed from `src`, with files relative to
 /// `base_dir`. Returns every problem found when it cannot run.
 pub fn build(exp: &Experiment, src: &Source, base_dir: &Path) -> Result<Plan, Problems> {
+    build_with(exp, src, base_dir, true)
+}
+
+/// [`build`], computing the convergence verdict of every part
+/// ([`crate::ilc::convergence`]) only when `verdict` is set: a sweep builds
+/// one plan per draw and reports its outcomes, not a prediction, so it
+/// skips the cost (about `run.trials` linearised trials per law).
+pub fn build_with(
+    exp: &Experiment,
+    src: &Source,
+    base_dir: &Path,
+    verdict: bool,
+) -> Result<Plan, Problems> {
     let mut ck = Ck {
         src,
         problems: Vec::new(),
     };
-    let plan = build_inner(exp, &mut ck, base_dir);
+    let plan = build_inner(exp, &mut ck, base_dir, verdict);
     match plan {
         Some(p) if ck.problems.is_empty() => Ok(p),
         _ => {
@@ -377,7 +391,7 @@ fn source_model(
     Some(None)
 }
 
-fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
+fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) -> Option<Plan> {
     let mut resolved = exp.clone();
     let mut warnings = Vec::new();
 
@@ -873,6 +887,8 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         reference: &reference,
     };
     let main_law = law(ck, &kp!("law"), &exp.law, &ctx);
+    // Parts that share a law and a trial count share its verdict.
+    let mut verdicts: Vec<(LearningLaw, usize, Diagnostic)> = Vec::new();
     let mut refused: Vec<Refusal> = Vec::new();
     for (pi, part) in resolved.parts.clone().iter().enumerate() {
         let pk = KeyPath::default().key("part").index(pi);
@@ -919,9 +935,6 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
         let Some((part_law, diagnostic)) = part_law else {
             continue;
         };
-        if let Some(w) = diagnostic.warning() {
-            warnings.push(format!("part `{}`: {w}", part.key));
-        }
         let trials = part.trials.unwrap_or(exp.run.trials);
         if !(1..=MAX_TRIALS).contains(&trials) {
             ck.err(
@@ -929,6 +942,30 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path) -> Option<Plan> {
                 format!("must be 1 … {MAX_TRIALS}, got {trials}"),
             );
             continue;
+        }
+        let diagnostic = match verdicts
+            .iter()
+            .find(|(l, t, _)| *l == part_law && *t == trials)
+        {
+            _ if !verdict => diagnostic,
+            Some((_, _, d)) => d.clone(),
+            None => {
+                let d = with_verdict(
+                    diagnostic,
+                    &part_law,
+                    &ctx,
+                    &u0,
+                    &sim_config,
+                    trials,
+                    &mut warnings,
+                    &part.key,
+                );
+                verdicts.push((part_law.clone(), trials, d.clone()));
+                d
+            }
+        };
+        if let Some(w) = diagnostic.warning() {
+            warnings.push(format!("part `{}`: {w}", part.key));
         }
         let stop_when_accurate = part
             .stop_when_accurate
@@ -1312,6 +1349,47 @@ fn law(
         Err(e) => {
             ck.lib(key.clone(), e);
             None
+        }
+    }
+}
+
+/// `diagnostic` with the convergence verdict of `law` over `trials`
+/// ([`crate::ilc::convergence`]) on the plants: the simulated arm (and,
+/// when the experiment gives an uncertainty, its draws — not yet: the
+/// `[uncertainty]` section is the hook, each draw's model is one more
+/// entry of `plants`). A verdict that cannot be computed is a warning, not
+/// an error: a diagnostic never stops a run.
+#[allow(clippy::too_many_arguments)]
+fn with_verdict(
+    diagnostic: Diagnostic,
+    law: &LearningLaw,
+    c: &LawCtx,
+    u0: &Signal,
+    sim: &SimConfig,
+    trials: usize,
+    warnings: &mut Vec<String>,
+    part: &str,
+) -> Diagnostic {
+    let case = VerdictCase {
+        law,
+        estimate: c.estimate,
+        controller: c.controller,
+        reference: c.reference,
+        u0,
+        initial_error: sim
+            .initial_error
+            .as_ref()
+            .map(|(q, v)| (q.as_slice(), v.as_slice())),
+        trials,
+    };
+    let plants: [(&str, &Model); 1] = [("the simulated arm", c.truth)];
+    match worst_verdict(&case, &plants) {
+        Ok(v) => diagnostic.with_verdict(v),
+        Err(e) => {
+            warnings.push(format!(
+                "part `{part}`: the convergence verdict could not be computed: {e}"
+            ));
+            diagnostic
         }
     }
 }

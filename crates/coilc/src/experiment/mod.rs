@@ -64,8 +64,8 @@ pub mod tune;
 use std::path::Path;
 
 pub use build::{
-    build, DroppedMethod, InputFile, Job, Plan, PlanPart, INPUTS_DIR, MAIN_PART, MAX_INTERVALS,
-    MAX_SUBSTEPS,
+    build, build_with, DroppedMethod, InputFile, Job, Plan, PlanPart, INPUTS_DIR, MAIN_PART,
+    MAX_INTERVALS, MAX_SUBSTEPS,
 };
 pub use csv::{read_trajectory_csv, sha256_hex};
 pub use examples::{example, examples, Example};
