@@ -210,8 +210,11 @@ fn broken_files_each_get_their_own_message() {
             "`trajectory` leaves the position box: joint 2",
         ),
         (
+            // A part with BEA alone, at a margin the trajectory does not
+            // admit (beside other methods it would be dropped with a
+            // warning instead).
             "bea-margin",
-            edit("delta_rad = 0.035", "delta_rad = 0.06").into(),
+            edit("delta_rad = [0.01, 0.02, 0.035]", "delta_rad = [0.06]").into(),
             "paper eq. 11",
         ),
         (
