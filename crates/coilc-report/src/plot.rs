@@ -1037,7 +1037,7 @@ fn ticks(a: &Axis, lo: f64, hi: f64, px: f64) -> Vec<Tick> {
                 .categories
                 .iter()
                 .any(|(c, _)| (c - v).abs() < 0.6 * step && (c - v).abs() < 1.0);
-            if !near_category && a.numeric_max.map_or(true, |m| v <= m) {
+            if !near_category && a.numeric_max.is_none_or(|m| v <= m) {
                 t.push(Tick {
                     value: if v == 0.0 { 0.0 } else { v },
                     label: num_label(v, decimals),

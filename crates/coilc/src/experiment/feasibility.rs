@@ -77,7 +77,7 @@ pub fn torque_peak(
                 needed: t,
                 allowed: l,
             };
-            if best.map_or(true, |b| peak.fraction() > b.fraction()) {
+            if best.is_none_or(|b| peak.fraction() > b.fraction()) {
                 best = Some(peak);
             }
         }
@@ -92,7 +92,7 @@ pub fn speed_peak(reference: &Reference, limits: &[f64]) -> Option<(usize, f64, 
     let mut best: Option<(usize, f64, f64, f64)> = None;
     for k in 0..grid.samples() {
         for (j, (&v, &l)) in reference.qd().sample(k).iter().zip(limits).enumerate() {
-            if l > 0.0 && best.map_or(true, |b| v.abs() / l > b.2.abs() / b.3) {
+            if l > 0.0 && best.is_none_or(|b| v.abs() / l > b.2.abs() / b.3) {
                 best = Some((j, grid.time(k), v, l));
             }
         }

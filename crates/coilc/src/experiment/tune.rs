@@ -82,8 +82,9 @@ pub enum Trial {
 pub struct Tried {
     /// The candidate.
     pub candidate: Candidate,
-    /// The linearised diagnostic's verdict for the candidate's law
-    /// (`monotone`, `converges, not monotone`, `diverges`, `no prediction`).
+    /// The convergence verdict for the candidate's law on the simulated
+    /// arm (`monotone`, `transient growth ×G`, `diverges`, or, without a
+    /// coupled verdict, `converges, not monotone` / `no prediction`).
     pub verdict: String,
     /// The result.
     pub trial: Trial,
@@ -299,7 +300,17 @@ fn candidate_experiment(base: &Experiment, c: &Candidate, method: Method) -> Exp
     e
 }
 
+/// The convergence verdict in a few words: the coupled verdict's kind (and
+/// growth factor) where the plan has one, else the diagnostic's flags.
 fn verdict_text(d: &crate::ilc::diagnostics::Diagnostic) -> String {
+    use crate::ilc::convergence::VerdictKind;
+    if let Some(v) = &d.verdict {
+        return match v.kind {
+            VerdictKind::Monotone => "monotone".to_string(),
+            VerdictKind::TransientGrowth => format!("transient growth ×{:.3}", v.growth),
+            VerdictKind::Diverges => "diverges".to_string(),
+        };
+    }
     if d.caveat.is_some() {
         "no prediction".to_string()
     } else if d.predicts_divergence {

@@ -560,7 +560,7 @@ impl LinearisedLoop {
                     continue;
                 };
                 let ratio = t.abs() / l;
-                if ratio > 1.0 && worst.as_ref().map_or(true, |(r, _)| ratio > *r) {
+                if ratio > 1.0 && worst.as_ref().is_none_or(|(r, _)| ratio > *r) {
                     worst = Some((
                         ratio,
                         PredictedSaturation {
