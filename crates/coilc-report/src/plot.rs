@@ -2,7 +2,7 @@
 //! report (`sweep_report.rs`).
 //!
 //! A [`Figure`] is data: panels with axes, series, reference lines
-//! ([`Rule`]) and bands. [`Figure::layout`] resolves it to geometry —
+//! ([`HLine`]) and bands. [`Figure::layout`] resolves it to geometry —
 //! axis ranges, ticks and their labels, where every rule lies (or that it
 //! is off the axis), the legend's boxes — and both writers consume that one
 //! layout: [`Figure::svg`] draws it with `plotters` primitives (SVG backend;

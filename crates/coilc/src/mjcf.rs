@@ -4,7 +4,7 @@
 //!
 //! # What is written
 //! One `<body>` per link, nested as the chain is, each in its *joint frame*
-//! (`z` = joint axis, see [`crate::model`]): `pos`/`quat` is the fixed
+//! (`z` = joint axis, see [`crate::Model`]): `pos`/`quat` is the fixed
 //! placement in the parent's joint frame, the joint is a `hinge` (revolute)
 //! or `slide` (prismatic) about `0 0 1` at the body origin, so MuJoCo's
 //! `qpos[i]` is coilc's `q[i]` (rad or m). The `<inertial>` gives the mass
