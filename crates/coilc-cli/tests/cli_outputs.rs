@@ -122,7 +122,8 @@ fn a_moved_results_folder_reruns_to_the_same_summary() {
         assert!(!text.contains(root), "{} names {root}", file.display());
     }
     let s1 = json(&r1.join("summary.json"));
-    let cmd = s1["command"].as_str().unwrap();
+    let provenance = json(&r1.join("provenance.json"));
+    let cmd = provenance["command"].as_str().unwrap();
     assert_eq!(cmd, "coilc run original/ur5.toml --quiet --out r1");
 
     // Move the folder, delete the originals, run its resolved.toml.

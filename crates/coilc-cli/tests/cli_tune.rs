@@ -7,7 +7,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{coilc, ok, tmp};
+use common::{coilc, ok, run_summary, tmp};
 use serde_json::Value;
 
 /// A two-link arm whose elbow passes 0.05 rad inside its limit, with an
@@ -38,17 +38,11 @@ trials = 15
 "#;
 
 fn coilc_result(file: &Path, out: &Path) -> Value {
-    ok(&coilc(&[
-        "run",
-        file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--set",
-        r#"part=[{ key = "main", methods = ["coilc"] }]"#,
-    ]));
-    let s: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s = run_summary(
+        file,
+        out,
+        &["--set", r#"part=[{ key = "main", methods = ["coilc"] }]"#],
+    );
     s["methods"]["coilc"].clone()
 }
 

@@ -3,24 +3,16 @@
 
 mod common;
 
-use common::{coilc, ok, tmp};
+use common::{coilc, ok, run_summary, tmp};
 use serde_json::Value;
 
 fn run_example(name: &str) -> Value {
     let dir = tmp("claims", name);
     ok(&coilc(&["example", name, "--out", dir.to_str().unwrap()]));
     let file = dir.join(format!("{name}.toml"));
-    let out = dir.join("results");
-    ok(&coilc(&[
-        "run",
-        file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]));
-    let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    let summary = run_summary(&file, &dir.join("results"), &[]);
     let _ = std::fs::remove_dir_all(&dir);
-    serde_json::from_str(&text).unwrap()
+    summary
 }
 
 #[test]

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{coilc, ok, tmp};
+use common::{coilc, ok, run_summary, tmp};
 use serde_json::Value;
 
 /// The first ```toml block after the heading `## Your own experiment`.
@@ -36,15 +36,7 @@ fn the_readme_experiment_does_what_the_readme_says() {
     std::fs::write(&file, readme_experiment()).unwrap();
     let out = dir.join("results");
     ok(&coilc(&["check", file.to_str().unwrap()]));
-    ok(&coilc(&[
-        "run",
-        file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]));
-    let summary: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary = run_summary(&file, &out, &[]);
     let (standard, bea, coilc_m) = (
         method(&summary, "standard"),
         method(&summary, "bea"),

@@ -612,8 +612,15 @@ fn a_slurm_array_killed_requeued_and_merged_equals_one_run() {
         "single run (left) and merged shards (right) hold different files"
     );
     for (name, bytes) in &a {
+        // The report's header line repeats the provenance (version, date,
+        // command line): it is the one part excluded besides provenance.json.
+        let (x, y) = if name == Path::new("report.html") {
+            (without_header(bytes), without_header(&b[name]))
+        } else {
+            (bytes.clone(), b[name].clone())
+        };
         assert!(
-            *bytes == b[name],
+            x == y,
             "{} differs between the single run and the merged shards",
             name.display()
         );
@@ -627,4 +634,14 @@ fn a_slurm_array_killed_requeued_and_merged_equals_one_run() {
         a.len(),
         t0.elapsed().as_secs_f64()
     );
+}
+
+/// A report page without its header line (`<p class="subtitle">…`).
+fn without_header(bytes: &[u8]) -> Vec<u8> {
+    String::from_utf8_lossy(bytes)
+        .lines()
+        .filter(|l| !l.starts_with("<p class=\"subtitle\">"))
+        .collect::<Vec<_>>()
+        .join("\n")
+        .into_bytes()
 }

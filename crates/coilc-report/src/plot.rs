@@ -57,7 +57,7 @@ const CHAR_W: f64 = 7.0;
 
 /// Most points of one series written into a Vega-Lite spec (per-sample
 /// series are thinned by a constant stride; the SVG keeps every point).
-pub const MAX_VEGA_POINTS: usize = 400;
+pub const MAX_VEGA_POINTS: usize = 200;
 
 /// The Okabe–Ito colour-blind-safe palette (Okabe & Ito 2008), whole
 /// (orange is listed although nothing draws with it: next to vermillion it

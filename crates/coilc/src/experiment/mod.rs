@@ -21,14 +21,14 @@
 //! name = "two-link"
 //! [arm]
 //! model = "planar2r"
-//! payload = { mass_kg = 0.3, position_m = [0.0, 0.0, 0.0] }
+//! payload = { mass_kg = 0.5, position_m = [0.0, 0.0, 0.0] }
 //! [limits]
 //! position_min_rad = [-1.0, -0.5]
-//! position_max_rad = [1.2, 1.6]
+//! position_max_rad = [1.2, 1.15]
 //! torque_nm = [60.0, 30.0]
 //! [trajectory]
 //! start_rad = [0.0, 0.2]
-//! segment = [{ to_rad = [0.9, 1.2], duration_s = 1.0 }, { to_rad = [0.0, 0.2], duration_s = 1.0 }]
+//! segment = [{ to_rad = [0.8, 1.1], duration_s = 2.0 }, { to_rad = [0.0, 0.2], duration_s = 2.0 }]
 //! [accuracy]
 //! mu_rad = 0.02
 //! delta_rad = 0.02

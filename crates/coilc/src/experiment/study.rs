@@ -188,18 +188,7 @@ pub fn run_one<S: Scenarios + ?Sized>(src: &S, index: usize, methods: &[String])
             let status = one_line(&p.to_string());
             let rows = methods
                 .iter()
-                .map(|m| MethodRow {
-                    method: m.clone(),
-                    first_accurate_trial: None,
-                    robot_time_s: None,
-                    violations: 0,
-                    velocity_violations: 0,
-                    early_stops: 0,
-                    saturated_samples: 0,
-                    final_max_error_rad: None,
-                    stalled: false,
-                    status: status.clone(),
-                })
+                .map(|m| MethodRow::failed(m, status.clone()))
                 .collect();
             ScenarioOutput {
                 info,

@@ -128,6 +128,25 @@ pub struct MethodRow {
     pub status: String,
 }
 
+impl MethodRow {
+    /// The row of `method` in a scenario that did not run it: no trial,
+    /// `status` says why.
+    pub fn failed(method: &str, status: String) -> Self {
+        Self {
+            method: method.to_string(),
+            first_accurate_trial: None,
+            robot_time_s: None,
+            violations: 0,
+            velocity_violations: 0,
+            early_stops: 0,
+            saturated_samples: 0,
+            final_max_error_rad: None,
+            stalled: false,
+            status,
+        }
+    }
+}
+
 fn number_text(v: &Value) -> String {
     match v {
         Value::Float(x) => format!("{x}"),
@@ -597,18 +616,7 @@ pub fn run_scenario(plan: &Plan, stall: &StallSpec, keep: bool) -> ScenarioResul
     let mut kept = Vec::new();
     for job in plan.jobs.iter().filter(|j| j.part == part) {
         let method = job.method.as_str().to_string();
-        let failed = |e: String| MethodRow {
-            method: method.clone(),
-            first_accurate_trial: None,
-            robot_time_s: None,
-            violations: 0,
-            velocity_violations: 0,
-            early_stops: 0,
-            saturated_samples: 0,
-            final_max_error_rad: None,
-            stalled: false,
-            status: e,
-        };
+        let failed = |e: String| MethodRow::failed(&method, e);
         let mut sim = match Simulator::new(
             plan.truth.clone(),
             plan.estimate.clone(),

@@ -229,7 +229,7 @@ mod tests {
         }
         assert!(check_coilc(&r, &b, 0.09).is_ok());
         let e = check_coilc(&r, &b, 0.1 + 1e-9).unwrap_err();
-        assert!(e.to_string().contains("output 2 at t = 0.5000"), "{e}");
+        assert!(e.to_string().contains("joint 2 at t = 0.5000"), "{e}");
         assert!(check_admissible(Method::Standard, &r, &b, 9.0, 9.0).is_ok());
     }
 
