@@ -17,7 +17,7 @@ trap 'rm -rf "$WORK"' EXIT
 rate() {
   rm -rf "$WORK/out"
   "$BIN" sweep "$WORK/robustness.toml" --out "$WORK/out" --quiet --threads "$1" \
-    --set "sweep.draws=$DRAWS" | sed -n 's/.*(\([0-9.]*\) scenarios\/s).*/\1/p'
+    --set "sweep.draws=$DRAWS" | sed -n 's/.*(\([0-9.]*\) scenarios\/s[,)].*/\1/p'
 }
 ratios=""
 i=1

@@ -629,6 +629,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         }
     };
     let uncertainty = uncertainty(ck, exp.uncertainty.as_ref(), dof)?;
+    let draws = uncertainty_draws(&unloaded_truth, &uncertainty);
 
     // The time grid and the trajectory.
     let sim = &exp.simulation;
@@ -885,6 +886,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         estimate: &estimate,
         truth: &truth,
         reference: &reference,
+        draws: &draws,
     };
     let main_law = law(ck, &kp!("law"), &exp.law, &ctx);
     // Parts that share a law and a trial count share its verdict.
@@ -1166,6 +1168,8 @@ struct LawCtx<'a> {
     estimate: &'a Model,
     truth: &'a Model,
     reference: &'a Reference,
+    /// Plants the verdict also holds for: the `[uncertainty]` draws.
+    draws: &'a [(String, Model)],
 }
 
 /// The law of `spec` (at `key`) and the diagnostic that fits it.
@@ -1353,12 +1357,79 @@ fn law(
     }
 }
 
+/// The plants of the `[uncertainty]` section the verdict also holds for:
+/// the simulated arm without its own payload, carrying the heaviest stated
+/// payload at the far corner of its position box with every link at its
+/// largest scale, and the lightest at the near corner with every link at
+/// its smallest (the extremes of the stated ranges; none without an
+/// uncertainty). A draw the model cannot take is left out.
+fn uncertainty_draws(unloaded: &Model, u: &ModelUncertainty) -> Vec<(String, Model)> {
+    let [m_lo, m_hi] = u.payload_mass_kg();
+    let [p_lo, p_hi] = u.payload_position_m();
+    let scales = u.link_mass_scale();
+    let trivial = m_hi == 0.0 && scales.iter().all(|s| *s == [1.0, 1.0]);
+    if trivial {
+        return Vec::new();
+    }
+    let scale_of = |i: usize, hi: bool| -> f64 {
+        let s = match scales.len() {
+            0 => [1.0, 1.0],
+            1 => scales[0],
+            _ => scales.get(i).copied().unwrap_or([1.0, 1.0]),
+        };
+        if hi {
+            s[1]
+        } else {
+            s[0]
+        }
+    };
+    let draw = |mass: f64, pos: [f64; 3], hi: bool| -> Option<(String, Model)> {
+        let mut b = unloaded.to_builder();
+        for i in 0..unloaded.dof() {
+            let f = scale_of(i, hi);
+            if let Some(l) = b.link_mut(i) {
+                l.mass *= f;
+                for row in &mut l.inertia {
+                    for v in row {
+                        *v *= f;
+                    }
+                }
+            }
+        }
+        let m = b.build().ok()?.with_payload(mass, pos).ok()?;
+        let scaled = if scales.is_empty() {
+            String::new()
+        } else {
+            format!(
+                ", links at their {} stated scale",
+                if hi { "largest" } else { "smallest" }
+            )
+        };
+        Some((
+            format!(
+                "the arm with a {mass} kg payload at [{}, {}, {}] m{scaled} ([uncertainty])",
+                pos[0], pos[1], pos[2]
+            ),
+            m,
+        ))
+    };
+    let mut out: Vec<(String, Model)> = Vec::new();
+    for d in [draw(m_hi, p_hi, true), draw(m_lo, p_lo, false)]
+        .into_iter()
+        .flatten()
+    {
+        if !out.iter().any(|(n, _)| *n == d.0) {
+            out.push(d);
+        }
+    }
+    out
+}
+
 /// `diagnostic` with the convergence verdict of `law` over `trials`
-/// ([`crate::ilc::convergence`]) on the plants: the simulated arm (and,
-/// when the experiment gives an uncertainty, its draws — not yet: the
-/// `[uncertainty]` section is the hook, each draw's model is one more
-/// entry of `plants`). A verdict that cannot be computed is a warning, not
-/// an error: a diagnostic never stops a run.
+/// ([`crate::ilc::convergence`]), the worst over the plants: the simulated
+/// arm and, when the experiment gives an `[uncertainty]`, its extreme draws
+/// ([`uncertainty_draws`]). A verdict that cannot be computed is a
+/// warning, not an error: a diagnostic never stops a run.
 #[allow(clippy::too_many_arguments)]
 fn with_verdict(
     diagnostic: Diagnostic,
@@ -1382,7 +1453,8 @@ fn with_verdict(
             .map(|(q, v)| (q.as_slice(), v.as_slice())),
         trials,
     };
-    let plants: [(&str, &Model); 1] = [("the simulated arm", c.truth)];
+    let mut plants: Vec<(&str, &Model)> = vec![("the simulated arm", c.truth)];
+    plants.extend(c.draws.iter().map(|(n, m)| (n.as_str(), m)));
     match worst_verdict(&case, &plants) {
         Ok(v) => diagnostic.with_verdict(v),
         Err(e) => {
