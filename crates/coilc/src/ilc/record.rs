@@ -354,8 +354,34 @@ impl TrialRecord {
     /// rad; NaN if any row's norm is NaN (a NaN never hides in a maximum).
     pub fn max_error_norm(&self) -> f64 {
         (0..self.len)
-            .map(|k| self.e.sample(k).iter().map(|v| v * v).sum::<f64>().sqrt())
+            .map(|k| euclidean_norm(self.e.sample(k)))
             .fold(0.0, nan_max)
+    }
+}
+
+/// `‖v‖₂` without overflow: the plain `sqrt(Σ v²)` (bit-identical where it
+/// is finite), and, where the squares overflow although every entry is
+/// finite (|v| above ~1e154), the same norm computed on `v / max|v|`.
+fn euclidean_norm(v: &[f64]) -> f64 {
+    let plain = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if plain.is_finite() || v.iter().any(|x| !x.is_finite()) {
+        return plain;
+    }
+    let m = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    m * v.iter().map(|x| (x / m) * (x / m)).sum::<f64>().sqrt()
+}
+
+#[cfg(test)]
+mod norm_tests {
+    use super::euclidean_norm;
+
+    #[test]
+    fn the_error_norm_does_not_overflow_for_finite_entries() {
+        assert_eq!(euclidean_norm(&[3.0, 4.0]), 5.0);
+        let big = euclidean_norm(&[3e300, 4e300]);
+        assert!((big - 5e300).abs() <= 1e-12 * 5e300, "{big}");
+        assert!(euclidean_norm(&[f64::INFINITY, 1.0]).is_infinite());
+        assert!(euclidean_norm(&[f64::NAN, 1.0]).is_nan());
     }
 }
 
