@@ -289,36 +289,42 @@ impl TrialRecord {
             }
         }
         let dof = self.dof();
-        for (argument, x) in [
-            ("q", q),
-            ("qd", qd),
-            ("qdd", qdd),
-            ("tau", tau),
-            ("u", u),
-            ("e", e),
-        ] {
-            if x.len() != dof {
-                return Err(Error::DimensionMismatch {
-                    argument,
-                    expected: dof,
-                    found: x.len(),
-                });
+        let src = [q, qd, qdd, tau, u, e];
+        if src.iter().any(|x| x.len() != dof) {
+            for (argument, x) in ROW_NAMES.into_iter().zip(src) {
+                if x.len() != dof {
+                    return Err(Error::DimensionMismatch {
+                        argument,
+                        expected: dof,
+                        found: x.len(),
+                    });
+                }
             }
-            if let Some(joint) = x.iter().position(|v| !v.is_finite()) {
-                return Err(Error::NonFiniteSample {
-                    argument,
-                    sample: row,
-                    joint,
-                });
+        }
+        // One pass per joint that copies and checks (this runs once per
+        // sample of a robot's loop). Row `row` is past `len`, so writing it
+        // before the check records nothing until `len` moves; the offender
+        // is searched only when there is one.
+        let dst = [
+            self.q.sample_mut(row),
+            self.qd.sample_mut(row),
+            self.qdd.sample_mut(row),
+            self.tau.sample_mut(row),
+            self.u.sample_mut(row),
+            self.e.sample_mut(row),
+        ];
+        if !copy_rows_finite(dst, src) {
+            for (argument, x) in ROW_NAMES.into_iter().zip(src) {
+                if let Some(joint) = x.iter().position(|v| !v.is_finite()) {
+                    return Err(Error::NonFiniteSample {
+                        argument,
+                        sample: row,
+                        joint,
+                    });
+                }
             }
         }
         self.t[row] = t;
-        self.q.sample_mut(row).copy_from_slice(q);
-        self.qd.sample_mut(row).copy_from_slice(qd);
-        self.qdd.sample_mut(row).copy_from_slice(qdd);
-        self.tau.sample_mut(row).copy_from_slice(tau);
-        self.u.sample_mut(row).copy_from_slice(u);
-        self.e.sample_mut(row).copy_from_slice(e);
         self.len += 1;
         if on_grid {
             self.grid_rows += 1;
@@ -357,6 +363,26 @@ impl TrialRecord {
             .map(|k| euclidean_norm(self.e.sample(k)))
             .fold(0.0, nan_max)
     }
+}
+
+/// The arguments of [`TrialRecord::push`] a row error names, in order.
+const ROW_NAMES: [&str; 6] = ["q", "qd", "qdd", "tau", "u", "e"];
+
+/// `dst[i] ← src[i]` for rows of equal lengths (checked by the caller),
+/// and whether every value is finite. Six `copy_from_slice` calls on
+/// `dof`-long rows are six calls to `memmove`, and six `position` scans
+/// more branches, a large part of a per-sample push.
+#[inline]
+fn copy_rows_finite<const N: usize>(dst: [&mut [f64]; N], src: [&[f64]; N]) -> bool {
+    // `v − v` is +0 for a finite `v` and NaN otherwise.
+    let mut bits = 0u64;
+    for (d, s) in dst.into_iter().zip(src) {
+        for (a, b) in d.iter_mut().zip(s) {
+            *a = *b;
+            bits |= (*b - *b).to_bits();
+        }
+    }
+    bits == 0
 }
 
 /// `‖v‖₂` without overflow: the plain `sqrt(Σ v²)` (bit-identical where it

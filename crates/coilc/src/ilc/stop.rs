@@ -417,29 +417,22 @@ impl StopMonitor {
     /// nothing.
     #[inline]
     pub fn margin(&self, k: usize, y: &[f64], ydot: &[f64]) -> Result<(f64, StopReason)> {
+        self.margin_lengths(y, ydot)?;
+        Ok(self.rule.margin(y, self.yd_at(k)?, ydot))
+    }
+
+    /// `y_d[k]`, or the `k` error; without the division `samples()` costs.
+    #[inline]
+    fn yd_at(&self, k: usize) -> Result<&[f64]> {
         let n = self.yd.dof();
-        if y.len() != n {
-            return Err(Error::DimensionMismatch {
-                argument: "y",
-                expected: n,
-                found: y.len(),
-            });
-        }
-        if ydot.len() != n {
-            return Err(Error::DimensionMismatch {
-                argument: "ydot",
-                expected: n,
-                found: ydot.len(),
-            });
-        }
-        if k >= self.yd.samples() {
-            return Err(Error::DimensionMismatch {
-                argument: "k",
-                expected: self.yd.samples(),
-                found: k,
-            });
-        }
-        Ok(self.rule.margin(y, self.yd.sample(k), ydot))
+        let row = k
+            .checked_mul(n)
+            .and_then(|a| self.yd.as_slice().get(a..a.checked_add(n)?));
+        row.ok_or_else(|| Error::DimensionMismatch {
+            argument: "k",
+            expected: self.yd.samples(),
+            found: k,
+        })
     }
 
     /// Continue or stop at grid sample `k`, given the measured output `y`
@@ -451,15 +444,74 @@ impl StopMonitor {
     /// NaN velocity). Allocation-free.
     #[inline]
     pub fn check(&self, k: usize, y: &[f64], ydot: &[f64]) -> Result<Verdict> {
-        let (m, reason) = self.margin(k, y, ydot)?;
+        // The errors of `margin`, in its order.
+        self.margin_lengths(y, ydot)?;
+        let yd = self.yd_at(k)?;
         if let Some(j) = first_non_finite(y, ydot) {
             return Ok(Verdict::Stop(StopReason::NonFinite(j)));
         }
-        Ok(if m > 0.0 {
+        Ok(self.decide(y, yd, ydot))
+    }
+
+    fn margin_lengths(&self, y: &[f64], ydot: &[f64]) -> Result<()> {
+        let n = self.yd.dof();
+        for (argument, x) in [("y", y), ("ydot", ydot)] {
+            if x.len() != n {
+                return Err(Error::DimensionMismatch {
+                    argument,
+                    expected: n,
+                    found: x.len(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Continue when the margin is `> 0`, else stop for its reason;
+    /// lengths checked, values finite.
+    #[inline]
+    fn decide(&self, y: &[f64], yd: &[f64], ydot: &[f64]) -> Verdict {
+        // The box test is exact, so the margin (and its reason) is only
+        // needed to stop.
+        if self.inside_box(y, ydot) == Some(true) {
+            return Verdict::Continue;
+        }
+        let (m, reason) = self.rule.margin(y, yd, ydot);
+        if m > 0.0 {
             Verdict::Continue
         } else {
             Verdict::Stop(reason)
-        })
+        }
+    }
+
+    /// For [`StopRule::OutputConstraint`], whether `(y, ẏ)` lies strictly
+    /// inside the box: exactly when its margin is `> 0`, since for floats
+    /// `a − b > 0 ⟺ a > b` (subtraction rounds monotonically and is zero
+    /// only for `a = b`), so every term `y_j − Y_j^min`, `Y_j^max − y_j`,
+    /// `ẏ_j − V_j^min`, `V_j^max − ẏ_j` is positive exactly when its
+    /// comparison holds (NaN fails both). One compare per term and no
+    /// branch, where the margin keeps a running minimum and its reason.
+    /// `None` for the other rules (the margin decides).
+    #[inline]
+    fn inside_box(&self, y: &[f64], ydot: &[f64]) -> Option<bool> {
+        match &self.rule {
+            // No `..`: a new field of the rule (another constraint) must be
+            // added here too, or this shortcut must go
+            // (`tests::box_test_agrees_with_the_margin` checks the two).
+            StopRule::OutputConstraint { bounds } => {
+                let mut inside = true;
+                for ((v, lo), hi) in y.iter().zip(&bounds.q_min).zip(&bounds.q_max) {
+                    inside &= (*v > *lo) & (*v < *hi);
+                }
+                if let (Some(lo), Some(hi)) = (&bounds.qd_min, &bounds.qd_max) {
+                    for ((v, lo), hi) in ydot.iter().zip(lo).zip(hi) {
+                        inside &= (*v > *lo) & (*v < *hi);
+                    }
+                }
+                Some(inside)
+            }
+            _ => None,
+        }
     }
 
     /// [`StopMonitor::check`] for a sampled loop that must stop *before* a
@@ -491,6 +543,8 @@ impl StopMonitor {
         {
             return Ok(now);
         }
+        // `check` validated `y`, `ydot` and `k`.
+        let yd = self.yd_at(k)?;
         if yddot.len() != n {
             return Err(Error::DimensionMismatch {
                 argument: "yddot",
@@ -506,26 +560,38 @@ impl StopMonitor {
             });
         }
         let (py, pv) = ahead.split_at_mut(n);
-        for j in 0..n {
-            py[j] = y[j] + h * ydot[j] + 0.5 * h * h * yddot[j];
-            pv[j] = ydot[j] + h * yddot[j];
+        let half_h2 = 0.5 * h * h;
+        // `v − v` is +0 for a finite `v` and NaN otherwise (as in
+        // `first_non_finite`), so the prediction is checked as it is made.
+        let mut bits = 0u64;
+        for ((((p, v), y), yd1), a) in py.iter_mut().zip(pv.iter_mut()).zip(y).zip(ydot).zip(yddot)
+        {
+            *p = y + h * yd1 + half_h2 * a;
+            *v = yd1 + h * a;
+            bits |= (*p - *p).to_bits() | (*v - *v).to_bits();
         }
         let (py, pv) = (&*py, &*pv);
-        if let Some(j) = first_non_finite(py, pv) {
-            return Ok(Verdict::Stop(StopReason::NonFinite(j)));
+        if bits != 0 {
+            if let Some(j) = first_non_finite(py, pv) {
+                return Ok(Verdict::Stop(StopReason::NonFinite(j)));
+            }
         }
-        let (m, reason) = self.margin(k, py, pv)?;
-        Ok(if m > 0.0 {
-            Verdict::Continue
-        } else {
-            Verdict::Stop(reason)
-        })
+        Ok(self.decide(py, yd, pv))
     }
 }
 
 /// The first joint whose `y` or `ẏ` is NaN or infinite.
 #[inline]
 fn first_non_finite(y: &[f64], ydot: &[f64]) -> Option<usize> {
+    // `v − v` is +0 for a finite `v` and NaN otherwise: one branch-free
+    // pass, and the search only when it finds something.
+    let bits = y
+        .iter()
+        .chain(ydot)
+        .fold(0u64, |acc, v| acc | (v - v).to_bits());
+    if bits == 0 {
+        return None;
+    }
     y.iter()
         .zip(ydot)
         .position(|(a, b)| !(a.is_finite() && b.is_finite()))
@@ -788,6 +854,81 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("eps"));
+    }
+
+    /// Values on, next to and between the bounds of `box2`, and far out.
+    fn probe_values(lo: f64, hi: f64) -> Vec<f64> {
+        let mut v = vec![
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE / 4.0,
+            -f64::MIN_POSITIVE / 4.0,
+            1e300,
+            -1e300,
+            f64::MAX,
+            f64::MIN,
+            0.5 * (lo + hi),
+        ];
+        for b in [lo, hi] {
+            v.extend([b, b.next_up(), b.next_down(), b + 1e-9, b - 1e-9]);
+        }
+        v
+    }
+
+    #[test]
+    fn box_test_agrees_with_the_margin() {
+        // The monitor decides the box rule by comparisons and asks the
+        // margin only to stop: the two must agree on every finite state,
+        // bounds, their neighbouring floats, ±0 and subnormals included.
+        let grid = TimeGrid::new(0.1, 1).unwrap();
+        let reference = Reference::new(
+            grid,
+            Signal::zeros(2, 2),
+            Signal::zeros(2, 2),
+            Signal::zeros(2, 2),
+        )
+        .unwrap();
+        for bounds in [box2(), box2().without_velocity_bounds()] {
+            let rule = StopRule::OutputConstraint {
+                bounds: bounds.clone(),
+            };
+            let m = StopMonitor::new(&rule, &reference).unwrap();
+            let (y0, y1) = (probe_values(-1.0, 1.0), probe_values(0.0, 2.0));
+            let v = probe_values(-3.0, 3.0);
+            let mut stops = 0;
+            let mut states = Vec::new();
+            for a in &y0 {
+                for b in &y1 {
+                    // Finite states only (a non-finite one stops first).
+                    for c in v.iter().filter(|c| c.next_up().is_finite()) {
+                        states.push(([*a, *b], [*c, -c.next_up()]));
+                    }
+                }
+            }
+            for (y, ydot) in states {
+                let (margin, reason) = rule.margin(&y, &[0.0, 0.0], &ydot);
+                assert_eq!(
+                    m.inside_box(&y, &ydot),
+                    Some(margin > 0.0),
+                    "{y:?} {ydot:?}"
+                );
+                let expected = if margin > 0.0 {
+                    Verdict::Continue
+                } else {
+                    stops += 1;
+                    Verdict::Stop(reason)
+                };
+                assert_eq!(m.check(0, &y, &ydot).unwrap(), expected, "{y:?} {ydot:?}");
+            }
+            assert!(stops > 0, "the probes reach the bounds");
+        }
+        let braking = StopRule::Braking {
+            bounds: box2(),
+            a_max: vec![1.0, 1.0],
+            margin: 0.0,
+        };
+        let m = StopMonitor::new(&braking, &reference).unwrap();
+        assert_eq!(m.inside_box(&[0.0, 1.0], &[0.0, 0.0]), None);
     }
 
     #[test]

@@ -95,11 +95,11 @@ pub struct Session {
     u: Signal,
     u_backup: Signal,
     record: TrialRecord,
-    // per-sample scratch, len dof (ahead: 2·dof)
+    // per-sample scratch, len dof (ahead: 2·dof); the last pushed q̇ and
+    // q̈ are read from the record, not copied
     e: Vec<f64>,
     zeros: Vec<f64>,
     qdd_last: Vec<f64>,
-    qd_last: Vec<f64>,
     qdd_given: bool,
     ahead: Vec<f64>,
     trial: usize,
@@ -138,7 +138,6 @@ impl Session {
             e: vec![0.0; dof],
             zeros: vec![0.0; dof],
             qdd_last: vec![0.0; dof],
-            qd_last: vec![0.0; dof],
             qdd_given: false,
             ahead: vec![0.0; 2 * dof],
             trial: 0,
@@ -342,15 +341,22 @@ impl Session {
             });
         };
         let v = if self.predictive {
-            if !self.qdd_given && k > 0 {
-                // No measured q̈: the backward difference of the velocity.
-                let h = self.reference.grid().h();
-                for ((a, v), v0) in self.qdd_last.iter_mut().zip(qd).zip(&self.qd_last) {
-                    *a = (v - v0) / h;
-                }
-            }
             let h = self.reference.grid().h();
-            monitor.check_ahead(k, q, qd, &self.qdd_last, h, &mut self.ahead)?
+            // `k` is the next row (`next_sample`), so row `k − 1` is the
+            // last pushed sample.
+            let qdd_prev: &[f64] = match k.checked_sub(1) {
+                None => &self.zeros,
+                Some(p) if self.qdd_given => self.record.qdd().sample(p),
+                Some(p) => {
+                    // No measured q̈: the backward difference of the velocity.
+                    let qd_prev = self.record.qd().sample(p);
+                    for ((a, v), v0) in self.qdd_last.iter_mut().zip(qd).zip(qd_prev) {
+                        *a = (v - v0) / h;
+                    }
+                    &self.qdd_last
+                }
+            };
+            monitor.check_ahead(k, q, qd, qdd_prev, h, &mut self.ahead)?
         } else {
             monitor.check(k, q, qd)?
         };
@@ -449,14 +455,7 @@ impl Session {
             Err(e) => return Err(e.into()),
         }
         self.checked = None;
-        self.qd_last.copy_from_slice(qd);
-        match qdd {
-            Some(a) => {
-                self.qdd_last.copy_from_slice(a);
-                self.qdd_given = true;
-            }
-            None => self.qdd_given = false,
-        }
+        self.qdd_given = qdd.is_some();
         Ok(())
     }
 
