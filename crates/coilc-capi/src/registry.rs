@@ -7,10 +7,17 @@
 //! each time its session is freed, so a stale handle — freed, or freed and
 //! its slot reused by a newer session — is told apart from a live one.
 //!
-//! Every call, per-sample ones included, *holds* its session for its
-//! duration: one compare-and-swap of the slot's lock word from 0 to
-//! `BUSY` (no waiting; a session already held by another thread is
-//! refused with `COILC_ERR_STATE`), released when the call returns.
+//! Every call, per-sample ones included, first compares the handle's
+//! generation with the slot's (a plain load: a stale handle is refused
+//! as not live even while its slot's newer session is in use), then
+//! *holds* its session for its duration: one compare-and-swap of the
+//! slot's lock word from 0 to `BUSY` (no waiting; a session already held
+//! by another thread is refused with `COILC_ERR_STATE`), released by a
+//! plain store when the call returns. The swap is the one atomic
+//! read-modify-write per call, and cannot be a plain store: it is what
+//! makes two threads' calls on one session exclusive and what a racing
+//! free waits on (mutual exclusion needs a read-modify-write or a
+//! store–load fence on both sides).
 //! `coilc_session_free` marks the slot `DEAD` only once it holds it,
 //! waiting (yielding) while another thread's call is in flight, so a free
 //! racing a `coilc_session_load` can neither free the session under the
@@ -129,18 +136,27 @@ impl Drop for Held {
 
 fn try_hold(handle: usize) -> Result<Held, (Refusal, Option<&'static Slot>)> {
     let (s, generation) = slot(handle).map_err(|r| (r, None))?;
+    let current = |s: &Slot| s.generation.load(Ordering::Acquire) as usize & gen_mask();
+    // A plain load first: a stale handle whose slot now holds a newer
+    // session that another thread is using is stale, not busy.
+    if current(s) != generation {
+        return Err((Refusal::NotLive, None));
+    }
     match s
         .lock
         .compare_exchange(0, BUSY, Ordering::Acquire, Ordering::Relaxed)
     {
         Ok(_) => {}
         Err(v) if v & DEAD != 0 => return Err((Refusal::NotLive, None)),
+        // Freed and reused since the load above: stale as well.
+        Err(_) if current(s) != generation => return Err((Refusal::NotLive, None)),
         Err(_) => return Err((Refusal::Busy, Some(s))),
     }
     let held = Held { slot: s };
-    // Checked after taking the lock: a slot freed and reused between the
-    // decode and the swap has a newer generation (ABA on the lock word).
-    if s.generation.load(Ordering::Acquire) as usize & gen_mask() != generation {
+    // Checked again after taking the lock: a slot freed and reused between
+    // the first load and the swap has a newer generation (ABA on the lock
+    // word).
+    if current(s) != generation {
         return Err((Refusal::NotLive, None));
     }
     Ok(held)
@@ -221,4 +237,48 @@ pub fn remove(handle: usize) -> Result<(), Refusal> {
     let idx = ((handle >> 3) & ((1 << (GEN_SHIFT - 3)) - 1)) - 1;
     alloc().free.push(idx);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn session() -> Box<Session> {
+        let q = [0.0; 3];
+        Box::new(Session::new(1, 2, 0.1, &q, &q, &q).unwrap())
+    }
+
+    fn slot_of(handle: usize) -> usize {
+        (handle >> 3) & ((1 << (GEN_SHIFT - 3)) - 1)
+    }
+
+    /// Defect (found by the free-racing-per-sample-calls test): a freed
+    /// handle whose slot was reused by a session that another call held at
+    /// that moment was refused as *busy* (`COILC_ERR_STATE`), not as *not
+    /// live*: the generation was compared only after the lock word.
+    #[test]
+    fn a_stale_handle_on_a_reused_held_slot_is_not_live() {
+        // Another test may take the freed slot first; retry until the new
+        // session lands in the old one's slot.
+        for _ in 0..100 {
+            let old = insert(session()).unwrap();
+            remove(old).unwrap();
+            let new = insert(session()).unwrap();
+            if slot_of(new) != slot_of(old) {
+                remove(new).unwrap();
+                continue;
+            }
+            assert_ne!(new, old, "the reused slot has a new generation");
+            let held = hold(new).unwrap();
+            assert_eq!(hold(old).err(), Some(Refusal::NotLive));
+            assert_eq!(hold(new).err(), Some(Refusal::Busy));
+            drop(held);
+            assert_eq!(hold(old).err(), Some(Refusal::NotLive));
+            assert!(hold(new).is_ok());
+            remove(new).unwrap();
+            assert_eq!(remove(new), Err(Refusal::NotLive), "double free");
+            return;
+        }
+        panic!("the freed slot was never reused");
+    }
 }

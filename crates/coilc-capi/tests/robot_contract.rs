@@ -1,7 +1,8 @@
 //! The robot-side safety contract through the C ABI: one test per defect
 //! of issue 14's list that the C session had, model-based weighting from
-//! a URDF file and an arm table, stale handles, free racing load, and a
-//! random call sequence property test.
+//! a URDF file and an arm table, stale handles, free racing load and
+//! free racing the per-sample calls, and a random call sequence property
+//! test.
 
 #![allow(unsafe_code)]
 
@@ -488,6 +489,108 @@ fn free_racing_load_is_never_a_use_after_free() {
     }
     assert_eq!(ok + refused, 1000);
     eprintln!("loads: {ok} ran, {refused} refused (freed or busy)");
+}
+
+/// The per-sample calls hold the session too: `coilc_session_free` on one
+/// thread while another runs `check`/`input_at`/`push` in a loop never
+/// frees the session under a call (a use-after-free under ASan,
+/// `scripts/asan-capi.sh`), and every call after the free is refused as a
+/// stale handle. Run 100 times with the free landing at random points of
+/// the loop.
+#[test]
+fn free_racing_per_sample_calls_is_never_a_use_after_free() {
+    let (q, v, _) = trajectory(DOF, N, H);
+    let (mut ran, mut refused) = (0usize, 0usize);
+    for i in 0..100 {
+        let s = new_session(DOF, N, H);
+        // SAFETY: live session.
+        assert_eq!(unsafe { coilc_session_begin_trial(s) }, COILC_OK);
+        let (qt, vt) = (q.clone(), v.clone());
+        let addr = s as usize;
+        let driver = std::thread::spawn(move || {
+            let (q, v) = (qt, vt);
+            let s = addr as *mut coilc_session;
+            let tau = [1.0; DOF];
+            let mut u = [0.0; DOF];
+            let mut codes = Vec::new();
+            // Loops over the trial until the handle goes stale.
+            'trials: for _ in 0..50 {
+                for k in 0..=N {
+                    let (qk, vk) = (&q[k * DOF..][..DOF], &v[k * DOF..][..DOF]);
+                    let mut verdict = CoilcVerdict::default();
+                    // SAFETY: a possibly freed handle is checked before use;
+                    // DOF-long buffers.
+                    let rc = unsafe {
+                        coilc_session_check(s, k, qk.as_ptr(), vk.as_ptr(), DOF, &mut verdict)
+                    };
+                    codes.push(rc);
+                    if rc != COILC_OK {
+                        break 'trials;
+                    }
+                    assert_eq!(verdict.stop, 0, "q = q_d lies inside the box");
+                    let rc = unsafe { coilc_session_input_at(s, k, u.as_mut_ptr(), DOF) };
+                    codes.push(rc);
+                    let rc = unsafe {
+                        coilc_session_push(
+                            s,
+                            k,
+                            qk.as_ptr(),
+                            vk.as_ptr(),
+                            ptr::null(),
+                            tau.as_ptr(),
+                            DOF,
+                        )
+                    };
+                    codes.push(rc);
+                    if rc != COILC_OK {
+                        break 'trials;
+                    }
+                }
+                // SAFETY: as above.
+                let rc = unsafe { coilc_session_abort_trial(s) };
+                codes.push(rc);
+                if rc != COILC_OK {
+                    break;
+                }
+                codes.push(unsafe { coilc_session_begin_trial(s) });
+            }
+            codes
+        });
+        for _ in 0..(i % 7) * 40 {
+            std::hint::spin_loop();
+        }
+        if i % 3 == 0 {
+            std::thread::yield_now();
+        }
+        let mut h = s;
+        // SAFETY: a live handle; the library waits for an in-flight call.
+        assert_eq!(unsafe { coilc_session_free(&mut h) }, COILC_OK);
+        let codes = driver.join().unwrap();
+        // Before the free every call succeeds; once refused, the handle
+        // is stale for good (the driver stops at the first refusal).
+        let first_refusal = codes.iter().position(|c| *c != COILC_OK);
+        if let Some(at) = first_refusal {
+            assert!(
+                matches!(codes[at], COILC_ERR_INVALID | COILC_ERR_STATE),
+                "a racing call returned {}",
+                codes[at]
+            );
+            assert!(
+                codes[..at].iter().all(|c| *c == COILC_OK),
+                "calls before the free: {:?}",
+                &codes[..at]
+            );
+            refused += 1;
+        }
+        ran += codes.len();
+        // The freed handle stays refused (a stale generation).
+        let mut verdict = CoilcVerdict::default();
+        // SAFETY: a freed handle is checked before use.
+        let rc = unsafe { coilc_session_check(s, 0, q.as_ptr(), v.as_ptr(), DOF, &mut verdict) };
+        assert_eq!(rc, COILC_ERR_INVALID, "{}", last());
+        assert_eq!(verdict.stop, 1, "a refused check says stop");
+    }
+    eprintln!("per-sample calls: {ran} made, {refused} drivers refused after the free");
 }
 
 #[derive(Debug, Clone)]
