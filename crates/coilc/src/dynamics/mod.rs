@@ -24,6 +24,7 @@ pub use aba::aba;
 pub use crba::crba;
 pub use kinematics::forward_kinematics;
 pub(crate) use revolute::{Sym3, M3};
+pub(crate) use rnea::mass_times;
 pub use rnea::{coriolis, gravity, nonlinear_effects, rnea};
 pub(crate) use unchecked::{aba_unchecked, rnea_unchecked};
 

@@ -35,6 +35,34 @@ pub fn gravity<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a [
     Ok(&data.tau)
 }
 
+/// The mass matrix times a vector, `M(q)·v = RNEA(q, 0, v)` without
+/// gravity or friction, armature `G²·Jm` included when enabled as in
+/// [`crate::crba`] (N·m for `v` in rad/s²). One O(n) recursion, where
+/// building `M(q)` by CRBA and multiplying costs O(n²): the model-based
+/// learning update weighs every sample this way. `q`, `v` len
+/// `model.dof()`; `v` is not checked for finiteness (a non-finite `v`
+/// gives a non-finite product, as `M(q)·v` would).
+pub(crate) fn mass_times<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> Result<&'a [f64]> {
+    check_q(model, data, q)?;
+    if v.len() != model.dof() {
+        return Err(crate::Error::DimensionMismatch {
+            argument: "v",
+            expected: model.dof(),
+            found: v.len(),
+        });
+    }
+    rnea_core(model, data, q, None, Some(v), false);
+    for ((t, b), x) in data.tau.iter_mut().zip(&model.bodies).zip(v) {
+        *t += b.armature * x;
+    }
+    Ok(&data.tau)
+}
+
 /// Coriolis and centrifugal torque `C(q, q̇)·q̇ = RNEA(q, q̇, 0) − g(q)`
 /// without friction (N·m). `q`, `q̇` len `model.dof()`.
 pub fn coriolis<'a>(model: &Model, data: &'a mut Data, q: &[f64], qd: &[f64]) -> Result<&'a [f64]> {
@@ -166,6 +194,54 @@ pub(super) fn rnea_core_general(
             let p = &mut links[i - 1];
             p.n += np;
             p.f += fp;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{crba, models};
+
+    #[test]
+    fn mass_times_is_crba_times_the_vector() {
+        // A second algorithm: the O(n) product against M(q) from CRBA,
+        // with armature (the mapped PUMA) and without, at pseudo-random
+        // states, on the fast revolute path and the general one (a
+        // prismatic joint).
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0
+        };
+        let mut cart = models::puma560();
+        cart.bodies[0].joint = crate::model::JointType::Prismatic;
+        for m in [models::puma560(), models::puma560_akb_mapped(), cart] {
+            let n = m.dof();
+            let (mut d1, mut d2) = (Data::new(&m), Data::new(&m));
+            for _ in 0..50 {
+                let q: Vec<f64> = (0..n).map(|_| rnd()).collect();
+                let v: Vec<f64> = (0..n).map(|_| rnd()).collect();
+                let mm = crba(&m, &mut d1, &q).unwrap();
+                let fast = mass_times(&m, &mut d2, &q, &v).unwrap();
+                let scale = mm.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                for r in 0..n {
+                    let want: f64 = (0..n).map(|c| mm[(r, c)] * v[c]).sum();
+                    assert!(
+                        (fast[r] - want).abs()
+                            <= 1e-12 * scale * (1.0 + v.iter().map(|x| x.abs()).sum::<f64>()),
+                        "{}: row {r}: {} vs {want}",
+                        m.name(),
+                        fast[r]
+                    );
+                }
+            }
+            assert!(matches!(
+                mass_times(&m, &mut d2, &vec![0.0; n], &[0.0]),
+                Err(crate::Error::DimensionMismatch { argument: "v", .. })
+            ));
         }
     }
 }

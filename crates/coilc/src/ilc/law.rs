@@ -14,7 +14,7 @@
 use crate::error::{check_vec, Error, Result};
 use crate::ilc::record::{StopReason, TrialRecord};
 use crate::signal::{Reference, Signal, TimeGrid};
-use crate::{crba, Data, Model};
+use crate::{Data, Model};
 
 /// The learning signal `s[k]` (per joint, `⊙` the element-wise product).
 /// Gains have one entry per joint. Serialised as `{"kind": "pd", "gp":
@@ -568,17 +568,12 @@ struct Estimate {
 }
 
 impl Estimate {
-    /// `out = M̂(q) s` (N·m), allocation-free.
+    /// `out = M̂(q) s` (N·m), allocation-free: one gravity-free RNEA pass
+    /// with `q̈ = s` (O(n)), not CRBA's whole `M̂(q)` and a product.
     #[inline]
     fn weigh(&mut self, q: &[f64], s: &[f64], out: &mut [f64]) -> Result<()> {
-        let m = crba(&self.model, &mut self.data, q)?;
-        for (r, o) in out.iter_mut().enumerate() {
-            let mut acc = 0.0;
-            for (c, sc) in s.iter().enumerate() {
-                acc += m[(r, c)] * sc;
-            }
-            *o = acc;
-        }
+        let m = crate::dynamics::mass_times(&self.model, &mut self.data, q, s)?;
+        out.copy_from_slice(m);
         Ok(())
     }
 }
