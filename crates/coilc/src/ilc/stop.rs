@@ -494,24 +494,72 @@ impl StopMonitor {
     /// `None` for the other rules (the margin decides).
     #[inline]
     fn inside_box(&self, y: &[f64], ydot: &[f64]) -> Option<bool> {
+        let bounds = self.plain_box()?;
+        let mut inside = true;
+        for ((v, lo), hi) in y.iter().zip(&bounds.q_min).zip(&bounds.q_max) {
+            inside &= (*v > *lo) & (*v < *hi);
+        }
+        if let (Some(lo), Some(hi)) = (&bounds.qd_min, &bounds.qd_max) {
+            for ((v, lo), hi) in ydot.iter().zip(lo).zip(hi) {
+                inside &= (*v > *lo) & (*v < *hi);
+            }
+        }
+        Some(inside)
+    }
+
+    /// The box of a rule that is nothing but the box
+    /// ([`StopRule::OutputConstraint`]), for the comparison shortcuts.
+    #[inline]
+    fn plain_box(&self) -> Option<&ConstraintBox> {
         match &self.rule {
             // No `..`: a new field of the rule (another constraint) must be
-            // added here too, or this shortcut must go
-            // (`tests::box_test_agrees_with_the_margin` checks the two).
-            StopRule::OutputConstraint { bounds } => {
-                let mut inside = true;
-                for ((v, lo), hi) in y.iter().zip(&bounds.q_min).zip(&bounds.q_max) {
-                    inside &= (*v > *lo) & (*v < *hi);
-                }
-                if let (Some(lo), Some(hi)) = (&bounds.qd_min, &bounds.qd_max) {
-                    for ((v, lo), hi) in ydot.iter().zip(lo).zip(hi) {
-                        inside &= (*v > *lo) & (*v < *hi);
-                    }
-                }
-                Some(inside)
-            }
+            // considered here, or the shortcuts must go
+            // (`tests::box_test_agrees_with_the_margin` and
+            // `tests::fast_predictive_check_agrees_with_the_full_one` check
+            // them against the margin).
+            StopRule::OutputConstraint { bounds } => Some(bounds),
             _ => None,
         }
+    }
+
+    /// [`StopMonitor::check_ahead`] for the box rule in one pass over the
+    /// joints, `true` when the arm goes on: every `y_j`, `ẏ_j` and their
+    /// predictions finite and strictly inside the box (the comparisons
+    /// fail for NaN and ±∞ where the box bounds the value; `v − v ≠ 0`
+    /// catches a non-finite velocity the box does not bound). Exactly
+    /// when the full check continues (the verdict is `Continue` there iff
+    /// every value is finite and both margins are `> 0`); `false` means
+    /// "ask the full check", which names the stop. Lengths checked by the
+    /// caller.
+    #[inline]
+    fn box_ahead_continues(
+        bounds: &ConstraintBox,
+        y: &[f64],
+        ydot: &[f64],
+        yddot: &[f64],
+        h: f64,
+    ) -> bool {
+        let half_h2 = 0.5 * h * h;
+        let mut go = true;
+        let rows = y.iter().zip(ydot).zip(yddot);
+        for (((y, v), a), (lo, hi)) in rows.zip(bounds.q_min.iter().zip(&bounds.q_max)) {
+            let p = y + h * v + half_h2 * a;
+            go &= (*y > *lo) & (*y < *hi) & (p > *lo) & (p < *hi);
+        }
+        let speeds = ydot.iter().zip(yddot).map(|(v, a)| (*v, v + h * a));
+        match (&bounds.qd_min, &bounds.qd_max) {
+            (Some(vlo), Some(vhi)) => {
+                for ((v, pv), (lo, hi)) in speeds.zip(vlo.iter().zip(vhi)) {
+                    go &= (v > *lo) & (v < *hi) & (pv > *lo) & (pv < *hi);
+                }
+            }
+            _ => {
+                for (v, pv) in speeds {
+                    go &= (v - v == 0.0) & (pv - pv == 0.0);
+                }
+            }
+        }
+        go
     }
 
     /// [`StopMonitor::check`] for a sampled loop that must stop *before* a
@@ -533,8 +581,20 @@ impl StopMonitor {
         h: f64,
         ahead: &mut [f64],
     ) -> Result<Verdict> {
-        let now = self.check(k, y, ydot)?;
         let n = self.dof();
+        // The common case of a box rule, in one pass; anything else (a
+        // stop, an error, another rule) takes the full path below.
+        if let Some(bounds) = self.plain_box() {
+            let lengths_ok = y.len() == n
+                && ydot.len() == n
+                && yddot.len() == n
+                && ahead.len() == 2 * n
+                && self.yd_at(k).is_ok();
+            if lengths_ok && Self::box_ahead_continues(bounds, y, ydot, yddot, h) {
+                return Ok(Verdict::Continue);
+            }
+        }
+        let now = self.check(k, y, ydot)?;
         if now != Verdict::Continue
             || !matches!(
                 self.rule,
@@ -929,6 +989,67 @@ mod tests {
         };
         let m = StopMonitor::new(&braking, &reference).unwrap();
         assert_eq!(m.inside_box(&[0.0, 1.0], &[0.0, 0.0]), None);
+    }
+
+    #[test]
+    fn fast_predictive_check_agrees_with_the_full_one() {
+        // `check_ahead` answers the box rule's "go on" in one pass; the
+        // reference is the check as specified: `check` now, then the
+        // prediction's finiteness and margin. States on and next to the
+        // bounds, accelerations that carry the prediction across them,
+        // NaN and ±∞ anywhere.
+        let grid = TimeGrid::new(0.1, 1).unwrap();
+        let reference = Reference::new(
+            grid,
+            Signal::zeros(2, 2),
+            Signal::zeros(2, 2),
+            Signal::zeros(2, 2),
+        )
+        .unwrap();
+        let h = 0.01;
+        let mut odd = probe_values(-1.0, 1.0);
+        odd.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY]);
+        let (y1, v) = (probe_values(0.0, 2.0), probe_values(-3.0, 3.0));
+        let accelerations = [0.0, 50.0, -50.0, 1e308, f64::NAN, f64::INFINITY];
+        for bounds in [box2(), box2().without_velocity_bounds()] {
+            let rule = StopRule::OutputConstraint { bounds };
+            let m = StopMonitor::new(&rule, &reference).unwrap();
+            let (mut go, mut stop) = (0, 0);
+            let mut ahead = [0.0; 4];
+            for a in &odd {
+                for b in &y1 {
+                    for c in v.iter().chain(&odd) {
+                        for acc in accelerations {
+                            let (y, ydot, yddot) = ([*a, *b], [-c, *c], [acc, -acc]);
+                            let now = m.check(0, &y, &ydot).unwrap();
+                            let expected = if now != Verdict::Continue {
+                                now
+                            } else {
+                                let py: Vec<f64> = (0..2)
+                                    .map(|j| y[j] + h * ydot[j] + 0.5 * h * h * yddot[j])
+                                    .collect();
+                                let pv: Vec<f64> = (0..2).map(|j| ydot[j] + h * yddot[j]).collect();
+                                match (0..2).find(|&j| !(py[j].is_finite() && pv[j].is_finite())) {
+                                    Some(j) => Verdict::Stop(StopReason::NonFinite(j)),
+                                    None => match m.margin(0, &py, &pv).unwrap() {
+                                        (mg, _) if mg > 0.0 => Verdict::Continue,
+                                        (_, why) => Verdict::Stop(why),
+                                    },
+                                }
+                            };
+                            let got = m.check_ahead(0, &y, &ydot, &yddot, h, &mut ahead);
+                            assert_eq!(got.unwrap(), expected, "{y:?} {ydot:?} {yddot:?}");
+                            if expected == Verdict::Continue {
+                                go += 1;
+                            } else {
+                                stop += 1;
+                            }
+                        }
+                    }
+                }
+            }
+            assert!(go > 0 && stop > 0, "{go} go, {stop} stop");
+        }
     }
 
     #[test]
