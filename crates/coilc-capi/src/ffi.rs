@@ -499,7 +499,8 @@ pub unsafe extern "C" fn coilc_session_begin_trial(s: *mut coilc_session) -> c_i
 /// The per-sample stop check; see `coilc.h`. Allocation-free.
 ///
 /// # Safety
-/// `s` is a live session (not looked up, for speed); `q`, `qd` point to
+/// `s` as in [`coilc_session_free`] (looked up and held for the call: a
+/// stale handle is refused); `q`, `qd` point to
 /// `dof` doubles; `out` to a writable `coilc_verdict`.
 #[no_mangle]
 pub unsafe extern "C" fn coilc_session_check(
@@ -551,7 +552,8 @@ pub unsafe extern "C" fn coilc_session_check(
 /// The per-sample record push; see `coilc.h`. Allocation-free.
 ///
 /// # Safety
-/// `s` is a live session (not looked up, for speed); `q`, `qd`, `tau` and a
+/// `s` as in [`coilc_session_free`] (looked up and held for the call: a
+/// stale handle is refused); `q`, `qd`, `tau` and a
 /// non-NULL `qdd` point to `dof` doubles.
 #[no_mangle]
 pub unsafe extern "C" fn coilc_session_push(
@@ -583,7 +585,8 @@ pub unsafe extern "C" fn coilc_session_push(
 /// The learned input at sample `k`; see `coilc.h`. Allocation-free.
 ///
 /// # Safety
-/// `s` is a live session (not looked up, for speed); `u_out` points to
+/// `s` as in [`coilc_session_free`] (looked up and held for the call: a
+/// stale handle is refused); `u_out` points to
 /// `dof` writable doubles.
 #[no_mangle]
 pub unsafe extern "C" fn coilc_session_input_at(
