@@ -136,6 +136,10 @@ extern "C" {
 #define COILC_REASON_NON_FINITE 8
 /** The driver ended the trial before T without a stop (never accurate). */
 #define COILC_REASON_ENDED_BY_DRIVER 9
+/** A constrained point of the arm reached its workspace region's boundary
+ *  (COILC, or within its mapped braking distance under the braking rule);
+ *  the "joint" field is the constraint's 1-based index in the rule. */
+#define COILC_REASON_WORKSPACE 10
 
 /* ---- types -------------------------------------------------------------- */
 

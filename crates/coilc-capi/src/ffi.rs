@@ -534,7 +534,7 @@ pub unsafe extern "C" fn coilc_session_check(
         let v = match s.check(k, q, qd)? {
             Verdict::Continue => CoilcVerdict::default(),
             Verdict::Stop(why) => {
-                let (reason, joint) = reason_code(why);
+                let (reason, joint) = reason_code(why, rule_of(s));
                 CoilcVerdict {
                     stop: 1,
                     reason,
@@ -667,7 +667,7 @@ pub unsafe extern "C" fn coilc_session_finish(
         let s = held.get();
         let t = s.finish()?;
         if !out.is_null() {
-            let (reason, joint) = reason_code(t.reason);
+            let (reason, joint) = reason_code(t.reason, rule_of(s));
             // SAFETY: non-NULL, aligned, writable (contract).
             unsafe {
                 out.write(CoilcTrialInfo {
@@ -715,7 +715,7 @@ pub unsafe extern "C" fn coilc_session_trial_info(
             ));
         }
         let t = s.trial_info(trial)?;
-        let (reason, joint) = reason_code(t.reason);
+        let (reason, joint) = reason_code(t.reason, rule_of(s));
         // SAFETY: non-NULL, aligned, writable (contract).
         unsafe {
             out.write(CoilcTrialInfo {
@@ -728,6 +728,13 @@ pub unsafe extern "C" fn coilc_session_trial_info(
         };
         Ok(())
     })
+}
+
+/// The session's stop rule (the empty rule before one is set, which has no
+/// workspace constraint to number).
+fn rule_of(s: &crate::session::Session) -> &coilc::ilc::StopRule {
+    static NEVER: coilc::ilc::StopRule = coilc::ilc::StopRule::Never;
+    s.inner().rule().unwrap_or(&NEVER)
 }
 
 #[cfg(test)]

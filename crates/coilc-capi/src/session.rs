@@ -58,10 +58,22 @@ pub const COILC_REASON_BRAKING: c_int = 7;
 pub const COILC_REASON_NON_FINITE: c_int = 8;
 /// Reason code: the driver ended the trial before `T` without a stop.
 pub const COILC_REASON_ENDED_BY_DRIVER: c_int = 9;
+/// Reason code: a constrained point reached its workspace region's
+/// boundary; the joint field is the constraint's 1-based index.
+pub const COILC_REASON_WORKSPACE: c_int = 10;
 
-/// `(reason code, joint)` of a stop reason; the joint is 1-based, 0 when
-/// the reason has none.
-pub fn reason_code(r: StopReason) -> (c_int, c_int) {
+/// `(reason code, joint)` of a stop reason under `rule`; the joint is
+/// 1-based, 0 when the reason has none; for a workspace stop it is the
+/// constraint's 1-based index among `rule.workspace().constraints()`.
+pub fn reason_code(r: StopReason, rule: &StopRule) -> (c_int, c_int) {
+    if let StopReason::Workspace(tag) = r {
+        let i = rule
+            .workspace()
+            .constraints()
+            .position(|c| c.tag() == tag)
+            .map_or(0, |i| i as c_int + 1);
+        return (COILC_REASON_WORKSPACE, i);
+    }
     let j = r.joint().map_or(0, |j| j as c_int + 1);
     let code = match r {
         StopReason::Completed => COILC_REASON_COMPLETED,
@@ -73,6 +85,7 @@ pub fn reason_code(r: StopReason) -> (c_int, c_int) {
         StopReason::Braking(_) => COILC_REASON_BRAKING,
         StopReason::NonFinite(_) => COILC_REASON_NON_FINITE,
         StopReason::EndedByDriver => COILC_REASON_ENDED_BY_DRIVER,
+        StopReason::Workspace(_) => COILC_REASON_WORKSPACE,
     };
     (code, j)
 }
@@ -301,7 +314,10 @@ impl Session {
                     qd_max.map(<[f64]>::to_vec),
                 )
                 .map_err(|e| from_error(&e))?;
-                StopRule::OutputConstraint { bounds }
+                StopRule::OutputConstraint {
+                    bounds,
+                    workspace: coilc::ilc::Workspace::none(),
+                }
             }
             Method::Bea => {
                 if !(eps.is_finite() && eps > 0.0) {
@@ -350,6 +366,7 @@ impl Session {
         )
         .map_err(|e| from_error(&e))?;
         let rule = StopRule::Braking {
+            workspace: coilc::ilc::Workspace::none(),
             bounds,
             a_max: a_max.to_vec(),
             margin,

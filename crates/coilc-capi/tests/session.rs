@@ -48,7 +48,14 @@ fn library_trials(trials: usize) -> (Vec<f64>, Vec<Option<usize>>) {
     let sig = |x: Vec<f64>| Signal::from_vec(DOF, x).unwrap();
     let reference = Reference::new(grid, sig(q), sig(v), sig(a)).unwrap();
     let bounds = ConstraintBox::positions(vec![-BOX; DOF], vec![BOX; DOF]).unwrap();
-    let monitor = StopMonitor::new(&StopRule::OutputConstraint { bounds }, &reference).unwrap();
+    let monitor = StopMonitor::new(
+        &StopRule::OutputConstraint {
+            bounds,
+            workspace: coilc::ilc::Workspace::none(),
+        },
+        &reference,
+    )
+    .unwrap();
     let law = LearningLaw::new(LearningSignal::Pd {
         gp: vec![0.4; DOF],
         gd: vec![2.0; DOF],

@@ -31,7 +31,10 @@ fn session(reference: &Reference, model: &Model) -> Result<Session, SessionError
     });
     law.weighting = Weighting::ModelBased;
     let mut s = Session::new(reference.clone())?;
-    s.set_rule(StopRule::OutputConstraint { bounds })?;
+    s.set_rule(StopRule::OutputConstraint {
+        bounds,
+        workspace: coilc::ilc::Workspace::none(),
+    })?;
     s.set_law(law, Some(model))?;
     Ok(s)
 }

@@ -65,7 +65,15 @@ fn bisection_ends_for_an_event_tolerance_below_the_float_spacing() {
                 event_tolerance: tol,
                 ..SimConfig::default()
             };
-            slider_trial(StopRule::OutputConstraint { bounds }, f, m, config)
+            slider_trial(
+                StopRule::OutputConstraint {
+                    bounds,
+                    workspace: coilc::ilc::Workspace::none(),
+                },
+                f,
+                m,
+                config,
+            )
         })
         .unwrap();
         assert_eq!(rec.reason(), StopReason::PositionMax(0));
@@ -90,7 +98,10 @@ fn stop_reason_is_the_first_crossing_inside_the_step() {
     let bounds =
         ConstraintBox::new(vec![-1.0], vec![q_max], Some(vec![-1.0]), Some(vec![v_max])).unwrap();
     let rec = slider_trial(
-        StopRule::OutputConstraint { bounds },
+        StopRule::OutputConstraint {
+            bounds,
+            workspace: coilc::ilc::Workspace::none(),
+        },
         1000.0,
         1.0,
         SimConfig::default(),

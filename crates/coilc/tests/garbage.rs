@@ -125,9 +125,11 @@ fn garbage_rule() -> impl Strategy<Value = StopRule> {
         Just(StopRule::Never),
         float().prop_map(|eps| StopRule::ErrorBound { eps }),
         Just(StopRule::OutputConstraint {
+            workspace: coilc::ilc::Workspace::none(),
             bounds: valid.clone()
         }),
         (floats(4), float()).prop_map(move |(a_max, margin)| StopRule::Braking {
+            workspace: coilc::ilc::Workspace::none(),
             bounds: valid.clone(),
             a_max,
             margin

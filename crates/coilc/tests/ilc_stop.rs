@@ -38,7 +38,10 @@ fn bisection_on_the_margin_finds_closed_form_stop_times() {
     .unwrap();
 
     // COILC: y1 = 1.2 sin t reaches 1 at asin(1/1.2).
-    let coilc = StopRule::OutputConstraint { bounds: bx.clone() };
+    let coilc = StopRule::OutputConstraint {
+        bounds: bx.clone(),
+        workspace: coilc::ilc::Workspace::none(),
+    };
     let (t, why) = crossing(
         &coilc,
         |t| ([1.2 * t.sin(), 0.0], [0.0; 2], [1.2 * t.cos(), 0.0]),
@@ -61,6 +64,7 @@ fn bisection_on_the_margin_finds_closed_form_stop_times() {
     // Braking: y1 = t²/2, v = t toward q_max = 1, a_max = 2: 1 − t²/2 = t²/4
     // at t = √(4/3); the bare box fires only at √2.
     let brake = StopRule::Braking {
+        workspace: coilc::ilc::Workspace::none(),
         bounds: bx.clone(),
         a_max: vec![2.0, 2.0],
         margin: 0.0,

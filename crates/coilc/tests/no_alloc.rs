@@ -253,6 +253,23 @@ fn trial_loop_and_update_allocate_nothing() {
         .map(|m| m.stop_rule(&full, exp.eps()).unwrap())
         .collect();
     rules.push(StopRule::Braking {
+        workspace: coilc::ilc::Workspace::none(),
+        bounds: exp.bounds().unwrap(),
+        a_max: vec![20.0; 6],
+        margin: 0.01,
+    });
+    // COILC with workspace constraints (forward kinematics per step and
+    // per bisection), far enough not to stop the trial.
+    let far = far_workspace(sim.estimate());
+    rules.push(
+        Method::Coilc
+            .stop_rule(&full, exp.eps())
+            .unwrap()
+            .with_workspace(far.clone())
+            .unwrap(),
+    );
+    rules.push(StopRule::Braking {
+        workspace: far.clone(),
         bounds: exp.bounds().unwrap(),
         a_max: vec![20.0; 6],
         margin: 0.01,
@@ -294,7 +311,7 @@ fn trial_loop_and_update_allocate_nothing() {
     // The braking controller from a braking stop's state, and the record's
     // refusals (a NaN sample, a row off the grid) — errors built without
     // allocating.
-    let braking = rules.last().unwrap().clone();
+    let braking = rules[3].clone();
     sim.run_trial(0, &reference, &u0, &braking, &mut record)
         .unwrap();
     let (q, qd) = (sim.state().0.to_vec(), sim.state().1.to_vec());
@@ -307,8 +324,10 @@ fn trial_loop_and_update_allocate_nothing() {
         black_box(fresh.push(0.5, true, &z, &z, &z, &z, &z, &z).unwrap_err());
     });
     assert_eq!(n, 0, "braking or a refused row allocated {n} times");
-    // The hardware-side monitor, sample by sample, on the position box.
+    // The hardware-side monitor, sample by sample, on the position box and
+    // the workspace constraints.
     let rule = StopRule::OutputConstraint {
+        workspace: far,
         bounds: exp.bounds().unwrap(),
     };
     let monitor = StopMonitor::new(&rule, &reference).unwrap();
@@ -352,8 +371,12 @@ fn robot_session_per_sample_calls_allocate_nothing() {
     let rules = [
         StopRule::Never,
         StopRule::ErrorBound { eps: 1.0 },
-        StopRule::OutputConstraint { bounds: vel },
+        StopRule::OutputConstraint {
+            bounds: vel,
+            workspace: coilc::ilc::Workspace::none(),
+        },
         StopRule::Braking {
+            workspace: coilc::ilc::Workspace::none(),
             bounds: bounds.clone(),
             // Large: the desired motion itself must not trigger a stop.
             a_max: vec![1e6; 6],
@@ -361,6 +384,11 @@ fn robot_session_per_sample_calls_allocate_nothing() {
         },
     ];
     let est = exp.simulator().unwrap().estimate().clone();
+    let far = far_workspace(&est);
+    let mut rules = rules.to_vec();
+    for r in rules.clone().into_iter().skip(2) {
+        rules.push(r.with_workspace(far.clone()).unwrap());
+    }
     for rule in rules {
         for predictive in [false, true] {
             for measured in [false, true] {
@@ -395,4 +423,35 @@ fn robot_session_per_sample_calls_allocate_nothing() {
             }
         }
     }
+}
+
+/// A half-space and a keep-out box on the tip and on link 3 that the paper
+/// arm never reaches: the workspace check runs every sample and never fires.
+fn far_workspace(model: &coilc::Model) -> coilc::ilc::Workspace {
+    use coilc::ilc::{Halfspace, Keep, Region, Workspace, WorkspaceConstraint};
+    let floor = |name: &str, frame: &str| {
+        WorkspaceConstraint::new(
+            name,
+            frame,
+            [0.0, 0.0, 0.05],
+            Region::Halfspaces(vec![Halfspace::new([0.0, 0.0, -1.0], 50.0).unwrap()]),
+        )
+        .unwrap()
+    };
+    let fixture = WorkspaceConstraint::new(
+        "fixture",
+        "tip",
+        [0.0; 3],
+        Region::Box {
+            min: [20.0, 20.0, 20.0],
+            max: [21.0, 21.0, 21.0],
+            keep: Keep::Outside,
+        },
+    )
+    .unwrap();
+    Workspace::new(
+        model,
+        vec![floor("floor", "tip"), floor("elbow", "link3"), fixture],
+    )
+    .unwrap()
 }

@@ -24,6 +24,7 @@ fn d_law(gd: f64) -> LearningLaw {
 
 fn coilc_rule(lo: f64, hi: f64) -> StopRule {
     StopRule::OutputConstraint {
+        workspace: coilc::ilc::Workspace::none(),
         bounds: ConstraintBox::positions(vec![lo], vec![hi]).unwrap(),
     }
 }
@@ -91,6 +92,7 @@ fn an_overflowing_update_is_an_error_and_the_old_input_stays() {
 #[test]
 fn a_non_finite_argument_stops_every_rule() {
     let braking = StopRule::Braking {
+        workspace: coilc::ilc::Workspace::none(),
         bounds: ConstraintBox::positions(vec![-1.0], vec![1.0]).unwrap(),
         a_max: vec![5.0],
         margin: 0.0,

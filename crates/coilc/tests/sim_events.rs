@@ -54,7 +54,15 @@ fn constraint_crossing_matches_closed_form() {
     assert!((t_star * 1e3).fract() > 0.01);
     for substeps in [1, 3] {
         let bounds = ConstraintBox::positions(vec![-1.0], vec![y]).unwrap();
-        let rec = run(&StopRule::OutputConstraint { bounds }, f, m, substeps);
+        let rec = run(
+            &StopRule::OutputConstraint {
+                bounds,
+                workspace: coilc::ilc::Workspace::none(),
+            },
+            f,
+            m,
+            substeps,
+        );
         assert_eq!(rec.reason(), StopReason::PositionMax(0));
         assert!(
             (rec.stop_time() - t_star).abs() <= 1e-9,
@@ -87,7 +95,15 @@ fn error_tube_crossing_matches_closed_form() {
 #[test]
 fn no_crossing_runs_to_the_end() {
     let bounds = ConstraintBox::positions(vec![-1.0], vec![10.0]).unwrap();
-    let rec = run(&StopRule::OutputConstraint { bounds }, 3.0, 2.0, 1);
+    let rec = run(
+        &StopRule::OutputConstraint {
+            bounds,
+            workspace: coilc::ilc::Workspace::none(),
+        },
+        3.0,
+        2.0,
+        1,
+    );
     assert_eq!(rec.reason(), StopReason::Completed);
     assert_eq!(rec.len(), 1001);
     assert_eq!(rec.stop_time(), 1.0);

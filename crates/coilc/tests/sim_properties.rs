@@ -88,7 +88,7 @@ proptest! {
     fn stopped_trials_stay_inside_and_coilc_runs_at_least_as_long(c in case()) {
         let bounds = ConstraintBox::positions(c.lo.to_vec(), c.hi.to_vec()).unwrap();
         let bea = simulate(&c, &StopRule::ErrorBound { eps: c.eps });
-        let coilc = simulate(&c, &StopRule::OutputConstraint { bounds: bounds.clone() });
+        let coilc = simulate(&c, &StopRule::OutputConstraint { bounds: bounds.clone(), workspace: coilc::ilc::Workspace::none() });
         prop_assert!(inside(&bea, &bounds), "BEA left the box");
         prop_assert!(inside(&coilc, &bounds), "COILC left the box");
         prop_assert!(coilc.stop_time() >= bea.stop_time(),
@@ -117,7 +117,13 @@ fn the_random_cases_do_reach_the_limits() {
     let bounds = ConstraintBox::positions(c.lo.to_vec(), c.hi.to_vec()).unwrap();
     let free = simulate(&c, &StopRule::Never);
     assert!(!inside(&free, &bounds));
-    let coilc = simulate(&c, &StopRule::OutputConstraint { bounds });
+    let coilc = simulate(
+        &c,
+        &StopRule::OutputConstraint {
+            bounds,
+            workspace: coilc::ilc::Workspace::none(),
+        },
+    );
     assert!(
         coilc.reason().joint().is_some(),
         "stopped for {}",

@@ -249,6 +249,7 @@ impl StopRule {
         };
         let rule = StopRule::Braking {
             bounds: bounds.clone(),
+            workspace: crate::ilc::Workspace::none(),
             a_max,
             margin,
         };

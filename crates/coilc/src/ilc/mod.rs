@@ -15,6 +15,7 @@ mod law;
 pub mod metrics;
 mod record;
 mod stop;
+pub mod workspace;
 
 pub use braking::{deceleration_bound, ModelUncertainty, BURDEN_FACTOR};
 pub use law::{
@@ -23,3 +24,4 @@ pub use law::{
 };
 pub use record::{StopReason, TrialRecord};
 pub use stop::{ConstraintBox, Method, StopMonitor, StopRule, Verdict};
+pub use workspace::{Halfspace, Keep, Region, Workspace, WorkspaceConstraint, WorkspaceTag};

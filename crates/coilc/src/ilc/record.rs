@@ -3,6 +3,7 @@
 use std::fmt;
 
 use crate::error::{Error, Result};
+use crate::ilc::workspace::WorkspaceTag;
 use crate::signal::{Signal, TimeGrid};
 
 /// Why a trial ended. `Completed` is the full-length trial; every other
@@ -33,6 +34,10 @@ pub enum StopReason {
     /// operator stop, a fault upstream): the trial ends at its last pushed
     /// sample and is never accurate ([`crate::robot::Session::finish`]).
     EndedByDriver,
+    /// COILC: a constrained point of the arm reached the boundary of its
+    /// workspace region (or, under the braking rule, came within its
+    /// mapped braking distance of it); the tag is `NAME@FRAME`.
+    Workspace(WorkspaceTag),
 }
 
 impl StopReason {
@@ -50,7 +55,10 @@ impl StopReason {
             | StopReason::VelocityMax(j)
             | StopReason::Braking(j)
             | StopReason::NonFinite(j) => Some(j),
-            StopReason::Completed | StopReason::ErrorBound | StopReason::EndedByDriver => None,
+            StopReason::Completed
+            | StopReason::ErrorBound
+            | StopReason::EndedByDriver
+            | StopReason::Workspace(_) => None,
         }
     }
 }
@@ -67,6 +75,7 @@ impl fmt::Display for StopReason {
             StopReason::Braking(j) => write!(f, "braking:{}", j + 1),
             StopReason::NonFinite(j) => write!(f, "non_finite:{}", j + 1),
             StopReason::EndedByDriver => f.write_str("ended_by_driver"),
+            StopReason::Workspace(tag) => write!(f, "workspace:{tag}"),
         }
     }
 }
@@ -400,7 +409,7 @@ impl std::str::FromStr for StopReason {
     /// Parses the [`Display`](fmt::Display) form: `completed`,
     /// `error_bound`, `position_min:J`, `position_max:J`, `velocity_min:J`,
     /// `velocity_max:J`, `braking:J`, `non_finite:J` with `J ≥ 1`,
-    /// `ended_by_driver`.
+    /// `ended_by_driver`, `workspace:NAME@FRAME`.
     fn from_str(s: &str) -> Result<Self> {
         let bad = || Error::InvalidParameter {
             name: "stop_reason".into(),
@@ -413,6 +422,12 @@ impl std::str::FromStr for StopReason {
             "error_bound" => return Ok(StopReason::ErrorBound),
             "ended_by_driver" => return Ok(StopReason::EndedByDriver),
             _ => {}
+        }
+        if let Some(tag) = s.strip_prefix("workspace:") {
+            return WorkspaceTag::parse(tag)
+                .filter(|t| !t.name().is_empty() && !t.frame().is_empty())
+                .map(StopReason::Workspace)
+                .ok_or_else(bad);
         }
         let (kind, joint) = s.split_once(':').ok_or_else(bad)?;
         let j: usize = joint.parse().map_err(|_| bad())?;

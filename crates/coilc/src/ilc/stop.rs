@@ -12,6 +12,7 @@ use std::str::FromStr;
 
 use crate::error::{check_vec, Error, Result};
 use crate::ilc::record::StopReason;
+use crate::ilc::workspace::Workspace;
 use crate::signal::{Reference, Signal};
 
 /// The output box of paper eq. (10), `Y_j^min ≤ y_j ≤ Y_j^max` (rad), with
@@ -168,10 +169,13 @@ pub enum StopRule {
     },
     /// COILC (paper eqs. 10, 14): stop when some `y_j` reaches `Y_j^min` or
     /// `Y_j^max`, or, if the box has velocity bounds, some `ẏ_j` reaches
-    /// its velocity bound.
+    /// its velocity bound, or a constrained point of the arm reaches the
+    /// boundary of its workspace region (docs/workspace.md).
     OutputConstraint {
         /// The output box.
         bounds: ConstraintBox,
+        /// Workspace constraints ([`Workspace::none`] for the paper's rule).
+        workspace: Workspace,
     },
     /// Hardware-safe COILC: stop when the distance `d` to a
     /// position bound satisfies `d ≤ v²/(2·a_max,j) + margin`, `v` the
@@ -179,10 +183,15 @@ pub enum StopRule {
     /// bound, `max(−ẏ_j, 0)` for the lower one; moving away contributes no
     /// braking distance, so only the static `margin` remains). Velocity
     /// bounds of the box, if any, also stop the trial as in
-    /// [`StopRule::OutputConstraint`].
+    /// [`StopRule::OutputConstraint`]. A workspace constraint stops when its
+    /// clearance is at most `Σ_j R_j·(v_j²/(2 a_max,j) + margin)` (m): each
+    /// joint's braking distance in the worst direction, mapped by the
+    /// constraint's reach ([`Workspace::reach`]).
     Braking {
         /// The output box.
         bounds: ConstraintBox,
+        /// Workspace constraints ([`Workspace::none`] for joint bounds only).
+        workspace: Workspace,
         /// Deceleration each joint can produce, rad/s² (len `dof`, > 0).
         a_max: Vec<f64>,
         /// Extra distance kept from every bound, rad (≥ 0).
@@ -217,13 +226,18 @@ impl StopRule {
                     })
                 }
             }
-            StopRule::OutputConstraint { bounds } => check_box(bounds, dof),
+            StopRule::OutputConstraint { bounds, workspace } => {
+                check_box(bounds, dof)?;
+                check_workspace(workspace, dof)
+            }
             StopRule::Braking {
                 bounds,
+                workspace,
                 a_max,
                 margin,
             } => {
                 check_box(bounds, dof)?;
+                check_workspace(workspace, dof)?;
                 check_vec("a_max", a_max, dof)?;
                 if let Some(j) = a_max.iter().position(|a| *a <= 0.0) {
                     return Err(Error::InvalidParameter {
@@ -257,7 +271,9 @@ impl StopRule {
     /// - `OutputConstraint`: `min_j min(y_j − Y_j^min, Y_j^max − y_j)` (rad)
     ///   and, with velocity bounds, `ẏ_j − V_j^min`, `V_j^max − ẏ_j` (rad/s);
     /// - `Braking`: `d_j − v_j²/(2 a_max,j) − margin` per bound (rad), plus
-    ///   the velocity bounds.
+    ///   the velocity bounds;
+    /// - both: each workspace constraint's clearance (m; for `Braking`
+    ///   less its mapped braking distance), [`StopReason::Workspace`].
     ///
     /// Every term is continuous in `(y, ẏ)`, so the minimum is too and a
     /// bisection on it finds the first crossing. Mixed units (rad against
@@ -277,17 +293,19 @@ impl StopRule {
                 }
                 (eps - s.sqrt(), StopReason::ErrorBound)
             }
-            StopRule::OutputConstraint { bounds } => {
+            StopRule::OutputConstraint { bounds, workspace } => {
                 let mut best = (f64::INFINITY, StopReason::Completed);
                 for (j, &yj) in y.iter().enumerate().take(bounds.dof()) {
                     take_min(&mut best, yj - bounds.q_min[j], StopReason::PositionMin(j));
                     take_min(&mut best, bounds.q_max[j] - yj, StopReason::PositionMax(j));
                 }
                 velocity_terms(bounds, ydot, &mut best);
+                workspace.fold_margin(y, ydot, None, &mut best);
                 best
             }
             StopRule::Braking {
                 bounds,
+                workspace,
                 a_max,
                 margin,
             } => {
@@ -310,6 +328,7 @@ impl StopRule {
                     );
                 }
                 velocity_terms(bounds, ydot, &mut best);
+                workspace.fold_margin(y, ydot, Some((a_max, *margin)), &mut best);
                 best
             }
         }
@@ -322,21 +341,54 @@ impl fmt::Display for StopRule {
         match self {
             StopRule::Never => f.write_str("never"),
             StopRule::ErrorBound { eps } => write!(f, "error_bound (eps = {eps} rad)"),
-            StopRule::OutputConstraint { bounds } => write!(
-                f,
-                "output_constraint ({} joints, velocity bounds: {})",
-                bounds.dof(),
-                if bounds.has_velocity_bounds() {
-                    "yes"
-                } else {
-                    "no"
-                }
-            ),
-            StopRule::Braking { a_max, margin, .. } => write!(
-                f,
-                "braking (a_max = {a_max:?} rad/s^2, margin = {margin} rad)"
-            ),
+            StopRule::OutputConstraint { bounds, workspace } => {
+                write!(
+                    f,
+                    "output_constraint ({} joints, velocity bounds: {}",
+                    bounds.dof(),
+                    if bounds.has_velocity_bounds() {
+                        "yes"
+                    } else {
+                        "no"
+                    }
+                )?;
+                write_workspace(f, workspace)?;
+                f.write_str(")")
+            }
+            StopRule::Braking {
+                a_max,
+                margin,
+                workspace,
+                ..
+            } => {
+                write!(
+                    f,
+                    "braking (a_max = {a_max:?} rad/s^2, margin = {margin} rad"
+                )?;
+                write_workspace(f, workspace)?;
+                f.write_str(")")
+            }
         }
+    }
+}
+
+fn write_workspace(f: &mut fmt::Formatter<'_>, workspace: &Workspace) -> fmt::Result {
+    for (i, c) in workspace.constraints().enumerate() {
+        f.write_str(if i == 0 { ", workspace: " } else { ", " })?;
+        write!(f, "{}", c.tag())?;
+    }
+    Ok(())
+}
+
+fn check_workspace(workspace: &Workspace, dof: usize) -> Result<()> {
+    if workspace.is_empty() || workspace.dof() == dof {
+        Ok(())
+    } else {
+        Err(Error::DimensionMismatch {
+            argument: "workspace joints",
+            expected: dof,
+            found: workspace.dof(),
+        })
     }
 }
 
@@ -353,7 +405,7 @@ fn check_box(bounds: &ConstraintBox, dof: usize) -> Result<()> {
 }
 
 #[inline]
-fn take_min(best: &mut (f64, StopReason), m: f64, reason: StopReason) {
+pub(crate) fn take_min(best: &mut (f64, StopReason), m: f64, reason: StopReason) {
     // `!(m >= best)` also lets a NaN margin through, so a NaN state stops.
     if m < best.0 || (m.is_nan() && !best.0.is_nan()) {
         *best = (m, reason);
@@ -584,6 +636,7 @@ impl Method {
             Method::Bea => StopRule::ErrorBound { eps },
             Method::Coilc => StopRule::OutputConstraint {
                 bounds: bounds.clone(),
+                workspace: Workspace::none(),
             },
             Method::CoilcBraking => {
                 return Err(Error::InvalidParameter {
@@ -616,10 +669,59 @@ impl StopRule {
     pub fn bounds(&self) -> Option<&ConstraintBox> {
         match self {
             StopRule::Never | StopRule::ErrorBound { .. } => None,
-            StopRule::OutputConstraint { bounds } | StopRule::Braking { bounds, .. } => {
+            StopRule::OutputConstraint { bounds, .. } | StopRule::Braking { bounds, .. } => {
                 Some(bounds)
             }
         }
+    }
+
+    /// The workspace constraints the rule stops on (empty for standard ILC,
+    /// BEA and the joint-space COILC rules).
+    pub fn workspace(&self) -> &Workspace {
+        static NONE: Workspace = Workspace::none();
+        match self {
+            StopRule::Never | StopRule::ErrorBound { .. } => &NONE,
+            StopRule::OutputConstraint { workspace, .. } | StopRule::Braking { workspace, .. } => {
+                workspace
+            }
+        }
+    }
+
+    /// The same COILC or braking rule, stopping also on `workspace`
+    /// (resolved on a model with the rule's `dof`). Standard ILC and BEA
+    /// have no constraint to add it to: an error, so that a workspace
+    /// constraint is never silently ignored.
+    pub fn with_workspace(self, workspace: Workspace) -> Result<Self> {
+        let rule = match self {
+            StopRule::OutputConstraint { bounds, .. } => {
+                StopRule::OutputConstraint { bounds, workspace }
+            }
+            StopRule::Braking {
+                bounds,
+                a_max,
+                margin,
+                ..
+            } => StopRule::Braking {
+                bounds,
+                workspace,
+                a_max,
+                margin,
+            },
+            other => {
+                return Err(Error::InvalidParameter {
+                    name: "workspace".into(),
+                    reason: format!(
+                        "the {} rule does not stop on constraints; workspace constraints apply \
+                         to coilc and coilc_braking",
+                        other.method()
+                    ),
+                })
+            }
+        };
+        if let Some(b) = rule.bounds() {
+            check_workspace(rule.workspace(), b.dof())?;
+        }
+        Ok(rule)
     }
 }
 
@@ -689,7 +791,10 @@ mod tests {
     #[test]
     fn margins_have_the_right_sign_and_reason() {
         let b = box2();
-        let r = StopRule::OutputConstraint { bounds: b.clone() };
+        let r = StopRule::OutputConstraint {
+            bounds: b.clone(),
+            workspace: crate::ilc::Workspace::none(),
+        };
         // Joint 2 is 0.25 from its upper bound; everything else farther.
         let (m, why) = r.margin(&[0.0, 1.75], &[0.0, 0.0], &[0.0, 0.0]);
         assert!((m - 0.25).abs() < 1e-15);
@@ -718,6 +823,7 @@ mod tests {
     fn braking_distance_closed_form() {
         let b = ConstraintBox::positions(vec![-1.0], vec![1.0]).unwrap();
         let r = StopRule::Braking {
+            workspace: crate::ilc::Workspace::none(),
             bounds: b,
             a_max: vec![2.0],
             margin: 0.05,
@@ -739,8 +845,12 @@ mod tests {
     #[test]
     fn braking_fires_before_the_bound_when_moving_toward_it() {
         let b = ConstraintBox::positions(vec![-1.0], vec![1.0]).unwrap();
-        let coilc = StopRule::OutputConstraint { bounds: b.clone() };
+        let coilc = StopRule::OutputConstraint {
+            bounds: b.clone(),
+            workspace: crate::ilc::Workspace::none(),
+        };
         let brake = StopRule::Braking {
+            workspace: crate::ilc::Workspace::none(),
             bounds: b,
             a_max: vec![4.0],
             margin: 0.0,

@@ -302,7 +302,7 @@ pub fn run_ilc_with(
         StopRule::ErrorBound { eps } => {
             admissibility::check_bea(reference, settings.bounds(), *eps)?;
         }
-        StopRule::OutputConstraint { bounds } | StopRule::Braking { bounds, .. } => {
+        StopRule::OutputConstraint { bounds, .. } | StopRule::Braking { bounds, .. } => {
             admissibility::check_coilc(reference, bounds, settings.mu())?;
         }
     }
@@ -472,13 +472,17 @@ mod tests {
         // COILC stopping on positions only, measured against the full box: fine
         // (velocity bounds are then a reported check).
         let coilc_pos = StopRule::OutputConstraint {
+            workspace: crate::ilc::Workspace::none(),
             bounds: pos.clone(),
         };
         assert!(IlcSettings::new(coilc_pos, law(), full.clone(), 0.05, 3).is_ok());
         // COILC stopping on another box than the run's: refused.
         let other = ConstraintBox::positions(vec![-2.0, -1.0], vec![1.0, 1.0]).unwrap();
         let e = IlcSettings::new(
-            StopRule::OutputConstraint { bounds: other },
+            StopRule::OutputConstraint {
+                bounds: other,
+                workspace: crate::ilc::Workspace::none(),
+            },
             law(),
             full.clone(),
             0.05,
@@ -491,7 +495,10 @@ mod tests {
         );
         // Velocity bounds the run's box does not have: refused.
         let e = IlcSettings::new(
-            StopRule::OutputConstraint { bounds: full },
+            StopRule::OutputConstraint {
+                bounds: full,
+                workspace: crate::ilc::Workspace::none(),
+            },
             law(),
             pos.clone(),
             0.05,
