@@ -331,6 +331,19 @@ pub fn check(args: CheckArgs, out: &mut dyn Write) -> Result<()> {
             results::diag_text(d)
         )?;
     }
+    for d in &plan.workspace.desired {
+        writeln!(
+            out,
+            "  workspace `{}`: the desired path's clearance is ≥ {:.4} m (t = {:.3} s); \
+             μ maps to ≤ {:.4} m, ε to ≤ {:.4} m (‖R‖ = {:.3} m/rad)",
+            d.tag,
+            d.min_clearance_m,
+            d.time_s,
+            plan.mu * d.sensitivity_m_per_rad,
+            plan.eps() * d.sensitivity_m_per_rad,
+            d.sensitivity_m_per_rad
+        )?;
+    }
     for w in plan.warnings.iter().chain(&plan.model_warnings) {
         writeln!(out, "warning: {w}")?;
     }

@@ -174,6 +174,7 @@ prop_compose! {
             simulation: SimulationSpec::default(),
             run: RunSpec { trials, stop_when_accurate: false },
             output: OutputSpec::default(),
+            workspace: vec![],
             parts: vec![PartSpec {
                 key: "main".into(),
                 title: "t".into(),

@@ -18,6 +18,7 @@ use crate::ilc::{
     admissibility, AfterStop, ConstraintBox, LearningLaw, LearningSignal, Method, ModelUncertainty,
     QFilter, StopRule, Weighting, MAX_LEAD,
 };
+use crate::ilc::{Workspace, WorkspaceTag};
 use crate::model::{CoulombLaw, JointLimits, Model};
 use crate::models;
 use crate::signal::{Reference, Signal, TimeGrid};
@@ -176,6 +177,50 @@ pub struct Plan {
     /// Methods left out because the trajectory is not admissible for them
     /// while other methods of their part can run (also in `warnings`).
     pub dropped_methods: Vec<DroppedMethod>,
+    /// The `[[workspace]]` constraints (empty without them).
+    pub workspace: PlanWorkspace,
+}
+
+/// The experiment's workspace constraints, resolved twice: on the
+/// controller's model (what COILC's rule stops on, as a robot controller
+/// would) and on the simulated arm (what every trial is measured against);
+/// and the desired path's clearance per constraint.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlanWorkspace {
+    /// On the controller's model: the COILC and braking rules stop on it.
+    pub rule: Workspace,
+    /// On the simulated arm: `min_workspace_clearance_m` and the samples
+    /// outside, for every method.
+    pub measured: Workspace,
+    /// Per constraint (in [`Workspace::constraints`] order), the desired
+    /// path's smallest clearance.
+    pub desired: Vec<DesiredClearance>,
+}
+
+/// The smallest clearance of one constraint's point along `y_d` (grid
+/// samples, simulated arm) and its sensitivity bound.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DesiredClearance {
+    /// `NAME@FRAME`.
+    pub tag: WorkspaceTag,
+    /// `min_k clearance(p(y_d(t_k)))`, m.
+    pub min_clearance_m: f64,
+    /// Where it is attained, s.
+    pub time_s: f64,
+    /// `‖R‖₂`, m/rad: a joint error `‖e‖₂ ≤ r` moves the point at most
+    /// `‖R‖₂·r` ([`Workspace::sensitivity`]).
+    pub sensitivity_m_per_rad: f64,
+}
+
+impl PlanWorkspace {
+    /// The first constraint whose desired clearance is not more than
+    /// `tube_rad·‖R‖₂`: the joint-space tube of radius `tube_rad` around
+    /// `y_d` does not provably map inside it. `None` when every one fits.
+    pub fn first_outside(&self, tube_rad: f64) -> Option<&DesiredClearance> {
+        self.desired.iter().find(|d| {
+            d.min_clearance_m.is_nan() || d.min_clearance_m <= tube_rad * d.sensitivity_m_per_rad
+        })
+    }
 }
 
 /// A method [`build`] left out of a part (see [`Plan::dropped_methods`]).
@@ -781,6 +826,8 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
     // Admissibility of the trajectory that every method shares: inside the
     // box, desired speeds inside the velocity limits, inside the desired
     // limits.
+    let plan_ws = plan_workspace(ck, &exp.workspace, &controller_model, &truth, &reference)
+        .unwrap_or_default();
     let inside_box = matches!(
         admissibility::position_margin(&reference, &position_box),
         Ok(w) if w.margin > 0.0
@@ -1014,7 +1061,19 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
                     }
                 };
                 let rule = match rule {
-                    Ok(r) => r,
+                    Ok(r)
+                        if plan_ws.rule.is_empty()
+                            || !matches!(m.0, Method::Coilc | Method::CoilcBraking) =>
+                    {
+                        r
+                    }
+                    Ok(r) => match r.with_workspace(plan_ws.rule.clone()) {
+                        Ok(r) => r,
+                        Err(e) => {
+                            ck.lib(mkey.clone(), e);
+                            continue;
+                        }
+                    },
                     Err(e) => {
                         ck.lib(mkey.clone(), e);
                         continue;
@@ -1034,6 +1093,23 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
                         admissibility::check_coilc(&reference, &position_box, mu).map(|_| ())
                     }
                 };
+                if adm.is_ok() {
+                    if let Err(msg) =
+                        workspace_admissible(&plan_ws, m.0, mu, eps, &mut warnings, &part.key)
+                    {
+                        refused.push(Refusal {
+                            part: index,
+                            method: m.0,
+                            key: kp!("workspace"),
+                            message: format!(
+                                "`{}` cannot run this trajectory: {msg}; a smaller `accuracy.mu_rad` \
+                                 or a desired path further from the constraint would be admissible",
+                                m.0.as_str()
+                            ),
+                        });
+                        continue;
+                    }
+                }
                 if let Err(e) = adm {
                     let what = if part.delta_rad.is_some() {
                         format!("with δ = {d} rad: {e}")
@@ -1077,7 +1153,9 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
                     });
                     continue;
                 }
-                match IlcSettings::new(rule, part_law.clone(), bounds.clone(), mu, trials) {
+                match IlcSettings::new(rule, part_law.clone(), bounds.clone(), mu, trials)
+                    .and_then(|s| s.with_workspace(plan_ws.measured.clone()))
+                {
                     Ok(s) => jobs.push(Job {
                         part: index,
                         method: m.0,
@@ -1118,6 +1196,133 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         model_warnings,
         dropped_methods,
         inputs,
+        workspace: plan_ws,
+    })
+}
+
+/// The workspace form of paper eq. 13 for COILC: the desired path stays
+/// more than `μ·‖R‖₂` inside every constraint (an `Err` refuses the
+/// method, named by constraint, time and clearance); and for BEA, whether
+/// its ε-tube maps inside every constraint (then BEA's stop time is at most
+/// COILC's and the paper's convergence argument carries over) — if not, a
+/// warning: BEA runs, but may cross the constraint, which it does not stop
+/// on (docs/workspace.md).
+fn workspace_admissible(
+    pw: &PlanWorkspace,
+    method: Method,
+    mu: f64,
+    eps: f64,
+    warnings: &mut Vec<String>,
+    part: &str,
+) -> std::result::Result<(), String> {
+    match method {
+        Method::Standard => Ok(()),
+        Method::Bea => {
+            if let Some(d) = pw.first_outside(eps) {
+                warnings.push(format!(
+                    "part `{part}`: BEA's tube ε = {eps:.4} rad does not provably map inside \
+                     workspace constraint {}: ε·‖R‖ = {:.4} m ≥ the desired path's clearance \
+                     {:.4} m at t = {:.4} s; BEA may cross it (it stops only on ε), and COILC's \
+                     stop times are not bounded below by BEA's",
+                    d.tag,
+                    eps * d.sensitivity_m_per_rad,
+                    d.min_clearance_m,
+                    d.time_s
+                ));
+            }
+            Ok(())
+        }
+        Method::Coilc | Method::CoilcBraking => match pw.first_outside(mu) {
+            None => Ok(()),
+            Some(d) => Err(format!(
+                "the desired path comes within {:.4} m of workspace constraint {} at t = {:.4} s, \
+                 not more than μ·‖R‖ = {:.4} m (μ = {mu} rad, ‖R‖ = {:.3} m/rad: the \
+                 workspace form of paper eq. 13)",
+                d.min_clearance_m,
+                d.tag,
+                d.time_s,
+                mu * d.sensitivity_m_per_rad,
+                d.sensitivity_m_per_rad
+            )),
+        },
+    }
+}
+
+/// Resolves the `[[workspace]]` tables on the controller's model and on
+/// the simulated arm and measures the desired path's clearance; every
+/// problem is named by its table.
+fn plan_workspace(
+    ck: &mut Ck,
+    specs: &[WorkspaceSpec],
+    known: &Model,
+    truth: &Model,
+    reference: &Reference,
+) -> Option<PlanWorkspace> {
+    if specs.is_empty() {
+        return Some(PlanWorkspace::default());
+    }
+    let mut constraints = Vec::new();
+    for (i, w) in specs.iter().enumerate() {
+        match w.to_constraint(i + 1) {
+            Ok(c) => constraints.push(c),
+            Err(e) => ck.lib(kp!("workspace").index(i), e),
+        }
+    }
+    if constraints.len() != specs.len() {
+        return None;
+    }
+    let resolve = |ck: &mut Ck, m: &Model| match Workspace::new(m, constraints.clone()) {
+        Ok(w) => Some(w),
+        Err(e) => {
+            ck.lib(kp!("workspace"), e);
+            None
+        }
+    };
+    let rule = resolve(ck, known)?;
+    let measured = resolve(ck, truth)?;
+    let mut desired: Vec<DesiredClearance> = measured
+        .constraints()
+        .enumerate()
+        .map(|(i, c)| DesiredClearance {
+            tag: c.tag(),
+            min_clearance_m: f64::INFINITY,
+            time_s: 0.0,
+            sensitivity_m_per_rad: measured.sensitivity(i),
+        })
+        .collect();
+    let mut c = vec![0.0; measured.len()];
+    let grid = reference.grid();
+    for k in 0..grid.samples() {
+        if let Err(e) = measured.clearances(reference.q().sample(k), &mut c) {
+            ck.lib(kp!("workspace"), e);
+            return None;
+        }
+        for (d, &x) in desired.iter_mut().zip(&c) {
+            if x < d.min_clearance_m || x.is_nan() {
+                d.min_clearance_m = x;
+                d.time_s = grid.time(k);
+            }
+        }
+    }
+    for d in &desired {
+        if d.min_clearance_m.is_nan() || d.min_clearance_m <= 0.0 {
+            let i = specs
+                .iter()
+                .position(|s| s.name == d.tag.name())
+                .unwrap_or(0);
+            ck.err(
+                kp!("workspace").index(i),
+                format!(
+                    "the desired path takes {} outside its region: clearance {:.4} m at t = {:.4} s",
+                    d.tag, d.min_clearance_m, d.time_s
+                ),
+            );
+        }
+    }
+    Some(PlanWorkspace {
+        rule,
+        measured,
+        desired,
     })
 }
 

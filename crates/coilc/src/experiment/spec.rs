@@ -125,6 +125,12 @@ pub struct Experiment {
     /// covers every arm in it. Absent: the estimate is taken as exact.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub uncertainty: Option<UncertaintySpec>,
+    /// Workspace constraints (`[[workspace]]`, docs/workspace.md): points
+    /// of the arm that must stay in regions of the base frame. COILC and
+    /// the braking rule stop on them; every method's summary counts the
+    /// samples outside them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub workspace: Vec<WorkspaceSpec>,
     /// The parts of the experiment; none means one part `main` with
     /// standard ILC, BEA and COILC.
     #[serde(default, rename = "part", skip_serializing_if = "Vec::is_empty")]
@@ -701,6 +707,122 @@ pub struct UncertaintySpec {
     /// `{ min = [..], max = [..] }` with one entry per link (default 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub link_mass_scale: Option<ScaleSpan>,
+}
+
+/// One `[[workspace]]` table: a point fixed to a frame of the arm and the
+/// region of the base frame it must stay in — either `halfspace` (every
+/// `normal·p ≤ offset_m` holds) or `box_min_m`/`box_max_m` with `keep`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkspaceSpec {
+    /// Names the constraint in stop reasons (`workspace:NAME@FRAME`).
+    pub name: String,
+    /// `tip` (the tool frame), a link name, a named URDF frame, or `linkN`
+    /// (1-based).
+    pub frame: String,
+    /// The point's offset in that frame, m (default the frame's origin).
+    #[serde(default)]
+    pub point_m: [f64; 3],
+    /// Half-spaces `normal·p ≤ offset_m` (base frame, m), all of which must
+    /// hold.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub halfspace: Vec<HalfspaceSpec>,
+    /// A box's lower corner, base frame, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub box_min_m: Option<[f64; 3]>,
+    /// A box's upper corner, base frame, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub box_max_m: Option<[f64; 3]>,
+    /// `inside` (a work cell) or `outside` (a keep-out box); only with a
+    /// box, where it is required.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub keep: Option<KeepSpec>,
+}
+
+/// One half-space `normal·p ≤ offset_m` of a `[[workspace]]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HalfspaceSpec {
+    /// Outward normal (any non-zero length), base frame.
+    pub normal: [f64; 3],
+    /// Offset, m (the plane is `normal·p = offset_m`).
+    pub offset_m: f64,
+}
+
+/// Which side of a workspace box is allowed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KeepSpec {
+    /// Stay inside the box.
+    Inside,
+    /// Stay outside the box.
+    Outside,
+}
+
+impl WorkspaceSpec {
+    /// The library constraint this table describes; the error names the
+    /// table (1-based `index`) and the key.
+    pub fn to_constraint(&self, index: usize) -> crate::Result<crate::ilc::WorkspaceConstraint> {
+        use crate::ilc::{Halfspace, Keep, Region, WorkspaceConstraint};
+        let bad = |key: &str, reason: String| crate::Error::InvalidParameter {
+            name: if key.is_empty() {
+                format!("workspace[{index}]")
+            } else {
+                format!("workspace[{index}] ('{}').{key}", self.name)
+            },
+            reason,
+        };
+        let region = match (
+            &self.halfspace[..],
+            self.box_min_m,
+            self.box_max_m,
+            self.keep,
+        ) {
+            ([], Some(min), Some(max), Some(keep)) => Region::Box {
+                min,
+                max,
+                keep: match keep {
+                    KeepSpec::Inside => Keep::Inside,
+                    KeepSpec::Outside => Keep::Outside,
+                },
+            },
+            ([], Some(_), Some(_), None) => {
+                return Err(bad(
+                    "keep",
+                    "a box needs keep = \"inside\" or \"outside\"".into(),
+                ))
+            }
+            ([], None, None, _) => {
+                return Err(bad(
+                    "halfspace",
+                    "give halfspace = [{ normal, offset_m }, …] or box_min_m/box_max_m".into(),
+                ))
+            }
+            ([], _, _, _) => {
+                return Err(bad(
+                    "box_min_m",
+                    "a box needs both box_min_m and box_max_m".into(),
+                ))
+            }
+            (hs, None, None, None) => Region::Halfspaces(
+                hs.iter()
+                    .enumerate()
+                    .map(|(i, h)| {
+                        Halfspace::new(h.normal, h.offset_m)
+                            .map_err(|e| bad(&format!("halfspace[{}]", i + 1), e.to_string()))
+                    })
+                    .collect::<crate::Result<_>>()?,
+            ),
+            _ => {
+                return Err(bad(
+                    "halfspace",
+                    "give either half-spaces or a box, not both".into(),
+                ))
+            }
+        };
+        WorkspaceConstraint::new(&self.name, &self.frame, self.point_m, region)
+            .map_err(|e| bad("", e.to_string()))
+    }
 }
 
 /// A point of `N` numbers (`[x, y, z]`) or a box of them

@@ -692,6 +692,9 @@ mod tests {
             samples_outside: 0,
             velocity_violations: 0,
             saturated_samples: 0,
+            min_workspace_clearance_m: None,
+            workspace_samples_outside: 0,
+            workspace_outside: Vec::new(),
         }
     }
 

@@ -33,6 +33,16 @@ pub struct TrialMetrics {
     pub velocity_violations: usize,
     /// Rows in torque saturation (`record.saturated_samples`).
     pub saturated_samples: usize,
+    /// Smallest workspace clearance of any constrained point over the rows,
+    /// m (negative: some point left its region); `None` without workspace
+    /// constraints ([`workspace_metrics`]).
+    pub min_workspace_clearance_m: Option<f64>,
+    /// Rows with some constrained point strictly outside its region.
+    pub workspace_samples_outside: usize,
+    /// Per workspace constraint (in [`crate::ilc::Workspace::constraints`]
+    /// order), the rows with its point strictly outside (empty without
+    /// workspace constraints).
+    pub workspace_outside: Vec<usize>,
 }
 
 impl TrialMetrics {
@@ -73,6 +83,9 @@ pub fn trial_metrics(record: &TrialRecord, bounds: &ConstraintBox) -> Result<Tri
         samples_outside: 0,
         velocity_violations: 0,
         saturated_samples: record.saturated_samples(),
+        min_workspace_clearance_m: None,
+        workspace_samples_outside: 0,
+        workspace_outside: Vec::new(),
     };
     for k in 0..rows {
         let (e, q, v) = (
@@ -103,6 +116,39 @@ pub fn trial_metrics(record: &TrialRecord, bounds: &ConstraintBox) -> Result<Tri
         *r = (*r / rows as f64).sqrt();
     }
     Ok(m)
+}
+
+/// Fills the workspace fields of `m` from `record`'s positions against
+/// `workspace` (resolved on the simulated arm; nothing to do when empty). A
+/// NaN clearance counts as outside and makes the minimum NaN.
+pub fn workspace_metrics(
+    m: &mut TrialMetrics,
+    record: &TrialRecord,
+    workspace: &crate::ilc::Workspace,
+) -> Result<()> {
+    if workspace.is_empty() {
+        return Ok(());
+    }
+    let mut c = vec![0.0; workspace.len()];
+    let mut outside = vec![0usize; workspace.len()];
+    let (mut min, mut rows_out) = (f64::INFINITY, 0usize);
+    for k in 0..record.len() {
+        workspace.clearances(record.q().sample(k), &mut c)?;
+        let mut any = false;
+        for (o, &x) in outside.iter_mut().zip(&c) {
+            let out = x.is_nan() || x < 0.0;
+            *o += out as usize;
+            any |= out;
+            if x < min || x.is_nan() {
+                min = x;
+            }
+        }
+        rows_out += any as usize;
+    }
+    m.min_workspace_clearance_m = Some(min);
+    m.workspace_samples_outside = rows_out;
+    m.workspace_outside = outside;
+    Ok(())
 }
 
 /// Run-level numbers (first accurate trial, whether accuracy held, robot
@@ -360,6 +406,9 @@ mod tests {
             samples_outside: 0,
             velocity_violations: 0,
             saturated_samples: 0,
+            min_workspace_clearance_m: None,
+            workspace_samples_outside: 0,
+            workspace_outside: Vec::new(),
         };
         let mut stopped = done(2e-4);
         stopped.reason = StopReason::VelocityMax(0);

@@ -1,10 +1,10 @@
 //! The learning loop: trial, record, metrics, update — repeated.
 
 use crate::error::{Error, Result};
-use crate::ilc::metrics::{trial_metrics, RunStatus, RunSummary, TrialMetrics};
+use crate::ilc::metrics::{trial_metrics, workspace_metrics, RunStatus, RunSummary, TrialMetrics};
 use crate::ilc::{
     admissibility, ConstraintBox, LawWorkspace, LearningLaw, LearningState, Method, StopRule,
-    TrialRecord, Weighting,
+    TrialRecord, Weighting, Workspace,
 };
 use crate::signal::{Reference, Signal};
 
@@ -28,6 +28,7 @@ pub struct IlcSettings {
     mu: f64,
     trials: usize,
     stop_when_accurate: bool,
+    workspace: Workspace,
 }
 
 /// Largest iteration budget [`IlcSettings::new`] accepts (a run keeps one
@@ -85,7 +86,29 @@ impl IlcSettings {
             mu,
             trials,
             stop_when_accurate: false,
+            workspace: Workspace::none(),
         })
+    }
+
+    /// Measure every trial also against `workspace` (resolved on the
+    /// simulated arm, `dof` joints): [`TrialMetrics::min_workspace_clearance_m`]
+    /// and the samples outside, for every method — the rule stops on its
+    /// own copy only for COILC.
+    pub fn with_workspace(mut self, workspace: Workspace) -> Result<Self> {
+        if !workspace.is_empty() && workspace.dof() != self.bounds.dof() {
+            return Err(Error::DimensionMismatch {
+                argument: "workspace joints",
+                expected: self.bounds.dof(),
+                found: workspace.dof(),
+            });
+        }
+        self.workspace = workspace;
+        Ok(self)
+    }
+
+    /// The workspace constraints every trial is measured against.
+    pub fn workspace(&self) -> &Workspace {
+        &self.workspace
     }
 
     /// End the run at the first accurate trial (paper step iv) instead of
@@ -370,7 +393,8 @@ pub fn run_ilc_with(
             }
             Err(e) => return Err(e),
         }
-        let m = trial_metrics(&record, settings.bounds())?;
+        let mut m = trial_metrics(&record, settings.bounds())?;
+        workspace_metrics(&mut m, &record, settings.workspace())?;
         if let Some(f) = hooks.observer.as_mut() {
             f(l, &record, &m, &u);
         }
