@@ -19,7 +19,7 @@ use coilc::experiment::{
 use coilc::ilc::convergence::ConvergenceVerdict;
 use coilc::ilc::diagnostics::Diagnostic;
 use coilc::ilc::metrics::TrialMetrics;
-use coilc::ilc::{LearningLaw, LearningSignal, Method, TrialRecord, Weighting};
+use coilc::ilc::{LearningLaw, LearningSignal, Method, TrialRecord, Weighting, Workspace};
 use coilc::Signal;
 use serde_json::{json, Value};
 
@@ -175,6 +175,13 @@ pub fn trials_csv(trials: &[TrialMetrics], first: usize) -> String {
     for j in 1..=n {
         let _ = write!(s, ",rms_e{j}_rad");
     }
+    // Only with `[[workspace]]` constraints (a run without keeps its file).
+    let workspace = trials
+        .first()
+        .is_some_and(|m| m.min_workspace_clearance_m.is_some());
+    if workspace {
+        s.push_str(",workspace_violations,min_workspace_clearance_m");
+    }
     s.push('\n');
     for (l, m) in (first..).zip(trials) {
         let _ = write!(
@@ -190,6 +197,10 @@ pub fn trials_csv(trials: &[TrialMetrics], first: usize) -> String {
         );
         for v in m.max_error.iter().chain(&m.rms_error) {
             let _ = write!(s, ",{}", num(*v));
+        }
+        if workspace {
+            let c = m.min_workspace_clearance_m.unwrap_or(f64::NAN);
+            let _ = write!(s, ",{},{}", m.workspace_samples_outside, num(c));
         }
         s.push('\n');
     }
@@ -226,6 +237,50 @@ pub fn input_csv(u: &Signal, h: f64) -> String {
 
 fn violations(r: &RunResult) -> usize {
     r.outcome.trials.iter().map(|m| m.samples_outside).sum()
+}
+
+/// Samples with some constrained point outside its `[[workspace]]`
+/// region, all trials.
+fn workspace_violations(r: &RunResult) -> usize {
+    r.outcome
+        .trials
+        .iter()
+        .map(|m| m.workspace_samples_outside)
+        .sum()
+}
+
+/// Per workspace constraint of `ws` (its order), the samples with its
+/// point outside, all trials of `r`, keyed by `NAME@FRAME`.
+fn workspace_violations_by_constraint(
+    r: &RunResult,
+    ws: &Workspace,
+) -> serde_json::Map<String, Value> {
+    ws.constraints()
+        .enumerate()
+        .map(|(i, c)| {
+            let n: usize = r
+                .outcome
+                .trials
+                .iter()
+                .map(|m| m.workspace_outside.get(i).copied().unwrap_or(0))
+                .sum();
+            (c.tag().to_string(), json!(n))
+        })
+        .collect()
+}
+
+/// The workspace-violations cell of a methods table: the total, with the
+/// count per constraint when there are several.
+fn workspace_cell(r: &RunResult, ws: &Workspace) -> String {
+    let total = workspace_violations(r).to_string();
+    if ws.len() < 2 {
+        return total;
+    }
+    let each: Vec<String> = workspace_violations_by_constraint(r, ws)
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    format!("{total} ({})", each.join(", "))
 }
 
 fn velocity_violations(r: &RunResult) -> usize {
@@ -375,33 +430,47 @@ fn final_text(r: &RunResult, duration: f64) -> String {
 }
 
 fn summary_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
-    let mut t = Table::new([
+    let ws = &ctx.plan.workspace.measured;
+    let mut head = vec![
         "method",
         "status",
         "first accurate trial",
         "stayed accurate",
         "robot time Σ S_l (s)",
         "violations (samples outside box)",
+    ];
+    // Only with `[[workspace]]` constraints: a table without keeps its shape.
+    if !ws.is_empty() {
+        head.push("workspace violations (samples outside)");
+    }
+    head.extend([
         "velocity violations",
         "samples saturated",
         "final max|e| (rad)",
         "diagnostic",
     ]);
+    let mut t = Table::new(head);
     let duration = ctx.plan.reference.grid().duration();
     for r in rs {
         let s = &r.outcome.summary;
-        t.push_row([
+        let mut row = vec![
             r.method.as_str().to_string(),
             r.outcome.status.to_string(),
             fmt_opt(s.first_accurate_trial),
             held_text(r),
             s.robot_time_s.map_or("-".into(), |v| format!("{v:.3}")),
             violations(r).to_string(),
+        ];
+        if !ws.is_empty() {
+            row.push(workspace_cell(r, ws));
+        }
+        row.extend([
             velocity_violations(r).to_string(),
             saturated(r).to_string(),
             final_text(r, duration),
             diag_text(&part.diagnostic),
         ]);
+        t.push_row(row);
     }
     t.caption(format!(
         "μ = {} rad, ε = {} rad; trials counted from 0 (the paper counts iterations from 1); \
@@ -601,10 +670,13 @@ fn settings_json(ctx: &Ctx, part: &PlanPart) -> Value {
     })
 }
 
-fn method_json(r: &RunResult, duration: f64) -> Value {
+/// One method's numbers in `summary.json`; with workspace constraints
+/// (`ws` not empty) also `workspace_violations`, the count per constraint
+/// and, per trial, the samples outside and `min_workspace_clearance_m`.
+fn method_json(r: &RunResult, duration: f64, ws: &Workspace) -> Value {
     let s = &r.outcome.summary;
     let last = r.outcome.trials.last();
-    json!({
+    let mut v = json!({
         "status": r.outcome.status.to_string(),
         "diverged": r.outcome.status.diverged(),
         "first_accurate_trial": s.first_accurate_trial,
@@ -632,7 +704,22 @@ fn method_json(r: &RunResult, duration: f64) -> Value {
             "saturated_samples": m.saturated_samples,
             "min_bound_distance_rad": m.min_bound_distance,
         })).collect::<Vec<_>>(),
-    })
+    });
+    // Only with `[[workspace]]` constraints: a run without keeps its keys.
+    if !ws.is_empty() {
+        v["workspace_violations"] = json!(workspace_violations(r));
+        v["workspace_violations_by_constraint"] =
+            Value::Object(workspace_violations_by_constraint(r, ws));
+        if let Some(trials) = v["trials"].as_array_mut() {
+            for (t, m) in trials.iter_mut().zip(&r.outcome.trials) {
+                t["workspace_violations"] = json!(m.workspace_samples_outside);
+                // A NaN clearance (a non-finite state) is null, as every
+                // non-finite number in the file.
+                t["min_workspace_clearance_m"] = json!(m.min_workspace_clearance_m);
+            }
+        }
+    }
+    v
 }
 
 /// `summary.json`: the main part's `settings` and `methods` at the top;
@@ -651,11 +738,12 @@ pub fn summary(ctx: &Ctx) -> Value {
     });
     let main = main_part(p);
     let duration = p.reference.grid().duration();
+    let ws = &p.workspace.measured;
     for (pi, part) in p.parts.iter().enumerate() {
         let rs = runs_of(ctx, pi);
         let methods: serde_json::Map<String, Value> = rs
             .iter()
-            .map(|r| (r.method.as_str().to_string(), method_json(r, duration)))
+            .map(|r| (r.method.as_str().to_string(), method_json(r, duration, ws)))
             .collect();
         if Some(pi) == main {
             s["settings"] = settings_json(ctx, part);
@@ -666,7 +754,7 @@ pub fn summary(ctx: &Ctx) -> Value {
             s[part.key.as_str()] = Value::Array(
                 v.iter()
                     .map(|r| {
-                        let mut m = method_json(r, duration);
+                        let mut m = method_json(r, duration, ws);
                         m["method"] = json!(r.method.as_str());
                         m["delta_rad"] = json!(r.delta);
                         m["eps_rad"] = json!(r.eps);
@@ -1066,6 +1154,83 @@ fn joint_figure(ctx: &Ctx, main: &[&RunResult], j: usize, paper: bool) -> Figure
     )
 }
 
+/// The kept trials a clearance figure draws: those the trajectory figures
+/// draw (0, 1, 2, 5, 10) and the last one kept (what the run learned).
+fn drawn_trials(r: &RunResult) -> impl Iterator<Item = &coilc::experiment::KeptTrial> {
+    let last = r.kept.last().map(|k| k.trial);
+    r.kept
+        .iter()
+        .filter(move |t| matches!(t.trial, 0 | 1 | 2 | 5 | 10) || Some(t.trial) == last)
+}
+
+/// Workspace constraint `i`'s clearance over time in the kept trials, one
+/// panel per method, with the bound at 0 (the limit) and the desired
+/// path's clearance; all numbers from the outcome
+/// ([`coilc::experiment::KeptTrial::workspace_clearance_m`]).
+fn workspace_figure(ctx: &Ctx, main: &[&RunResult], i: usize) -> Option<Figure> {
+    let p = ctx.plan;
+    let c = p.workspace.measured.constraints().nth(i)?;
+    let tag = c.tag().to_string();
+    let grid = p.reference.grid();
+    let desired: Vec<(f64, f64)> = p
+        .workspace
+        .desired_path_m
+        .get(i)
+        .map(|d| d.iter().enumerate().map(|(k, &x)| (grid.time(k), x)).collect())
+        .unwrap_or_default();
+    let mut panels = Vec::new();
+    for r in main {
+        let mut panel = Panel::new(
+            r.method.as_str(),
+            "t (s)",
+            format!("clearance of {tag} (m)"),
+        )
+        .hline(HLine::new(0.0, "limit (clearance 0)", LIMIT, false));
+        if !desired.is_empty() {
+            panel = panel.series(
+                Series::new("y_d", desired.clone(), Style::Line)
+                    .color(INK)
+                    .dashed(),
+            );
+        }
+        let mut stops = Vec::new();
+        for k in drawn_trials(r) {
+            let Some(cl) = k.workspace_clearance_m.get(i) else {
+                continue;
+            };
+            let t = k.record.t();
+            let pts: Vec<(f64, f64)> = t.iter().zip(cl).map(|(&t, &x)| (t, x)).collect();
+            let stopped = k
+                .trial
+                .checked_sub(r.outcome.first_trial)
+                .and_then(|l| r.outcome.trials.get(l))
+                .is_some_and(|m| !m.reason.is_completed());
+            if let (true, Some(last)) = (stopped, pts.last()) {
+                stops.push(*last);
+            }
+            panel = panel.series(Series::new(format!("trial {}", k.trial), pts, Style::Line));
+        }
+        if !stops.is_empty() {
+            panel = panel.series(
+                Series::new("stop (trial ended before T)", stops, Style::Markers)
+                    .color(INK)
+                    .shape(Shape::Cross),
+            );
+        }
+        panels.push(panel.x_range(0.0, grid.duration()));
+    }
+    Some(Figure::new(
+        format!("workspace_{}_clearance", c.name()),
+        format!("Workspace constraint {tag}: clearance in selected trials"),
+        format!(
+            "Clearance of workspace constraint {tag} (the point's signed distance to its region's boundary, m; negative: outside) over time in selected trials (0, 1, 2, 5, 10 and the last kept), one panel per method, with the limit at 0 (vermillion) and the desired path's clearance y_d (dashed); black crosses: where a trial stopped before T."
+        ),
+        panels,
+        3,
+        WIDE_FIGURE_WIDTH,
+    ))
+}
+
 /// Every figure of a run.
 fn figures(ctx: &Ctx) -> Vec<Figure> {
     let p = ctx.plan;
@@ -1090,6 +1255,9 @@ fn figures(ctx: &Ctx) -> Vec<Figure> {
     }
     for j in joints {
         out.push(joint_figure(ctx, &main, j, paper));
+    }
+    for i in 0..p.workspace.measured.len() {
+        out.extend(workspace_figure(ctx, &main, i));
     }
     let mu = p.mu;
     let a = per_trial_panel(
@@ -1165,6 +1333,41 @@ pub fn write_figures(dir: &Path, figs: &[Figure]) -> Result<Vec<(String, String)
 
 fn list(v: &Option<Vec<f64>>) -> String {
     v.as_ref().map_or("none".into(), |v| fmt_vec(v))
+}
+
+/// A workspace constraint in words: point, region, and the desired path's
+/// clearance (as `coilc check` reports it).
+fn workspace_text(
+    c: &coilc::ilc::WorkspaceConstraint,
+    desired: Option<&coilc::experiment::DesiredClearance>,
+) -> String {
+    use coilc::ilc::Region;
+    let region = match c.region() {
+        Region::Halfspaces(hs) => hs
+            .iter()
+            .map(|h| format!("n̂·p ≤ {} m with n̂ = {}", num(h.offset_m()), fmt_vec(&h.normal())))
+            .collect::<Vec<_>>()
+            .join(" and "),
+        Region::Box { min, max, keep } => format!(
+            "{} the box {} … {} m",
+            keep.name(),
+            fmt_vec(min),
+            fmt_vec(max)
+        ),
+    };
+    let mut t = format!(
+        "point {} m in frame {}, allowed where {region} (base frame)",
+        fmt_vec(&c.point_m()),
+        c.frame()
+    );
+    if let Some(d) = desired {
+        let _ = write!(
+            t,
+            "; the desired path's clearance is ≥ {:.4} m (t = {:.3} s), ‖R‖ = {:.3} m/rad",
+            d.min_clearance_m, d.time_s, d.sensitivity_m_per_rad
+        );
+    }
+    t
 }
 
 fn report_html(ctx: &Ctx, figures: &[(String, String)]) -> String {
@@ -1248,6 +1451,12 @@ fn report_html(ctx: &Ctx, figures: &[(String, String)]) -> String {
             format!("μ = {} rad, δ = {} rad, ε = {} rad", p.mu, p.delta, p.eps()),
         )
         .setting("trials", e.run.trials.to_string());
+    for (i, c) in p.workspace.measured.constraints().enumerate() {
+        s = s.setting(
+            format!("workspace constraint {}", c.tag()),
+            workspace_text(c, p.workspace.desired.get(i)),
+        );
+    }
     for part in &p.parts {
         let d = &part.diagnostic;
         s = s.setting(
@@ -1285,7 +1494,8 @@ fn report_html(ctx: &Ctx, figures: &[(String, String)]) -> String {
         if rs.is_empty() {
             continue;
         }
-        let mut t = Table::new([
+        let ws = !p.workspace.measured.is_empty();
+        let mut head = vec![
             "trial",
             "method",
             "δ (rad)",
@@ -1293,10 +1503,14 @@ fn report_html(ctx: &Ctx, figures: &[(String, String)]) -> String {
             "max |e| (rad)",
             "stop reason",
             "violations",
-        ]);
+        ];
+        if ws {
+            head.extend(["workspace violations", "min workspace clearance (m)"]);
+        }
+        let mut t = Table::new(head);
         for r in &rs {
             for (l, m) in trial_rows(r) {
-                t.push_row([
+                let mut row = vec![
                     l.to_string(),
                     r.method.as_str().to_string(),
                     format!("{:.3}", r.delta),
@@ -1304,7 +1518,15 @@ fn report_html(ctx: &Ctx, figures: &[(String, String)]) -> String {
                     format!("{:.5}", m.max_error_norm),
                     m.reason.to_string(),
                     m.samples_outside.to_string(),
-                ]);
+                ];
+                if ws {
+                    row.push(m.workspace_samples_outside.to_string());
+                    row.push(
+                        m.min_workspace_clearance_m
+                            .map_or("-".into(), |c| format!("{c:.4}")),
+                    );
+                }
+                t.push_row(row);
             }
         }
         rep = rep.section(

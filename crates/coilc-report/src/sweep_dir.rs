@@ -61,8 +61,15 @@ pub const RESULT_COLUMNS: [&str; 9] = [
     "status",
 ];
 
-/// The journal's header: `scenario`, the swept keys, `redraws`, results.
-pub fn header(columns: &[String]) -> String {
+/// The result column after [`RESULT_COLUMNS`] when the base experiment has
+/// `[[workspace]]` constraints: samples with a constrained point outside
+/// its region, all trials (absent otherwise, so a sweep without them keeps
+/// its journal).
+pub const WORKSPACE_COLUMN: &str = "workspace_violations";
+
+/// The journal's header: `scenario`, the swept keys, `redraws`, results
+/// ([`RESULT_COLUMNS`], then [`WORKSPACE_COLUMN`] when `workspace`).
+pub fn header(columns: &[String], workspace: bool) -> String {
     let mut h = String::from("scenario");
     for c in columns {
         h.push(',');
@@ -72,6 +79,10 @@ pub fn header(columns: &[String]) -> String {
     for c in RESULT_COLUMNS {
         h.push(',');
         h.push_str(c);
+    }
+    if workspace {
+        h.push(',');
+        h.push_str(WORKSPACE_COLUMN);
     }
     h.push('\n');
     h
@@ -112,15 +123,16 @@ fn opt<T: ToString>(x: Option<T>) -> String {
     x.map_or_else(String::new, |v| v.to_string())
 }
 
-/// The journal lines of one scenario.
-pub fn rows_text(info: &ScenarioInfo, rows: &[MethodRow]) -> String {
+/// The journal lines of one scenario (with the [`WORKSPACE_COLUMN`] when
+/// `workspace`).
+pub fn rows_text(info: &ScenarioInfo, rows: &[MethodRow], workspace: bool) -> String {
     let mut s = String::new();
     for r in rows {
         let _ = write!(s, "{}", info.index);
         for v in &info.values {
             let _ = write!(s, ",{}", csv_field(v));
         }
-        let _ = writeln!(
+        let _ = write!(
             s,
             ",{},{},{},{},{},{},{},{},{},{}",
             info.redraws,
@@ -134,6 +146,10 @@ pub fn rows_text(info: &ScenarioInfo, rows: &[MethodRow]) -> String {
             r.stalled,
             csv_field(&r.status)
         );
+        if workspace {
+            let _ = write!(s, ",{}", r.workspace_violations);
+        }
+        s.push('\n');
     }
     s
 }
@@ -274,7 +290,8 @@ pub fn run(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepDone> {
     let id = experiment::sha256_hex(format!("{resolved}\n{:?}", sweep.columns()).as_bytes());
     let base_plan = sweep.base_plan().map_err(|p| anyhow!("{p}"))?;
     let methods: Vec<String> = experiment::study::main_methods(&base_plan);
-    let head = header(&sweep.columns());
+    let workspace = !base_plan.workspace.measured.is_empty();
+    let head = header(&sweep.columns(), workspace);
     let meta_v = meta(sweep, &id, shard);
     let dir = opts.dir.to_path_buf();
     let journal = dir.join(JOURNAL);
@@ -329,7 +346,7 @@ pub fn run(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepDone> {
     };
     let on_scenario = |s: ScenarioOutput| -> Result<()> {
         write_kept(&dir, s.info.index, &s.kept)?;
-        let text = rows_text(&s.info, &s.rows);
+        let text = rows_text(&s.info, &s.rows, workspace);
         // One write per scenario, then flush and sync: a kill loses at
         // most the scenarios in flight.
         file.lock()
@@ -470,7 +487,13 @@ pub fn merge(dirs: &[PathBuf], out: &Path, command: &str) -> Result<(usize, usiz
                 .collect()
         })
         .unwrap_or_default();
-    let head = header(&columns);
+    // The shards' journals say whether the sweep has workspace constraints
+    // (its column); each is checked against that header below.
+    let first_head = fs::read_to_string(dirs[0].join(JOURNAL))
+        .ok()
+        .and_then(|t| t.split_inclusive('\n').next().map(str::to_string));
+    let workspace = first_head.as_deref() == Some(header(&columns, true).as_str());
+    let head = header(&columns, workspace);
     let scenarios = base["scenarios"].as_u64().unwrap_or(0) as usize;
     let mut rows = BTreeMap::new();
     for (&i, d) in &seen {
@@ -532,9 +555,13 @@ pub fn merge(dirs: &[PathBuf], out: &Path, command: &str) -> Result<(usize, usiz
 /// The per-method table of a sweep's `summary.json` (what `coilc sweep`
 /// prints at its end): scenarios, failed runs, the share that reached μ,
 /// the median first accurate trial and robot time, samples outside the
-/// box (and in how many scenarios), stalls.
+/// box (and in how many scenarios), stalls; and, when the sweep has
+/// `[[workspace]]` constraints, the samples outside them.
 pub fn methods_table(summary: &Value) -> Table {
-    let mut t = Table::new([
+    let workspace = summary["methods"]
+        .as_object()
+        .is_some_and(|ms| ms.values().any(|v| v.get("workspace_violations").is_some()));
+    let mut head = vec![
         "method",
         "scenarios",
         "failed",
@@ -544,7 +571,11 @@ pub fn methods_table(summary: &Value) -> Table {
         "violations (samples outside box)",
         "scenarios with violations",
         "stalled",
-    ]);
+    ];
+    if workspace {
+        head.push("workspace violations (samples outside)");
+    }
+    let mut t = Table::new(head);
     let cell = |v: &Value| match v {
         Value::Null => "-".to_string(),
         Value::Number(n) => n.as_f64().map_or_else(|| n.to_string(), num),
@@ -552,7 +583,7 @@ pub fn methods_table(summary: &Value) -> Table {
     };
     if let Some(ms) = summary["methods"].as_object() {
         for (m, v) in ms {
-            t.push_row([
+            let mut row = vec![
                 m.clone(),
                 cell(&v["scenarios"]),
                 cell(&v["failed"]),
@@ -566,7 +597,11 @@ pub fn methods_table(summary: &Value) -> Table {
                 cell(&v["violations"]),
                 cell(&v["scenarios_with_violations"]),
                 cell(&v["stalled"]),
-            ]);
+            ];
+            if workspace {
+                row.push(cell(&v["workspace_violations"]));
+            }
+            t.push_row(row);
         }
     }
     t

@@ -30,6 +30,9 @@ pub struct Row {
     pub violations: usize,
     /// Samples over a velocity limit.
     pub velocity_violations: usize,
+    /// Samples outside a `[[workspace]]` constraint (`None`: the journal
+    /// has no such column, the experiment had none).
+    pub workspace_violations: Option<usize>,
     /// Whether the run stalled.
     pub stalled: bool,
     /// `ok` or the error.
@@ -45,6 +48,9 @@ pub struct Journal {
     pub columns: Vec<String>,
     /// Every row, in file order.
     pub rows: Vec<Row>,
+    /// Whether the journal has the workspace column (the base experiment
+    /// has `[[workspace]]` constraints).
+    pub workspace: bool,
 }
 
 impl Journal {
@@ -59,6 +65,9 @@ impl Journal {
             bail!("the journal's header has no `redraws` column");
         };
         let columns = h[1..r].to_vec();
+        let ws = h
+            .iter()
+            .position(|c| c == crate::sweep_dir::WORKSPACE_COLUMN);
         let mut rows = Vec::new();
         for (n, l) in lines.enumerate() {
             let f = split_csv(l);
@@ -81,11 +90,16 @@ impl Journal {
                 robot_time: x(r + 3),
                 violations: u(r + 4).unwrap_or(0),
                 velocity_violations: u(r + 5).unwrap_or(0),
+                workspace_violations: ws.map(|i| u(i).unwrap_or(0)),
                 stalled: f[r + 8] == "true",
                 status: f[r + 9].clone(),
             });
         }
-        Ok(Self { columns, rows })
+        Ok(Self {
+            columns,
+            rows,
+            workspace: ws.is_some(),
+        })
     }
 
     /// The methods, in order of first appearance.
@@ -136,9 +150,7 @@ pub fn summary(j: &Journal, name: &str, scenarios: usize, id: &str) -> Value {
         let rows: Vec<&Row> = j.of(&m).collect();
         let ok = rows.iter().filter(|r| r.status == "ok").count();
         let acc = rows.iter().filter(|r| r.first.is_some()).count();
-        methods.insert(
-            m.clone(),
-            json!({
+        let mut v = json!({
                 "scenarios": rows.len(),
                 "ok": ok,
                 "failed": rows.len() - ok,
@@ -149,8 +161,15 @@ pub fn summary(j: &Journal, name: &str, scenarios: usize, id: &str) -> Value {
                 "scenarios_with_violations": rows.iter().filter(|r| r.violations > 0).count(),
                 "velocity_violations": rows.iter().map(|r| r.velocity_violations).sum::<usize>(),
                 "stalled": rows.iter().filter(|r| r.stalled).count(),
-            }),
-        );
+        });
+        // Only with workspace constraints: a sweep without keeps its keys.
+        if j.workspace {
+            let ws = |r: &&Row| r.workspace_violations.unwrap_or(0);
+            v["workspace_violations"] = json!(rows.iter().map(ws).sum::<usize>());
+            v["scenarios_with_workspace_violations"] =
+                json!(rows.iter().filter(|r| ws(r) > 0).count());
+        }
+        methods.insert(m.clone(), v);
     }
     let pairs = pairs(j, "coilc", "bea");
     let n = pairs.len();
@@ -523,7 +542,7 @@ fn f(v: &Value) -> String {
 
 /// `report.html`: the summary tables, then the figures.
 pub fn report_html(j: &Journal, s: &Value, figs: &[(String, String)], head: &Header) -> String {
-    let mut t = Table::new([
+    let mut columns = vec![
         "method",
         "scenarios",
         "failed",
@@ -534,10 +553,14 @@ pub fn report_html(j: &Journal, s: &Value, figs: &[(String, String)], head: &Hea
         "robot time median, s",
         "violations",
         "stalled",
-    ]);
+    ];
+    if j.workspace {
+        columns.push("workspace violations");
+    }
+    let mut t = Table::new(columns);
     for m in j.methods() {
         let x = &s["methods"][&m];
-        t.push_row([
+        let mut row = vec![
             m.clone(),
             x["scenarios"].to_string(),
             x["failed"].to_string(),
@@ -551,7 +574,11 @@ pub fn report_html(j: &Journal, s: &Value, figs: &[(String, String)], head: &Hea
             f(&x["robot_time_s"]["median"]),
             x["violations"].to_string(),
             x["stalled"].to_string(),
-        ]);
+        ];
+        if j.workspace {
+            row.push(x["workspace_violations"].to_string());
+        }
+        t.push_row(row);
     }
     let c = &s["coilc_vs_bea"];
     let mut sec = Section::new("Summary")

@@ -195,6 +195,9 @@ pub struct PlanWorkspace {
     /// Per constraint (in [`Workspace::constraints`] order), the desired
     /// path's smallest clearance.
     pub desired: Vec<DesiredClearance>,
+    /// Per constraint (same order), the desired path's clearance at every
+    /// grid sample, m (what the report's clearance figures draw as `y_d`).
+    pub desired_path_m: Vec<Vec<f64>>,
 }
 
 /// The smallest clearance of one constraint's point along `y_d` (grid
@@ -1292,10 +1295,14 @@ fn plan_workspace(
         .collect();
     let mut c = vec![0.0; measured.len()];
     let grid = reference.grid();
+    let mut desired_path_m = vec![Vec::with_capacity(grid.samples()); measured.len()];
     for k in 0..grid.samples() {
         if let Err(e) = measured.clearances(reference.q().sample(k), &mut c) {
             ck.lib(kp!("workspace"), e);
             return None;
+        }
+        for (path, &x) in desired_path_m.iter_mut().zip(&c) {
+            path.push(x);
         }
         for (d, &x) in desired.iter_mut().zip(&c) {
             if x < d.min_clearance_m || x.is_nan() {
@@ -1323,6 +1330,7 @@ fn plan_workspace(
         rule,
         measured,
         desired,
+        desired_path_m,
     })
 }
 

@@ -26,10 +26,17 @@ pub enum Seg {
 pub struct KeyPath(pub Vec<Seg>);
 
 impl KeyPath {
-    /// Parses `a.b[2].c`; `None` for an empty or malformed path.
+    /// Parses `a.b[2].c`; `None` for an empty or malformed path. A
+    /// segment of digits after the first is an index too (`a.b.2.c` is
+    /// `a.b[2].c`, as in `--set workspace.0.halfspace.0.offset_m=-0.1`):
+    /// no experiment key is a number.
     pub fn parse(s: &str) -> Option<Self> {
         let mut segs = Vec::new();
         for part in s.split('.') {
+            if !segs.is_empty() && !part.is_empty() && part.bytes().all(|b| b.is_ascii_digit()) {
+                segs.push(Seg::Index(part.parse().ok()?));
+                continue;
+            }
             let (name, mut rest) = match part.find('[') {
                 Some(i) => (&part[..i], &part[i..]),
                 None => (part, ""),
@@ -402,6 +409,15 @@ mod tests {
         for s in ["", "a..b", "a[x]", "a[1]b", ".a"] {
             assert!(KeyPath::parse(s).is_none(), "{s}");
         }
+        // A digit segment is an index: the two spellings are one path.
+        assert_eq!(
+            KeyPath::parse("workspace.0.halfspace.1.offset_m"),
+            KeyPath::parse("workspace[0].halfspace[1].offset_m")
+        );
+        assert_eq!(
+            KeyPath::parse("a.2").unwrap().0,
+            [Seg::Key("a".into()), Seg::Index(2)]
+        );
     }
 
     #[test]
@@ -412,6 +428,8 @@ mod tests {
         apply_override(&mut t, "b.c[1]=-5").unwrap();
         apply_override(&mut t, "b.d=hello").unwrap();
         apply_override(&mut t, "p[0].k=y").unwrap();
+        apply_override(&mut t, "p.0.j=3").unwrap();
+        assert_eq!(t["p"][0]["j"].as_integer(), Some(3));
         apply_override(&mut t, "n.m=2.5").unwrap();
         assert_eq!(t["b"]["c"][1].as_integer(), Some(-5));
         assert_eq!(t["b"]["d"].as_str(), Some("hello"));

@@ -64,14 +64,15 @@ pub mod tune;
 use std::path::Path;
 
 pub use build::{
-    build, build_with, DroppedMethod, InputFile, Job, Plan, PlanPart, INPUTS_DIR, MAIN_PART,
-    MAX_INTERVALS, MAX_SUBSTEPS,
+    build, build_with, DesiredClearance, DroppedMethod, InputFile, Job, Plan, PlanPart,
+    PlanWorkspace, INPUTS_DIR, MAIN_PART, MAX_INTERVALS, MAX_SUBSTEPS,
 };
 pub use csv::{read_trajectory_csv, sha256_hex};
 pub use examples::{example, examples, Example};
 pub use load::{parse, KeyPath, Problem, Problems, Seg, Source};
 pub use run::{
-    job_key, keep_trial, run_plan, KeptTrial, Outcome, RunOptions, RunResult, SaveState,
+    job_key, keep_trial, run_plan, workspace_clearances, KeptTrial, Outcome, RunOptions, RunResult,
+    SaveState,
 };
 pub use spec::*;
 pub use study::{run_sweep, ScenarioOutput, Scenarios, StudyDone, StudyOptions, StudyProgress};

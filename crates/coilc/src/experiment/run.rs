@@ -20,6 +20,31 @@ pub struct KeptTrial {
     pub trial: usize,
     /// The trial as recorded (rows `0 … K` plus the stop row).
     pub record: TrialRecord,
+    /// Per workspace constraint (in [`crate::ilc::Workspace::constraints`]
+    /// order of [`super::PlanWorkspace::measured`]), the constrained
+    /// point's clearance at every recorded row, m (positive: allowed;
+    /// len `record.len()` each). Empty without workspace constraints.
+    pub workspace_clearance_m: Vec<Vec<f64>>,
+}
+
+/// The clearance (m) of every constraint of `workspace` at every row of
+/// `record`, per constraint (empty when `workspace` is).
+pub fn workspace_clearances(
+    workspace: &crate::ilc::Workspace,
+    record: &TrialRecord,
+) -> Result<Vec<Vec<f64>>> {
+    let mut out = vec![Vec::with_capacity(record.len()); workspace.len()];
+    if workspace.is_empty() {
+        return Ok(out);
+    }
+    let mut c = vec![0.0; workspace.len()];
+    for k in 0..record.len() {
+        workspace.clearances(record.q().sample(k), &mut c)?;
+        for (o, &x) in out.iter_mut().zip(&c) {
+            o.push(x);
+        }
+    }
+    Ok(out)
 }
 
 /// What one job produced.
@@ -213,6 +238,7 @@ fn run_job<F: Fn(usize, usize)>(
     let detailed = plan.parts[job.part].key == super::MAIN_PART;
     let policy = plan.resolved.output.trials;
     let mut kept = Vec::new();
+    let mut kept_error = None;
     let mut seen_accurate = false;
     let mut hooks = RunHooks::new()
         .observer(|trial, record, m, _u| {
@@ -226,10 +252,18 @@ fn run_job<F: Fn(usize, usize)>(
                 KeptTrials::None => detailed && matches!(trial, 0 | 1 | 2 | 5 | 10),
             };
             if keep {
-                kept.push(KeptTrial {
-                    trial,
-                    record: record.clone(),
-                });
+                // The same workspace every trial's metrics were measured
+                // against (the simulated arm's), so figure and summary agree.
+                match workspace_clearances(job.settings.workspace(), record) {
+                    Ok(c) => kept.push(KeptTrial {
+                        trial,
+                        record: record.clone(),
+                        workspace_clearance_m: c,
+                    }),
+                    Err(e) => {
+                        kept_error.get_or_insert(e);
+                    }
+                }
             }
         })
         .on_update(|state| {
@@ -258,6 +292,13 @@ fn run_job<F: Fn(usize, usize)>(
             },
         },
     )?;
+    if let Some(e) = kept_error {
+        return Err(Error::Job {
+            part: plan.parts[job.part].key.clone(),
+            method: job.method.as_str(),
+            source: Box::new(e),
+        });
+    }
     Ok(RunResult {
         job: i,
         part: job.part,

@@ -114,6 +114,10 @@ pub struct MethodRow {
     pub violations: usize,
     /// Samples over a velocity limit, all trials.
     pub velocity_violations: usize,
+    /// Samples with some constrained point outside its `[[workspace]]`
+    /// region, all trials (0 without workspace constraints; the journal
+    /// has the column only when the base experiment has constraints).
+    pub workspace_violations: usize,
     /// Trials stopped before `T`.
     pub early_stops: usize,
     /// Samples at a torque limit, all trials (not a journal column; `coilc
@@ -138,6 +142,7 @@ impl MethodRow {
             robot_time_s: None,
             violations: 0,
             velocity_violations: 0,
+            workspace_violations: 0,
             early_stops: 0,
             saturated_samples: 0,
             final_max_error_rad: None,
@@ -654,6 +659,11 @@ pub fn run_scenario(plan: &Plan, stall: &StallSpec, keep: bool) -> ScenarioResul
                     robot_time_s: o.summary.robot_time_s,
                     violations: o.trials.iter().map(|t| t.samples_outside).sum(),
                     velocity_violations: o.trials.iter().map(|t| t.velocity_violations).sum(),
+                    workspace_violations: o
+                        .trials
+                        .iter()
+                        .map(|t| t.workspace_samples_outside)
+                        .sum(),
                     early_stops: o.trials.iter().filter(|t| !t.reason.is_completed()).count(),
                     saturated_samples: o.trials.iter().map(|t| t.saturated_samples).sum(),
                     final_max_error_rad: fin,
