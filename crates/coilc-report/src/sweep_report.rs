@@ -690,6 +690,37 @@ scenario,k,redraws,method,first_accurate_trial,robot_time_s,violations,velocity_
     }
 
     #[test]
+    fn the_workspace_column_is_summed_per_method_only_when_the_journal_has_it() {
+        let s = summary(&Journal::from_text(JOURNAL).unwrap(), "x", 3, "id");
+        assert!(!s.to_string().contains("workspace"));
+        // The same journal with the workspace column appended to each row.
+        let counts = [7, 0, 0, 5, 0, 0, 0, 0, 0];
+        let mut text = String::new();
+        for (i, l) in JOURNAL.lines().enumerate() {
+            text.push_str(l);
+            match i {
+                0 => text.push_str(",workspace_violations"),
+                _ => text.push_str(&format!(",{}", counts[i - 1])),
+            }
+            text.push('\n');
+        }
+        let j = Journal::from_text(&text).unwrap();
+        assert!(j.workspace);
+        let s = summary(&j, "x", 3, "id");
+        assert_eq!(s["methods"]["standard"]["workspace_violations"], 12);
+        assert_eq!(
+            s["methods"]["standard"]["scenarios_with_workspace_violations"],
+            2
+        );
+        assert_eq!(s["methods"]["coilc"]["workspace_violations"], 0);
+        // The other columns read as before (the column is last).
+        assert_eq!(s["methods"]["standard"]["violations"], 50);
+        assert_eq!(s["methods"]["bea"]["failed"], 1);
+        let table = crate::sweep_dir::methods_table(&s).to_text();
+        assert!(table.contains("workspace violations"), "{table}");
+    }
+
+    #[test]
     fn the_settings_come_from_resolved_toml() {
         let (b, s) =
             settings("name = \"x\"\n[run]\ntrials = 17\n[sweep]\ndraws = 4\nseed = 9\n").unwrap();
