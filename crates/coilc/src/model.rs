@@ -841,6 +841,17 @@ impl ModelBuilder {
                 what: "internal: joint origins and links differ in number".into(),
             });
         }
+        self.validate_frames()?;
+        let mut warnings = Vec::new();
+        for (i, l) in self.links.iter().enumerate() {
+            self.validate_link(i, l, &mut warnings)?;
+        }
+        Ok(warnings)
+    }
+
+    /// Every named frame fixed to an existing link, a rigid transform, and
+    /// no name used twice (links included).
+    fn validate_frames(&self) -> Result<()> {
         // Names seen so far (links first): a set, so that a model with many
         // named frames (a long URDF chain of fixed links) is checked in
         // linear time rather than by comparing every pair.
@@ -868,123 +879,133 @@ impl ModelBuilder {
                 });
             }
         }
-        let mut warnings = Vec::new();
-        for (i, l) in self.links.iter().enumerate() {
-            let bad = |what: String| Error::InvalidModel {
-                link: Some(i),
-                what,
-            };
-            let dh = [l.dh.a, l.dh.alpha, l.dh.d, l.dh.theta, l.dh.offset];
-            if dh.iter().any(|v| !v.is_finite()) {
-                return Err(bad(format!("DH row {dh:?} is not finite")));
-            }
-            if let Some(o) = &self.origins[i] {
-                let r = Matrix3::from_fn(|r, c| o.rotation[r][c]);
-                let t = homogeneous(&r, &Vector3::from(o.translation));
-                check_transform(&format!("joint origin of `{}`", l.name), &t).map_err(|e| {
-                    bad(match e {
-                        Error::InvalidModel { what, .. } => what,
-                        other => other.to_string(),
-                    })
-                })?;
-                let a = Vector3::from(o.axis);
-                if a.iter().any(|v| !v.is_finite()) || a.norm() < 1e-12 {
-                    return Err(bad(format!(
-                        "joint axis {:?} of `{}` must be finite and non-zero",
-                        o.axis, l.name
-                    )));
-                }
-            }
-            if !(l.mass.is_finite() && l.mass >= 0.0) {
-                return Err(bad(format!("mass {} kg is negative or not finite", l.mass)));
-            }
-            if l.com.iter().any(|v| !v.is_finite()) {
-                return Err(bad(format!("centre of mass {:?} is not finite", l.com)));
-            }
-            let it = &l.inertia;
-            if it.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(bad("inertia is not finite".into()));
-            }
-            let scale = it
-                .iter()
-                .flatten()
-                .fold(0.0f64, |a, v| a.max(v.abs()))
-                .max(1e-12);
-            for (r, c) in [(0, 1), (0, 2), (1, 2)] {
-                if (it[r][c] - it[c][r]).abs() > 1e-9 * scale {
-                    return Err(bad(format!(
-                        "inertia is not symmetric: I[{r}][{c}] = {} but I[{c}][{r}] = {}",
-                        it[r][c], it[c][r]
-                    )));
-                }
-            }
-            let im = Matrix3::from_fn(|r, c| it[r][c]);
-            let eig = im.symmetric_eigenvalues();
-            if eig.iter().any(|&e| e < -1e-12 * scale) {
+        Ok(())
+    }
+
+    /// Link `i`'s DH row or joint origin, inertial parameters, motor and
+    /// limits; physical-consistency findings go to `warnings` (or are
+    /// errors under [`Consistency::Strict`]).
+    fn validate_link(
+        &self,
+        i: usize,
+        l: &LinkSpec,
+        warnings: &mut Vec<ModelWarning>,
+    ) -> Result<()> {
+        let bad = |what: String| Error::InvalidModel {
+            link: Some(i),
+            what,
+        };
+        let dh = [l.dh.a, l.dh.alpha, l.dh.d, l.dh.theta, l.dh.offset];
+        if dh.iter().any(|v| !v.is_finite()) {
+            return Err(bad(format!("DH row {dh:?} is not finite")));
+        }
+        if let Some(o) = &self.origins[i] {
+            let r = Matrix3::from_fn(|r, c| o.rotation[r][c]);
+            let t = homogeneous(&r, &Vector3::from(o.translation));
+            check_transform(&format!("joint origin of `{}`", l.name), &t).map_err(|e| {
+                bad(match e {
+                    Error::InvalidModel { what, .. } => what,
+                    other => other.to_string(),
+                })
+            })?;
+            let a = Vector3::from(o.axis);
+            if a.iter().any(|v| !v.is_finite()) || a.norm() < 1e-12 {
                 return Err(bad(format!(
-                    "inertia about the centre of mass is not positive semi-definite (eigenvalues {:.3e}, {:.3e}, {:.3e})",
-                    eig[0], eig[1], eig[2]
+                    "joint axis {:?} of `{}` must be finite and non-zero",
+                    o.axis, l.name
                 )));
-            }
-            let mo = &l.motor;
-            if [
-                mo.gear_ratio,
-                mo.inertia,
-                mo.viscous,
-                mo.coulomb[0],
-                mo.coulomb[1],
-            ]
-            .iter()
-            .any(|v| !v.is_finite())
-            {
-                return Err(bad("motor parameters are not finite".into()));
-            }
-            if mo.inertia < 0.0 || mo.viscous < 0.0 {
-                return Err(bad(format!(
-                    "motor inertia {} and viscous friction {} must not be negative",
-                    mo.inertia, mo.viscous
-                )));
-            }
-            if let Some((lo, hi)) = l.limits.position {
-                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                    return Err(bad(format!(
-                        "position limits ({lo}, {hi}) need min < max, both finite"
-                    )));
-                }
-            }
-            for (what, v) in [("velocity", l.limits.velocity), ("torque", l.limits.torque)] {
-                if let Some(v) = v {
-                    if !(v.is_finite() && v > 0.0) {
-                        return Err(bad(format!("{what} limit {v} must be positive and finite")));
-                    }
-                }
-            }
-            if self.consistency == Consistency::Off {
-                continue;
-            }
-            // Physical consistency: principal moments obey the triangle
-            // inequality, and a massless link carries no inertia.
-            let mut findings = Vec::new();
-            let (a, b, c) = (eig[0], eig[1], eig[2]);
-            let tol = 1e-9 * scale;
-            if a + b < c - tol || b + c < a - tol || a + c < b - tol {
-                findings.push(format!(
-                    "principal moments {a:.4e}, {b:.4e}, {c:.4e} kg·m² break the triangle inequality (no rigid body has them)"
-                ));
-            }
-            if l.mass == 0.0 && eig.iter().any(|&e| e > 0.0) {
-                findings.push(
-                    "zero mass but non-zero inertia (only possible as an effective, lumped parameter)".into(),
-                );
-            }
-            for what in findings {
-                if self.consistency == Consistency::Strict {
-                    return Err(bad(what));
-                }
-                warnings.push(ModelWarning { link: i, what });
             }
         }
-        Ok(warnings)
+        if !(l.mass.is_finite() && l.mass >= 0.0) {
+            return Err(bad(format!("mass {} kg is negative or not finite", l.mass)));
+        }
+        if l.com.iter().any(|v| !v.is_finite()) {
+            return Err(bad(format!("centre of mass {:?} is not finite", l.com)));
+        }
+        let it = &l.inertia;
+        if it.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(bad("inertia is not finite".into()));
+        }
+        let scale = it
+            .iter()
+            .flatten()
+            .fold(0.0f64, |a, v| a.max(v.abs()))
+            .max(1e-12);
+        for (r, c) in [(0, 1), (0, 2), (1, 2)] {
+            if (it[r][c] - it[c][r]).abs() > 1e-9 * scale {
+                return Err(bad(format!(
+                    "inertia is not symmetric: I[{r}][{c}] = {} but I[{c}][{r}] = {}",
+                    it[r][c], it[c][r]
+                )));
+            }
+        }
+        let im = Matrix3::from_fn(|r, c| it[r][c]);
+        let eig = im.symmetric_eigenvalues();
+        if eig.iter().any(|&e| e < -1e-12 * scale) {
+            return Err(bad(format!(
+                "inertia about the centre of mass is not positive semi-definite (eigenvalues {:.3e}, {:.3e}, {:.3e})",
+                eig[0], eig[1], eig[2]
+            )));
+        }
+        let mo = &l.motor;
+        if [
+            mo.gear_ratio,
+            mo.inertia,
+            mo.viscous,
+            mo.coulomb[0],
+            mo.coulomb[1],
+        ]
+        .iter()
+        .any(|v| !v.is_finite())
+        {
+            return Err(bad("motor parameters are not finite".into()));
+        }
+        if mo.inertia < 0.0 || mo.viscous < 0.0 {
+            return Err(bad(format!(
+                "motor inertia {} and viscous friction {} must not be negative",
+                mo.inertia, mo.viscous
+            )));
+        }
+        if let Some((lo, hi)) = l.limits.position {
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(bad(format!(
+                    "position limits ({lo}, {hi}) need min < max, both finite"
+                )));
+            }
+        }
+        for (what, v) in [("velocity", l.limits.velocity), ("torque", l.limits.torque)] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(bad(format!("{what} limit {v} must be positive and finite")));
+                }
+            }
+        }
+        if self.consistency == Consistency::Off {
+            return Ok(());
+        }
+        // Physical consistency: principal moments obey the triangle
+        // inequality, and a massless link carries no inertia.
+        let mut findings = Vec::new();
+        let (a, b, c) = (eig[0], eig[1], eig[2]);
+        let tol = 1e-9 * scale;
+        if a + b < c - tol || b + c < a - tol || a + c < b - tol {
+            findings.push(format!(
+                "principal moments {a:.4e}, {b:.4e}, {c:.4e} kg·m² break the triangle inequality (no rigid body has them)"
+            ));
+        }
+        if l.mass == 0.0 && eig.iter().any(|&e| e > 0.0) {
+            findings.push(
+                "zero mass but non-zero inertia (only possible as an effective, lumped parameter)"
+                    .into(),
+            );
+        }
+        for what in findings {
+            if self.consistency == Consistency::Strict {
+                return Err(bad(what));
+            }
+            warnings.push(ModelWarning { link: i, what });
+        }
+        Ok(())
     }
 
     fn build_unchecked(self) -> Model {

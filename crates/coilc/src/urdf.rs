@@ -547,22 +547,136 @@ impl<'a, 'i> Parser<'a, 'i> {
 
 // ------------------------------------------------------------ assembly ----
 
+/// The link tree of a description: each link's parent joint, each link's
+/// child joints, and a root-first order.
+struct Tree {
+    parent_joint: Vec<Option<usize>>,
+    children: Vec<Vec<usize>>,
+    order: Vec<usize>,
+}
+
+/// The chain to the tip and where every link sits on it.
+struct Chain {
+    /// The chain's joints, root to tip.
+    joints: Vec<usize>,
+    /// Per joint, its coordinate (1-based) if it moves and is on the chain.
+    coord_of_joint: Vec<Option<usize>>,
+    /// Body of every link (0: the fixed root, k: after the k-th coordinate).
+    body: Vec<usize>,
+    /// Every link's pose in its body's frame (joints off the chain at 0).
+    pose: Vec<Matrix4<f64>>,
+    dof: usize,
+}
+
+/// Mass properties per body, in the body's frame.
+struct Masses {
+    mass: Vec<f64>,
+    com: Vec<Vector3<f64>>,
+    inertia: Vec<Matrix3<f64>>,
+}
+
+fn urdf_err(file: &str, element: String, what: String) -> Error {
+    Error::Urdf {
+        file: file.to_string(),
+        element,
+        what,
+    }
+}
+
+fn joint_label(j: &UrdfJoint) -> String {
+    format!("<joint name=\"{}\"> (line {})", j.name, j.line)
+}
+
 impl Description {
+    fn link_label(&self, i: usize) -> String {
+        format!(
+            "<link name=\"{}\"> (line {})",
+            self.links[i].name, self.links[i].line
+        )
+    }
+
+    fn moves(&self, k: usize) -> bool {
+        matches!(
+            self.joints[k].kind,
+            Kind::Revolute | Kind::Continuous | Kind::Prismatic | Kind::Multi
+        )
+    }
+
     fn into_model(self, file: &str, options: &UrdfOptions) -> Result<Model> {
-        let err = |element: String, what: String| Error::Urdf {
-            file: file.to_string(),
-            element,
-            what,
-        };
-        let link_label = |i: usize| {
-            format!(
-                "<link name=\"{}\"> (line {})",
-                self.links[i].name, self.links[i].line
-            )
-        };
-        let joint_label = |j: &UrdfJoint| format!("<joint name=\"{}\"> (line {})", j.name, j.line);
+        let tree = self.tree(file)?;
+        let tip = self.tip(file, options, &tree)?;
+        let chain = self.chain(file, &tree, tip)?;
+        let masses = self.masses(&chain);
+        // The model: one link per chain coordinate.
+        let mut builder = ModelBuilder::new(self.name.clone(), DhConvention::Standard)
+            .gravity([0.0, 0.0, -9.81])
+            .friction(!options.rigid)
+            .armature(false);
+        for &k in &chain.joints {
+            let Some(b) = chain.coord_of_joint[k] else {
+                continue;
+            };
+            let (spec, origin) = self.link_spec(file, &chain, &masses, k, b)?;
+            builder = builder.joint_link(spec, origin);
+        }
+        // The tip as tool frame; every other merged link as a named frame.
+        builder = builder.tool(chain.pose[tip]);
+        if chain.body[tip] == 0 {
+            return Err(urdf_err(
+                file,
+                self.link_label(tip),
+                "no movable joint lies between the root and this tip: expected a tip beyond at least one revolute, continuous or prismatic joint".into(),
+            ));
+        }
+        for (i, link) in self.links.iter().enumerate() {
+            let is_body_link =
+                tree.parent_joint[i].is_some_and(|k| chain.coord_of_joint[k].is_some());
+            if !is_body_link {
+                let parent = chain.body[i].checked_sub(1);
+                builder = builder.frame(link.name.clone(), parent, chain.pose[i]);
+            }
+        }
+        builder
+            .build()
+            .map_err(|e| self.builder_error(file, &chain, e))
+    }
+
+    /// A builder error about model link `i` named by its URDF joint.
+    fn builder_error(&self, file: &str, chain: &Chain, e: Error) -> Error {
+        match e {
+            Error::InvalidModel {
+                link: Some(i),
+                what,
+            } => {
+                let k = chain
+                    .joints
+                    .iter()
+                    .copied()
+                    .filter(|&k| chain.coord_of_joint[k].is_some())
+                    .nth(i);
+                match k {
+                    Some(k) => urdf_err(
+                        file,
+                        format!(
+                            "{} and the links fixed to {}",
+                            joint_label(&self.joints[k]),
+                            self.links[self.joints[k].child].name
+                        ),
+                        what,
+                    ),
+                    None => urdf_err(file, "<robot>".into(), what),
+                }
+            }
+            Error::InvalidModel { link: None, what } => urdf_err(file, "<robot>".into(), what),
+            other => other,
+        }
+    }
+
+    /// Parent joints (a second one is an error), the one root, children
+    /// lists and a root-first order (iterative: no recursion on deep files).
+    fn tree(&self, file: &str) -> Result<Tree> {
+        let err = |element: String, what: String| urdf_err(file, element, what);
         let n = self.links.len();
-        // Parent joint of every link; a second one is an error.
         let mut parent_joint: Vec<Option<usize>> = vec![None; n];
         for (k, j) in self.joints.iter().enumerate() {
             if let Some(other) = parent_joint[j.child] {
@@ -596,8 +710,6 @@ impl Description {
                 ));
             }
         };
-        // Children lists and a root-first order (iterative: no recursion
-        // on deep files).
         let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
         for (k, j) in self.joints.iter().enumerate() {
             children[j.parent].push(k);
@@ -630,80 +742,76 @@ impl Description {
                 ),
             ));
         }
-        let moves = |k: usize| {
-            matches!(
-                self.joints[k].kind,
-                Kind::Revolute | Kind::Continuous | Kind::Prismatic | Kind::Multi
-            )
-        };
-        // Tip: given, or the one leaf of the movable tree.
-        let tip = match &options.tip {
-            Some(t) => self
-                .links
+        Ok(Tree {
+            parent_joint,
+            children,
+            order,
+        })
+    }
+
+    /// The tip: given, or the one leaf of the movable tree.
+    fn tip(&self, file: &str, options: &UrdfOptions, tree: &Tree) -> Result<usize> {
+        let err = |element: String, what: String| urdf_err(file, element, what);
+        if let Some(t) = &options.tip {
+            return self.links.iter().position(|l| &l.name == t).ok_or_else(|| {
+                err(
+                    format!("tip `{t}`"),
+                    format!(
+                        "is not a link of the file (links: {})",
+                        self.links
+                            .iter()
+                            .map(|l| l.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                )
+            });
+        }
+        // Whether a link's subtree holds a movable joint, leaves first.
+        let mut below = vec![false; self.links.len()];
+        for &l in tree.order.iter().rev() {
+            below[l] = tree.children[l]
                 .iter()
-                .position(|l| &l.name == t)
-                .ok_or_else(|| {
-                    err(
-                        format!("tip `{t}`"),
-                        format!(
-                            "is not a link of the file (links: {})",
-                            self.links
-                                .iter()
-                                .map(|l| l.name.as_str())
-                                .collect::<Vec<_>>()
-                                .join(", ")
-                        ),
-                    )
-                })?,
-            None => {
-                // Whether a link's subtree holds a movable joint, leaves first.
-                let mut below = vec![false; n];
-                for &l in order.iter().rev() {
-                    below[l] = children[l]
-                        .iter()
-                        .any(|&k| moves(k) || below[self.joints[k].child]);
-                }
-                let tips: Vec<usize> = self
-                    .joints
-                    .iter()
-                    .enumerate()
-                    .filter(|&(k, j)| moves(k) && !below[j.child])
-                    .map(|(_, j)| j.child)
-                    .collect();
-                match tips.as_slice() {
-                    [t] => *t,
-                    [] => return Err(err(
-                        "<robot>".into(),
-                        "has no revolute, continuous or prismatic joint: an arm needs at least one"
-                            .into(),
-                    )),
-                    many => {
-                        let names: Vec<&str> =
-                            many.iter().map(|&i| self.links[i].name.as_str()).collect();
-                        return Err(err(
-                            "<robot>".into(),
-                            format!(
-                                "the tree branches into {} chains of movable joints: choose the tip link (--tip, or `tip` in the experiment file) among {}",
-                                many.len(),
-                                names.join(", ")
-                            ),
-                        ));
-                    }
-                }
+                .any(|&k| self.moves(k) || below[self.joints[k].child]);
+        }
+        let tips: Vec<usize> = self
+            .joints
+            .iter()
+            .enumerate()
+            .filter(|&(k, j)| self.moves(k) && !below[j.child])
+            .map(|(_, j)| j.child)
+            .collect();
+        match tips.as_slice() {
+            [t] => Ok(*t),
+            [] => Err(err(
+                "<robot>".into(),
+                "has no revolute, continuous or prismatic joint: an arm needs at least one".into(),
+            )),
+            many => {
+                let names: Vec<&str> = many.iter().map(|&i| self.links[i].name.as_str()).collect();
+                Err(err(
+                    "<robot>".into(),
+                    format!(
+                        "the tree branches into {} chains of movable joints: choose the tip link (--tip, or `tip` in the experiment file) among {}",
+                        many.len(),
+                        names.join(", ")
+                    ),
+                ))
             }
-        };
-        // The chain's joints, root to tip.
+        }
+    }
+
+    /// The chain's joints root to tip (no multi-DOF or mimic joint on it),
+    /// each link's body and pose, and the moving links' inertials present.
+    fn chain(&self, file: &str, tree: &Tree, tip: usize) -> Result<Chain> {
+        let err = |element: String, what: String| urdf_err(file, element, what);
         let mut chain = Vec::new();
         let mut l = tip;
-        while let Some(k) = parent_joint[l] {
+        while let Some(k) = tree.parent_joint[l] {
             chain.push(k);
             l = self.joints[k].parent;
         }
         chain.reverse();
-        let mut on_chain = vec![false; self.joints.len()];
-        for &k in &chain {
-            on_chain[k] = true;
-        }
         for &k in &chain {
             let j = &self.joints[k];
             if j.kind == Kind::Multi {
@@ -715,7 +823,7 @@ impl Description {
                     ),
                 ));
             }
-            if moves(k) {
+            if self.moves(k) {
                 if let Some(m) = &j.mimic {
                     return Err(err(
                         joint_label(j),
@@ -727,21 +835,19 @@ impl Description {
                 }
             }
         }
-        // Body of every link (0: the fixed root, k: after the k-th chain
-        // coordinate) and its pose in that body's frame, joints off the
-        // chain locked at 0.
+        let n = self.links.len();
         let mut body = vec![0usize; n];
         let mut pose = vec![Matrix4::identity(); n];
         let mut coord_of_joint = vec![None; self.joints.len()];
         let mut dof = 0;
         for &k in &chain {
-            if moves(k) {
+            if self.moves(k) {
                 dof += 1;
                 coord_of_joint[k] = Some(dof);
             }
         }
-        for &l in &order {
-            if let Some(k) = parent_joint[l] {
+        for &l in &tree.order {
+            if let Some(k) = tree.parent_joint[l] {
                 let j = &self.joints[k];
                 match coord_of_joint[k] {
                     Some(b) => {
@@ -761,7 +867,7 @@ impl Description {
                 let c = self.joints[k].child;
                 if self.links[c].inertial.is_none() {
                     return Err(err(
-                        link_label(c),
+                        self.link_label(c),
                         format!(
                             "has no <inertial> element, but joint `{}` moves it: expected its mass, centre of mass and inertia (zero values are accepted)",
                             self.joints[k].name
@@ -770,15 +876,26 @@ impl Description {
                 }
             }
         }
-        // Mass properties per body, in the body's frame.
+        Ok(Chain {
+            joints: chain,
+            coord_of_joint,
+            body,
+            pose,
+            dof,
+        })
+    }
+
+    /// Mass, centre of mass and inertia about it per body, every merged
+    /// link's inertial moved into its body's frame.
+    fn masses(&self, chain: &Chain) -> Masses {
+        let dof = chain.dof;
         let mut mass = vec![0.0; dof + 1];
         let mut first = vec![Vector3::zeros(); dof + 1];
         for (i, link) in self.links.iter().enumerate() {
             if let Some(x) = &link.inertial {
-                let (_, t) = split(&pose[i]);
-                let (r, _) = split(&pose[i]);
-                mass[body[i]] += x.mass;
-                first[body[i]] += (r * x.com + t) * x.mass;
+                let (r, t) = split(&chain.pose[i]);
+                mass[chain.body[i]] += x.mass;
+                first[chain.body[i]] += (r * x.com + t) * x.mass;
             }
         }
         let com: Vec<Vector3<f64>> = (0..=dof)
@@ -793,110 +910,75 @@ impl Description {
         let mut inertia = vec![Matrix3::zeros(); dof + 1];
         for (i, link) in self.links.iter().enumerate() {
             if let Some(x) = &link.inertial {
-                let (r, t) = split(&pose[i]);
-                let d = r * x.com + t - com[body[i]];
-                inertia[body[i]] += r * x.inertia * r.transpose()
+                let (r, t) = split(&chain.pose[i]);
+                let d = r * x.com + t - com[chain.body[i]];
+                inertia[chain.body[i]] += r * x.inertia * r.transpose()
                     + (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * x.mass;
             }
         }
-        // The model: one link per chain coordinate.
-        let mut builder = ModelBuilder::new(self.name.clone(), DhConvention::Standard)
-            .gravity([0.0, 0.0, -9.81])
-            .friction(!options.rigid)
-            .armature(false);
-        for &k in &chain {
-            let Some(b) = coord_of_joint[k] else { continue };
-            let j = &self.joints[k];
-            let placement = pose[j.parent] * j.origin;
-            let (r, t) = split(&placement);
-            let joint = match j.kind {
-                Kind::Prismatic => JointType::Prismatic,
-                _ => JointType::Revolute,
-            };
-            let position = match (j.kind, j.lower, j.upper) {
-                (Kind::Continuous, _, _) => None,
-                (_, Some(lo), Some(hi)) if lo < hi => Some((lo, hi)),
-                (_, Some(lo), Some(hi)) => {
-                    // lo == hi (lo > hi was refused while parsing).
-                    return Err(err(
-                        joint_label(j),
-                        format!(
-                            "<limit lower=\"{lo}\" upper=\"{hi}\"> leaves no range of motion: make the joint fixed, or give lower < upper"
-                        ),
-                    ));
-                }
-                _ => None,
-            };
-            let ic = inertia[b];
-            let ic = (ic + ic.transpose()) * 0.5;
-            let spec = LinkSpec {
-                name: self.links[j.child].name.clone(),
-                joint,
-                dh: DhRow::default(),
-                mass: mass[b],
-                com: [com[b].x, com[b].y, com[b].z],
-                inertia: to_rows(&ic),
-                motor: Motor {
-                    gear_ratio: 1.0,
-                    inertia: 0.0,
-                    viscous: j.damping,
-                    coulomb: [j.friction, -j.friction],
-                },
-                limits: JointLimits {
-                    position,
-                    velocity: j.velocity.filter(|&v| v > 0.0),
-                    torque: j.effort.filter(|&v| v > 0.0),
-                },
-            };
-            builder = builder.joint_link(
-                spec,
-                JointOrigin {
-                    rotation: to_rows(&r),
-                    translation: [t.x, t.y, t.z],
-                    axis: [j.axis.x, j.axis.y, j.axis.z],
-                },
-            );
-        }
-        // The tip as tool frame; every other merged link as a named frame.
-        builder = builder.tool(pose[tip]);
-        if body[tip] == 0 {
-            return Err(err(
-                link_label(tip),
-                "no movable joint lies between the root and this tip: expected a tip beyond at least one revolute, continuous or prismatic joint".into(),
-            ));
-        }
-        for (i, link) in self.links.iter().enumerate() {
-            let is_body_link = parent_joint[i].is_some_and(|k| coord_of_joint[k].is_some());
-            if !is_body_link {
-                let parent = body[i].checked_sub(1);
-                builder = builder.frame(link.name.clone(), parent, pose[i]);
-            }
-        }
-        builder.build().map_err(|e| match e {
-            Error::InvalidModel {
-                link: Some(i),
-                what,
-            } => {
-                let k = chain
-                    .iter()
-                    .copied()
-                    .filter(|&k| coord_of_joint[k].is_some())
-                    .nth(i);
-                match k {
-                    Some(k) => err(
-                        format!(
-                            "{} and the links fixed to {}",
-                            joint_label(&self.joints[k]),
-                            self.links[self.joints[k].child].name
-                        ),
-                        what,
+        Masses { mass, com, inertia }
+    }
+
+    /// The model link of chain joint `k` (coordinate `b`) and its general
+    /// joint origin.
+    fn link_spec(
+        &self,
+        file: &str,
+        chain: &Chain,
+        masses: &Masses,
+        k: usize,
+        b: usize,
+    ) -> Result<(LinkSpec, JointOrigin)> {
+        let j = &self.joints[k];
+        let placement = chain.pose[j.parent] * j.origin;
+        let (r, t) = split(&placement);
+        let joint = match j.kind {
+            Kind::Prismatic => JointType::Prismatic,
+            _ => JointType::Revolute,
+        };
+        let position = match (j.kind, j.lower, j.upper) {
+            (Kind::Continuous, _, _) => None,
+            (_, Some(lo), Some(hi)) if lo < hi => Some((lo, hi)),
+            (_, Some(lo), Some(hi)) => {
+                // lo == hi (lo > hi was refused while parsing).
+                return Err(urdf_err(
+                    file,
+                    joint_label(j),
+                    format!(
+                        "<limit lower=\"{lo}\" upper=\"{hi}\"> leaves no range of motion: make the joint fixed, or give lower < upper"
                     ),
-                    None => err("<robot>".into(), what),
-                }
+                ));
             }
-            Error::InvalidModel { link: None, what } => err("<robot>".into(), what),
-            other => other,
-        })
+            _ => None,
+        };
+        let ic = masses.inertia[b];
+        let ic = (ic + ic.transpose()) * 0.5;
+        let com = masses.com[b];
+        let spec = LinkSpec {
+            name: self.links[j.child].name.clone(),
+            joint,
+            dh: DhRow::default(),
+            mass: masses.mass[b],
+            com: [com.x, com.y, com.z],
+            inertia: to_rows(&ic),
+            motor: Motor {
+                gear_ratio: 1.0,
+                inertia: 0.0,
+                viscous: j.damping,
+                coulomb: [j.friction, -j.friction],
+            },
+            limits: JointLimits {
+                position,
+                velocity: j.velocity.filter(|&v| v > 0.0),
+                torque: j.effort.filter(|&v| v > 0.0),
+            },
+        };
+        let origin = JointOrigin {
+            rotation: to_rows(&r),
+            translation: [t.x, t.y, t.z],
+            axis: [j.axis.x, j.axis.y, j.axis.z],
+        };
+        Ok((spec, origin))
     }
 }
 

@@ -55,55 +55,128 @@ pub fn read_trajectory_csv(
             "`{name}` is empty: expected a header `t_s,q1_rad,…`"
         ));
     };
-    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
-    let find = |c: &str| cols.iter().position(|x| *x == c);
-    let t_col = find("t_s")
-        .ok_or_else(|| format!("`{name}`: the header has no `t_s` column (found `{header}`)"))?;
-    let col_set =
-        |prefix: &str, unit: &str, required: bool| -> Result<Option<Vec<usize>>, String> {
-            let idx: Vec<Option<usize>> = (1..=dof)
-                .map(|j| find(&format!("{prefix}{j}_{unit}")))
-                .collect();
-            if idx.iter().all(Option::is_none) && !required {
-                return Ok(None);
-            }
-            match idx.iter().position(Option::is_none) {
-                Some(j) => Err(format!(
-                    "`{name}`: missing column `{prefix}{}_{unit}` (the arm has {dof} joints)",
-                    j + 1
-                )),
-                None => Ok(Some(idx.into_iter().flatten().collect())),
-            }
+    let cols = Columns::parse(name, header, dof)?;
+    let (t, data) = read_rows(name, lines, &cols)?;
+    let (step, duration, grid) = time_grid(name, &t, h)?;
+    let samples = grid.samples();
+    let column = |c: usize| -> Vec<f64> { data.iter().map(|r| r[c]).collect() };
+    let (mut q, mut qd, mut qdd) = (
+        Signal::zeros(samples, dof),
+        Signal::zeros(samples, dof),
+        Signal::zeros(samples, dof),
+    );
+    for j in 0..dof {
+        let y = column(cols.q[j]);
+        // Positions only: a natural cubic spline; with velocities (and
+        // accelerations), Hermite interpolation through them.
+        let fit = match &cols.qd {
+            None => Fit::Spline(natural_spline_moments(&y, step)),
+            Some(qdc) => Fit::Hermite(column(qdc[j]), cols.qdd.as_ref().map(|c| column(c[j]))),
         };
-    let q_cols = col_set("q", "rad", true)?.unwrap_or_default();
-    let qd_cols = col_set("qd", "rad_s", false)?;
-    let qdd_cols = col_set("qdd", "rad_s2", false)?;
-    if qdd_cols.is_some() && qd_cols.is_none() {
-        return Err(format!(
-            "`{name}`: `qdd*_rad_s2` columns need the `qd*_rad_s` columns too"
-        ));
+        for k in 0..samples {
+            let x = grid.time(k).min(duration);
+            let (p, v, a) = match &fit {
+                Fit::Spline(m) => spline_eval(&y, m, step, x),
+                Fit::Hermite(v, a) => hermite_eval(&y, v, a.as_deref(), step, x),
+            };
+            q.sample_mut(k)[j] = p;
+            qd.sample_mut(k)[j] = v;
+            qdd.sample_mut(k)[j] = a;
+        }
     }
-    let known: Vec<usize> = std::iter::once(t_col)
-        .chain(q_cols.iter().copied())
-        .chain(qd_cols.iter().flatten().copied())
-        .chain(qdd_cols.iter().flatten().copied())
-        .collect();
-    if let Some(extra) = (0..cols.len()).find(|i| !known.contains(i)) {
-        return Err(format!(
-            "`{name}`: unexpected column `{}` (expected `t_s`, `q1_rad…q{dof}_rad`, optionally `qd*_rad_s`, `qdd*_rad_s2`)",
-            cols[extra]
-        ));
+    Reference::new(grid, q, qd, qdd).map_err(|e| format!("`{name}`: {e}"))
+}
+
+/// How one joint's column is interpolated.
+enum Fit {
+    /// Natural-spline second derivatives at the knots.
+    Spline(Vec<f64>),
+    /// Velocities and, if given, accelerations at the knots.
+    Hermite(Vec<f64>, Option<Vec<f64>>),
+}
+
+/// Where each column of the header is.
+struct Columns {
+    count: usize,
+    names: Vec<String>,
+    t: usize,
+    q: Vec<usize>,
+    qd: Option<Vec<usize>>,
+    qdd: Option<Vec<usize>>,
+}
+
+impl Columns {
+    /// `t_s`, `q1_rad … qN_rad`, optionally `qd*_rad_s` and (with them)
+    /// `qdd*_rad_s2`; any other column is an error.
+    fn parse(name: &str, header: &str, dof: usize) -> Result<Self, String> {
+        let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+        let find = |c: &str| cols.iter().position(|x| *x == c);
+        let t = find("t_s").ok_or_else(|| {
+            format!("`{name}`: the header has no `t_s` column (found `{header}`)")
+        })?;
+        let col_set =
+            |prefix: &str, unit: &str, required: bool| -> Result<Option<Vec<usize>>, String> {
+                let idx: Vec<Option<usize>> = (1..=dof)
+                    .map(|j| find(&format!("{prefix}{j}_{unit}")))
+                    .collect();
+                if idx.iter().all(Option::is_none) && !required {
+                    return Ok(None);
+                }
+                match idx.iter().position(Option::is_none) {
+                    Some(j) => Err(format!(
+                        "`{name}`: missing column `{prefix}{}_{unit}` (the arm has {dof} joints)",
+                        j + 1
+                    )),
+                    None => Ok(Some(idx.into_iter().flatten().collect())),
+                }
+            };
+        let q = col_set("q", "rad", true)?.unwrap_or_default();
+        let qd = col_set("qd", "rad_s", false)?;
+        let qdd = col_set("qdd", "rad_s2", false)?;
+        if qdd.is_some() && qd.is_none() {
+            return Err(format!(
+                "`{name}`: `qdd*_rad_s2` columns need the `qd*_rad_s` columns too"
+            ));
+        }
+        let known: Vec<usize> = std::iter::once(t)
+            .chain(q.iter().copied())
+            .chain(qd.iter().flatten().copied())
+            .chain(qdd.iter().flatten().copied())
+            .collect();
+        if let Some(extra) = (0..cols.len()).find(|i| !known.contains(i)) {
+            return Err(format!(
+                "`{name}`: unexpected column `{}` (expected `t_s`, `q1_rad…q{dof}_rad`, optionally `qd*_rad_s`, `qdd*_rad_s2`)",
+                cols[extra]
+            ));
+        }
+        Ok(Self {
+            count: cols.len(),
+            names: cols.iter().map(|c| c.to_string()).collect(),
+            t,
+            q,
+            qd,
+            qdd,
+        })
     }
+}
+
+/// The data rows: every cell a finite number, as many cells as the
+/// header, at most `MAX_INTERVALS + 1` rows. Returns the times and rows.
+fn read_rows<'a>(
+    name: &str,
+    lines: impl Iterator<Item = (usize, &'a str)>,
+    cols: &Columns,
+) -> Result<(Vec<f64>, Vec<Vec<f64>>), String> {
     let mut t = Vec::new();
     let mut data: Vec<Vec<f64>> = Vec::new();
     for (line_no, line) in lines {
         let row = line_no + 1;
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        if cells.len() != cols.len() {
+        if cells.len() != cols.count {
             return Err(format!(
                 "`{name}` row {row}: {} cells, the header has {}",
                 cells.len(),
-                cols.len()
+                cols.count
             ));
         }
         let mut values = Vec::with_capacity(cells.len());
@@ -111,13 +184,13 @@ pub fn read_trajectory_csv(
             let v: f64 = cell.parse().map_err(|_| {
                 format!(
                     "`{name}` row {row}, column `{}`: `{cell}` is not a number",
-                    cols[c]
+                    cols.names[c]
                 )
             })?;
             if !v.is_finite() {
                 return Err(format!(
                     "`{name}` row {row}, column `{}`: {v} is not finite",
-                    cols[c]
+                    cols.names[c]
                 ));
             }
             values.push(v);
@@ -125,9 +198,15 @@ pub fn read_trajectory_csv(
         if t.len() > MAX_INTERVALS {
             return Err(format!("`{name}` has more than {} rows", MAX_INTERVALS + 1));
         }
-        t.push(values[t_col]);
+        t.push(values[cols.t]);
         data.push(values);
     }
+    Ok((t, data))
+}
+
+/// The file's constant time step (starting at 0), its duration and the
+/// grid of step `h` over it (a whole number of steps).
+fn time_grid(name: &str, t: &[f64], h: f64) -> Result<(f64, f64, TimeGrid), String> {
     if t.len() < 2 {
         return Err(format!(
             "`{name}` has {} data rows; a trajectory needs at least 2",
@@ -167,35 +246,7 @@ pub fn read_trajectory_csv(
         ));
     }
     let grid = TimeGrid::new(h, n as usize).map_err(|e| format!("`{name}`: {e}"))?;
-    let samples = grid.samples();
-    let column = |c: usize| -> Vec<f64> { data.iter().map(|r| r[c]).collect() };
-    let (mut q, mut qd, mut qdd) = (
-        Signal::zeros(samples, dof),
-        Signal::zeros(samples, dof),
-        Signal::zeros(samples, dof),
-    );
-    for j in 0..dof {
-        let y = column(q_cols[j]);
-        let eval: Box<dyn Fn(f64) -> (f64, f64, f64)> = match &qd_cols {
-            None => {
-                let m = natural_spline_moments(&y, step);
-                Box::new(move |x| spline_eval(&y, &m, step, x))
-            }
-            Some(qdc) => {
-                let v = column(qdc[j]);
-                let a = qdd_cols.as_ref().map(|c| column(c[j]));
-                let y = y.clone();
-                Box::new(move |x| hermite_eval(&y, &v, a.as_deref(), step, x))
-            }
-        };
-        for k in 0..samples {
-            let (p, v, a) = eval(grid.time(k).min(duration));
-            q.sample_mut(k)[j] = p;
-            qd.sample_mut(k)[j] = v;
-            qdd.sample_mut(k)[j] = a;
-        }
-    }
-    Reference::new(grid, q, qd, qdd).map_err(|e| format!("`{name}`: {e}"))
+    Ok((step, duration, grid))
 }
 
 /// Segment index and local coordinate of `x` on knots `0, dx, 2dx, …`.

@@ -249,68 +249,9 @@ impl LearningLaw {
         u: &mut Signal,
         ws: &mut LawWorkspace,
     ) -> Result<()> {
+        self.check_update_args(record, reference, u0, u, ws)?;
         let dof = reference.dof();
         let n = reference.grid().intervals;
-        self.validate(dof)?;
-        if ws.cutoff_hz != self.q_filter.map(|f| f.cutoff_hz) || ws.h != reference.grid().h {
-            return Err(Error::InvalidParameter {
-                name: "workspace".into(),
-                reason: "built for a different Q-filter or step; rebuild it for this law".into(),
-            });
-        }
-        if ws.dof != dof || ws.intervals != n {
-            return Err(Error::InvalidParameter {
-                name: "workspace".into(),
-                reason: format!(
-                    "built for {} joints and {} intervals, the reference has {dof} and {n}",
-                    ws.dof, ws.intervals
-                ),
-            });
-        }
-        if record.dof() != dof {
-            return Err(Error::DimensionMismatch {
-                argument: "record",
-                expected: dof,
-                found: record.dof(),
-            });
-        }
-        if record.grid() != reference.grid() {
-            return Err(Error::InvalidParameter {
-                name: "record".into(),
-                reason: "the record's grid differs from the reference's".into(),
-            });
-        }
-        for (name, s) in [("u0", u0), ("u", &*u)] {
-            if s.dof() != dof {
-                return Err(Error::DimensionMismatch {
-                    argument: name,
-                    expected: dof,
-                    found: s.dof(),
-                });
-            }
-            if s.samples() != n {
-                return Err(Error::DimensionMismatch {
-                    argument: name,
-                    expected: n,
-                    found: s.samples(),
-                });
-            }
-        }
-        for (argument, s) in [("u0", u0), ("u", &*u)] {
-            if let Some(i) = s.as_slice().iter().position(|v| !v.is_finite()) {
-                return Err(Error::NonFiniteSample {
-                    argument,
-                    sample: i / dof,
-                    joint: i % dof,
-                });
-            }
-        }
-        if record.grid_rows() == 0 {
-            return Err(Error::InvalidParameter {
-                name: "record".into(),
-                reason: "the trial recorded no grid sample".into(),
-            });
-        }
         // K ≤ N: `TrialRecord::push` keeps grid rows within the grid.
         let last = (record.grid_rows() - 1).min(n);
         let g = self.gamma;
@@ -395,6 +336,82 @@ impl LearningLaw {
                 argument: "updated input",
                 sample: i / dof,
                 joint: i % dof,
+            });
+        }
+        Ok(())
+    }
+
+    /// The checks [`LearningLaw::update`] makes before it touches `u`: the
+    /// law, the workspace built for it, shapes of the record and inputs,
+    /// finite inputs, and a record with at least one grid row.
+    fn check_update_args(
+        &self,
+        record: &TrialRecord,
+        reference: &Reference,
+        u0: &Signal,
+        u: &Signal,
+        ws: &LawWorkspace,
+    ) -> Result<()> {
+        let dof = reference.dof();
+        let n = reference.grid().intervals;
+        self.validate(dof)?;
+        if ws.cutoff_hz != self.q_filter.map(|f| f.cutoff_hz) || ws.h != reference.grid().h {
+            return Err(Error::InvalidParameter {
+                name: "workspace".into(),
+                reason: "built for a different Q-filter or step; rebuild it for this law".into(),
+            });
+        }
+        if ws.dof != dof || ws.intervals != n {
+            return Err(Error::InvalidParameter {
+                name: "workspace".into(),
+                reason: format!(
+                    "built for {} joints and {} intervals, the reference has {dof} and {n}",
+                    ws.dof, ws.intervals
+                ),
+            });
+        }
+        if record.dof() != dof {
+            return Err(Error::DimensionMismatch {
+                argument: "record",
+                expected: dof,
+                found: record.dof(),
+            });
+        }
+        if record.grid() != reference.grid() {
+            return Err(Error::InvalidParameter {
+                name: "record".into(),
+                reason: "the record's grid differs from the reference's".into(),
+            });
+        }
+        for (name, s) in [("u0", u0), ("u", u)] {
+            if s.dof() != dof {
+                return Err(Error::DimensionMismatch {
+                    argument: name,
+                    expected: dof,
+                    found: s.dof(),
+                });
+            }
+            if s.samples() != n {
+                return Err(Error::DimensionMismatch {
+                    argument: name,
+                    expected: n,
+                    found: s.samples(),
+                });
+            }
+        }
+        for (argument, s) in [("u0", u0), ("u", u)] {
+            if let Some(i) = s.as_slice().iter().position(|v| !v.is_finite()) {
+                return Err(Error::NonFiniteSample {
+                    argument,
+                    sample: i / dof,
+                    joint: i % dof,
+                });
+            }
+        }
+        if record.grid_rows() == 0 {
+            return Err(Error::InvalidParameter {
+                name: "record".into(),
+                reason: "the trial recorded no grid sample".into(),
             });
         }
         Ok(())

@@ -219,7 +219,13 @@ impl Simulator {
         if left <= 0.0 {
             return CATCH_UP * a_max;
         }
-        (v * v / (2.0 * left)).clamp(a_max, CATCH_UP * a_max)
+        let needed = v * v / (2.0 * left);
+        if needed.is_nan() {
+            // ∞/∞ from a speed or bound near the f64 range: brake as hard
+            // as allowed (a NaN cap would poison the clamp of the command).
+            return CATCH_UP * a_max;
+        }
+        needed.clamp(a_max, CATCH_UP * a_max)
     }
 
     /// The simulated state `(q, q̇)` left by the last trial or braking
