@@ -22,7 +22,13 @@ fn summary(dir: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }
 
-const EXAMPLES: [&str; 4] = ["paper", "paper-pd", "planar-2link", "csv-trajectory"];
+const EXAMPLES: [&str; 5] = [
+    "paper",
+    "paper-pd",
+    "planar-2link",
+    "csv-trajectory",
+    "ur5-table",
+];
 
 #[test]
 fn every_shipped_example_is_listed_checks_and_runs() {

@@ -45,6 +45,12 @@ const EXAMPLES: &[Example] = &[
         )],
     },
     Example {
+        name: "ur5-table",
+        summary: "a UR5 (URDF) with an unmodelled 4 kg part whose tool dips towards a table top it must stay above (a workspace constraint)",
+        toml: include_str!("../../experiments/ur5-table.toml"),
+        files: &[("ur5.urdf", include_str!("../../experiments/ur5.urdf"))],
+    },
+    Example {
         name: "epsilon-sweep",
         summary: "a sweep (`coilc sweep`): BEA on the paper experiment for delta 0.005 ... 0.035 rad (paper Fig. 3)",
         toml: include_str!("../../experiments/epsilon-sweep.toml"),
