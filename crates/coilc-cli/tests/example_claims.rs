@@ -81,3 +81,225 @@ fn every_docs_file_the_project_names_exists() {
         "no docs/*.md reference found: the scan is broken"
     );
 }
+
+/// Height (m, base frame) of the UR5's `tool0` at joint positions `q` by
+/// the model's forward kinematics ([`coilc::forward_kinematics`] and
+/// [`coilc::Model::frame_pose`]) — a second algorithm beside the
+/// workspace rule's stack-only walk.
+fn tool0_height(model: &coilc::Model, data: &mut coilc::Data, q: &[f64]) -> f64 {
+    coilc::forward_kinematics(model, data, q).unwrap();
+    model.frame_pose(data, "tool0").expect("the UR5 has tool0")[(2, 3)]
+}
+
+/// Rows of a trial CSV (`t_s, q1_rad … q6_rad, …`) with the tool below
+/// `table_z`, and the smallest height minus `table_z` (m).
+fn below_table_in_csv(path: &std::path::Path, model: &coilc::Model, table_z: f64) -> (usize, f64) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let cols: Vec<usize> = (1..=6)
+        .map(|j| {
+            let name = format!("q{j}_rad");
+            header.iter().position(|h| *h == name).expect("q columns")
+        })
+        .collect();
+    let mut data = coilc::Data::new(model);
+    let (mut below, mut min) = (0, f64::INFINITY);
+    let mut rows = 0;
+    for line in lines {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let q: Vec<f64> = cols.iter().map(|&c| v[c]).collect();
+        let c = tool0_height(model, &mut data, &q) - table_z;
+        below += usize::from(c < 0.0);
+        min = min.min(c);
+        rows += 1;
+    }
+    assert!(rows > 0, "{} has no rows", path.display());
+    (below, min)
+}
+
+/// One method's trials recounted from their recorded joint positions.
+#[derive(Debug, Default)]
+struct Recount {
+    /// Per trial, the recorded rows with the tool below the table.
+    below: Vec<usize>,
+    /// Smallest height above the table over every trial, m.
+    min_clearance_m: f64,
+}
+
+/// The `ur5-table` example (`coilc example ur5-table`; README, "Workspace
+/// constraints"): the UR5 carrying an unmodelled part along a path that
+/// dips towards a table. Measured on the trials' recorded joint positions
+/// (every trial, in a library run of the same file, and the trial files of
+/// the CLI's run) with the model's forward kinematics: standard ILC drives
+/// the tool through the table but stays finite; COILC never goes below it
+/// and reaches μ; BEA is admissible (no refusal, no workspace warning) and
+/// slower than COILC.
+#[test]
+fn ur5_table_does_what_its_header_says() {
+    let dir = tmp("claims", "ur5-table");
+    let written = ok(&coilc(&[
+        "example",
+        "ur5-table",
+        "--out",
+        dir.to_str().unwrap(),
+    ]));
+    assert_eq!(written.lines().count(), 2, "{written}");
+    // The URDF written is the fixture, byte for byte, with the hash its
+    // provenance line (crates/coilc/experiments/README.md) states.
+    let fixture =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../coilc/tests/fixtures/ur5.urdf");
+    let urdf = std::fs::read(dir.join("ur5.urdf")).unwrap();
+    assert!(
+        urdf == std::fs::read(fixture).unwrap(),
+        "ur5.urdf differs from the fixture"
+    );
+    assert_eq!(
+        coilc::experiment::sha256_hex(&urdf),
+        "cede880fc2a987ef9dd23bbcda3e0ad1e7b1df8b58d638d100cfbff8ebc806cb"
+    );
+    let file = dir.join("ur5-table.toml");
+
+    // `coilc check` passes it, reports the table's clearance, and has no
+    // warning that BEA's tube leaves the table constraint.
+    let check = ok(&coilc(&["check", file.to_str().unwrap()]));
+    assert!(check.contains(": ok"), "{check}");
+    assert!(check.contains("workspace `table@tool0`"), "{check}");
+    assert!(!check.contains("BEA's tube"), "{check}");
+
+    // The CLI's run: every method ran (none refused or dropped), finite.
+    let s = run_summary(&file, &dir.join("results"), &[]);
+    let m = |name: &str| s["methods"][name].clone();
+    let (standard, bea, coilc_m) = (m("standard"), m("bea"), m("coilc"));
+    for x in [&standard, &bea, &coilc_m] {
+        assert_eq!(x["status"], "ok", "{x}");
+        assert_eq!(x["trials"].as_array().unwrap().len(), 30, "{x}");
+    }
+
+    // The same file through the library, every trial kept whole.
+    let plan = coilc::experiment::prepare(&file, &["output.trials=all".to_string()])
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        plan.offset.iter().all(|&o| o == 0.0),
+        "user = model coordinates"
+    );
+    let ws = &plan.resolved.workspace;
+    assert_eq!(ws.len(), 1);
+    assert_eq!(
+        (ws[0].name.as_str(), ws[0].frame.as_str()),
+        ("table", "tool0")
+    );
+    assert_eq!(ws[0].halfspace.len(), 1);
+    assert_eq!(ws[0].halfspace[0].normal, [0.0, 0.0, -1.0]);
+    let table_z = -ws[0].halfspace[0].offset_m;
+    let out = coilc::experiment::run_plan(&plan, &Default::default(), |_, _| {}).unwrap();
+    let mut data = coilc::Data::new(&plan.truth);
+    let mut recount = std::collections::HashMap::new();
+    for r in &out.runs {
+        let name = r.method.to_string();
+        assert_eq!(
+            r.kept.len(),
+            r.outcome.trials.len(),
+            "{name}: every trial kept"
+        );
+        let mut rc = Recount {
+            min_clearance_m: f64::INFINITY,
+            ..Default::default()
+        };
+        for (k, metrics) in r.kept.iter().zip(&r.outcome.trials) {
+            let rec = &k.record;
+            let mut below = 0;
+            for row in 0..rec.len() {
+                let c = tool0_height(&plan.truth, &mut data, rec.q().sample(row)) - table_z;
+                below += usize::from(c < 0.0);
+                rc.min_clearance_m = rc.min_clearance_m.min(c);
+            }
+            // The library's own count (the workspace rule's kinematics)
+            // agrees with this recount.
+            assert_eq!(
+                metrics.workspace_samples_outside, below,
+                "{name} trial {}",
+                k.trial
+            );
+            rc.below.push(below);
+        }
+        // The library run is the CLI's run.
+        let cli = m(&name);
+        assert_eq!(
+            cli["first_accurate_trial"].as_u64(),
+            r.outcome.summary.first_accurate_trial.map(|t| t as u64),
+            "{name}"
+        );
+        recount.insert(name, rc);
+    }
+    let (rs, rb, rcoilc) = (&recount["standard"], &recount["bea"], &recount["coilc"]);
+
+    // Standard ILC drives the tool through the table, in its first trials.
+    assert!(rs.below[0] > 0, "{rs:?}");
+    assert!(rs.min_clearance_m < 0.0, "{rs:?}");
+    // The CLI's trial file of standard ILC's trial 0 holds the same samples.
+    let (below0, min0) = below_table_in_csv(
+        &dir.join("results/standard/trial_000.csv"),
+        &plan.truth,
+        table_z,
+    );
+    assert_eq!(below0, rs.below[0]);
+    assert!(min0 < 0.0, "{min0}");
+
+    // COILC never goes below the table, stops at it first, and reaches μ.
+    assert!(rcoilc.below.iter().all(|&b| b == 0), "{rcoilc:?}");
+    assert!(rcoilc.min_clearance_m >= 0.0, "{rcoilc:?}");
+    assert_eq!(coilc_m["trials"][0]["stop_reason"], "workspace:table@tool0");
+    let first = coilc_m["first_accurate_trial"]
+        .as_u64()
+        .expect("COILC reaches mu");
+    for t in coilc_m["trials"].as_array().unwrap() {
+        let name = format!("coilc/trial_{:03}.csv", t["trial"].as_u64().unwrap());
+        let p = dir.join("results").join(&name);
+        if p.is_file() {
+            let (below, min) = below_table_in_csv(&p, &plan.truth, table_z);
+            assert_eq!(below, 0, "{name}");
+            assert!(min >= 0.0, "{name}: {min}");
+        }
+    }
+
+    // BEA never goes below it either, but is slower than COILC.
+    assert!(rb.below.iter().all(|&b| b == 0), "{rb:?}");
+    let rt = |x: &Value| x["robot_time_s"].as_f64();
+    match bea["first_accurate_trial"].as_u64() {
+        None => {}
+        Some(b) => {
+            assert!(b > first, "{bea}");
+            assert!(rt(&bea).unwrap() > rt(&coilc_m).unwrap(), "{bea}");
+        }
+    }
+
+    eprintln!(
+        "ur5-table: method, first accurate, robot time (s), min clearance (m), samples below"
+    );
+    for (name, x, r) in [
+        ("standard", &standard, rs),
+        ("bea", &bea, rb),
+        ("coilc", &coilc_m, rcoilc),
+    ] {
+        eprintln!(
+            "{name:<9} {:>4} {:>9.3} {:>11.3e} {:>6}",
+            x["first_accurate_trial"],
+            rt(x).unwrap_or(f64::NAN),
+            r.min_clearance_m,
+            r.below.iter().sum::<usize>()
+        );
+    }
+
+    // Regression check of the figures the README quotes.
+    assert_eq!(standard["first_accurate_trial"].as_u64(), Some(9));
+    assert_eq!(bea["first_accurate_trial"].as_u64(), Some(27));
+    assert_eq!(first, 9);
+    let close = |x: &Value, want: f64| (rt(x).unwrap() - want).abs() <= 5e-4;
+    assert!(close(&standard, 16.0), "{standard}");
+    assert!(close(&bea, 23.273), "{bea}");
+    assert!(close(&coilc_m, 13.288), "{coilc_m}");
+    assert_eq!(rs.below.iter().sum::<usize>(), 711, "{rs:?}");
+    assert!((rs.min_clearance_m - -0.0525).abs() <= 5e-5, "{rs:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
