@@ -250,6 +250,7 @@ fn ur5_table_does_what_its_header_says() {
     assert!(rcoilc.below.iter().all(|&b| b == 0), "{rcoilc:?}");
     assert!(rcoilc.min_clearance_m >= 0.0, "{rcoilc:?}");
     assert_eq!(coilc_m["trials"][0]["stop_reason"], "workspace:table@tool0");
+    assert!(coilc_m["final_max_error_rad"].as_f64().unwrap() <= plan.mu);
     let first = coilc_m["first_accurate_trial"]
         .as_u64()
         .expect("COILC reaches mu");
@@ -263,8 +264,10 @@ fn ur5_table_does_what_its_header_says() {
         }
     }
 
-    // BEA never goes below it either, but is slower than COILC.
+    // BEA never goes below it either, but is slower than COILC: its tube
+    // cuts its trials short.
     assert!(rb.below.iter().all(|&b| b == 0), "{rb:?}");
+    assert_eq!(bea["trials"][0]["stop_reason"], "error_bound");
     let rt = |x: &Value| x["robot_time_s"].as_f64();
     match bea["first_accurate_trial"].as_u64() {
         None => {}
@@ -292,6 +295,20 @@ fn ur5_table_does_what_its_header_says() {
     }
 
     // Regression check of the figures the README quotes.
+    for t in 0..4 {
+        let want = if t < 2 {
+            "workspace:table@tool0"
+        } else {
+            "velocity_min:1"
+        };
+        assert_eq!(coilc_m["trials"][t]["stop_reason"], want, "trial {t}");
+    }
+    assert_eq!(
+        standard["violations"].as_u64(),
+        Some(0),
+        "inside the joint box"
+    );
+    assert_eq!(&rs.below[..3], &[390, 321, 0]);
     assert_eq!(standard["first_accurate_trial"].as_u64(), Some(9));
     assert_eq!(bea["first_accurate_trial"].as_u64(), Some(27));
     assert_eq!(first, 9);
