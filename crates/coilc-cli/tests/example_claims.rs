@@ -254,6 +254,8 @@ fn ur5_table_does_what_its_header_says() {
     let first = coilc_m["first_accurate_trial"]
         .as_u64()
         .expect("COILC reaches mu");
+    // Its trial files (0, 1, 2, 5, 10, the first accurate, the last) too.
+    let mut files = 0;
     for t in coilc_m["trials"].as_array().unwrap() {
         let name = format!("coilc/trial_{:03}.csv", t["trial"].as_u64().unwrap());
         let p = dir.join("results").join(&name);
@@ -261,14 +263,20 @@ fn ur5_table_does_what_its_header_says() {
             let (below, min) = below_table_in_csv(&p, &plan.truth, table_z);
             assert_eq!(below, 0, "{name}");
             assert!(min >= 0.0, "{name}: {min}");
+            files += 1;
         }
     }
+    assert_eq!(files, 7, "the selected trials' files");
+
+    // ... in as many trials as standard ILC, with less robot time.
+    assert_eq!(standard["first_accurate_trial"].as_u64(), Some(first));
+    let rt = |x: &Value| x["robot_time_s"].as_f64();
+    assert!(rt(&coilc_m).unwrap() < rt(&standard).unwrap());
 
     // BEA never goes below it either, but is slower than COILC: its tube
     // cuts its trials short.
     assert!(rb.below.iter().all(|&b| b == 0), "{rb:?}");
     assert_eq!(bea["trials"][0]["stop_reason"], "error_bound");
-    let rt = |x: &Value| x["robot_time_s"].as_f64();
     match bea["first_accurate_trial"].as_u64() {
         None => {}
         Some(b) => {
