@@ -440,19 +440,531 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
     let mut resolved = exp.clone();
     let mut warnings = Vec::new();
 
+    let mut inputs = Vec::new();
+    let (base, truth, model_warnings, offset) =
+        arm_section(ck, exp, base_dir, &mut resolved, &mut inputs)?;
+    let dof = base.dof();
+
+    let lim = &exp.limits;
+    let Limits {
+        bounds,
+        position_box,
+        coilc_box,
+        desired_limits,
+        velocity,
+        torque,
+    } = limits_section(ck, exp, &base, &offset, &mut resolved)?;
+
+    let (truth, unloaded_truth) =
+        simulated_arm(ck, exp, &base, truth, &torque, velocity.as_deref())?;
+
+    let (estimate, controller_model) =
+        estimate_section(ck, exp, base_dir, &base, &truth, &mut inputs)?;
+    let uncertainty = uncertainty(ck, exp.uncertainty.as_ref(), dof)?;
+    let draws = uncertainty_draws(&unloaded_truth, &uncertainty);
+
+    // The time grid and the trajectory.
+    let sim = &exp.simulation;
+    let h = ck.positive(kp!("simulation", "h_s"), sim.h_s)?;
+    let reference = trajectory(
+        ck,
+        exp,
+        h,
+        &offset,
+        dof,
+        base_dir,
+        &mut resolved,
+        &mut inputs,
+    )?;
+    // resolved.toml names every file by its copy in the results folder.
+    for f in &inputs {
+        match f.key.as_str() {
+            "arm.urdf" => resolved.arm.urdf = Some(f.path.clone()),
+            "estimate.urdf" => resolved.estimate.urdf = Some(f.path.clone()),
+            _ => {}
+        }
+    }
+
+    let (mu, delta) = accuracy_section(ck, exp)?;
+
+    let controller = feedback_section(ck, exp, dof, &mut resolved)?;
+
+    let sim_config = sim_section(ck, exp, h, dof)?;
+
+    let u0 = initial_input(ck, exp, reference.grid().intervals, dof)?;
+
+    // Admissibility of the trajectory that every method shares: inside the
+    // box, desired speeds inside the velocity limits, inside the desired
+    // limits.
+    let plan_ws = plan_workspace(ck, &exp.workspace, &controller_model, &truth, &reference)
+        .unwrap_or_default();
+    let inside_box = shared_admissibility(
+        ck,
+        exp,
+        &reference,
+        &position_box,
+        &bounds,
+        desired_limits.as_ref(),
+    );
+
+    // Can the arm follow y_d at all (torque, speed, start pose)?
+    feasibility_checks(
+        ck,
+        &mut warnings,
+        &Feasible {
+            truth: &truth,
+            estimate: &estimate,
+            reference: &reference,
+            torque: &torque,
+            torque_in_file: lim.torque_nm.is_some(),
+            velocity: if lim.coilc_stops_on_velocity {
+                velocity.as_deref()
+            } else {
+                None
+            },
+            kp: &controller.kp,
+            mu,
+        },
+    );
+
+    // Parts and jobs: no part means one part `main` with the paper's three.
+    if exp.parts.is_empty() {
+        resolved.parts = vec![main_part()];
+    }
+    let ctx = LawCtx {
+        dof,
+        h,
+        controller: &controller,
+        torque: &torque,
+        estimate: &estimate,
+        truth: &truth,
+        reference: &reference,
+        draws: &draws,
+    };
+    let jc = JobCtx {
+        exp,
+        mu,
+        bounds: &bounds,
+        coilc_box: &coilc_box,
+        position_box: &position_box,
+        controller_model: &controller_model,
+        uncertainty: &uncertainty,
+        plan_ws: &plan_ws,
+        reference: &reference,
+        inside_box,
+    };
+    let part_specs = resolved.parts.clone();
+    let (parts, jobs, refused) = build_parts(
+        ck,
+        exp,
+        &part_specs,
+        &ctx,
+        &jc,
+        delta,
+        &u0,
+        &sim_config,
+        verdict,
+        &mut warnings,
+    );
+    let dropped_methods = drop_or_refuse(ck, &mut warnings, &parts, &jobs, refused);
+    resolved.accuracy = AccuracySpec {
+        mu_rad: mu,
+        delta_rad: Some(delta),
+        eps_rad: None,
+    };
+    Some(Plan {
+        resolved,
+        truth,
+        unloaded_truth,
+        estimate,
+        controller,
+        sim: sim_config,
+        reference,
+        offset,
+        bounds,
+        torque_limits: torque,
+        desired_limits,
+        mu,
+        delta,
+        u0,
+        parts,
+        jobs,
+        warnings,
+        model_warnings,
+        dropped_methods,
+        inputs,
+        workspace: plan_ws,
+    })
+}
+
+/// Every part's law, verdict, δ values and jobs (see [`part_jobs`]), in
+/// the file's order; inadmissible methods go to the returned refusals.
+#[allow(clippy::too_many_arguments)]
+fn build_parts(
+    ck: &mut Ck,
+    exp: &Experiment,
+    specs: &[PartSpec],
+    ctx: &LawCtx,
+    jc: &JobCtx,
+    delta: f64,
+    u0: &Signal,
+    sim_config: &SimConfig,
+    verdict: bool,
+    warnings: &mut Vec<String>,
+) -> (Vec<PlanPart>, Vec<Job>, Vec<Refusal>) {
+    let mut parts = Vec::new();
+    let mut jobs = Vec::new();
+    let mut keys = std::collections::HashSet::new();
+    let main_law = law(ck, &kp!("law"), &exp.law, ctx);
+    // Parts that share a law and a trial count share its verdict.
+    let mut verdicts: Vec<(LearningLaw, usize, Diagnostic)> = Vec::new();
+    let mut refused: Vec<Refusal> = Vec::new();
+    for (pi, part) in specs.iter().enumerate() {
+        let pk = KeyPath::default().key("part").index(pi);
+        if !part_header_ok(ck, part, &pk, &mut keys) {
+            continue;
+        }
+        let (law_spec, part_law) = match &part.law {
+            Some(l) => (l.clone(), law(ck, &pk.key("law"), l, ctx)),
+            None => (exp.law.clone(), main_law.clone()),
+        };
+        let Some((part_law, diagnostic)) = part_law else {
+            continue;
+        };
+        let trials = part.trials.unwrap_or(exp.run.trials);
+        if !(1..=MAX_TRIALS).contains(&trials) {
+            ck.err(
+                pk.key("trials"),
+                format!("must be 1 … {MAX_TRIALS}, got {trials}"),
+            );
+            continue;
+        }
+        let diagnostic = match verdicts
+            .iter()
+            .find(|(l, t, _)| *l == part_law && *t == trials)
+        {
+            _ if !verdict => diagnostic,
+            Some((_, _, d)) => d.clone(),
+            None => {
+                let d = with_verdict(
+                    diagnostic, &part_law, ctx, u0, sim_config, trials, warnings, &part.key,
+                );
+                verdicts.push((part_law.clone(), trials, d.clone()));
+                d
+            }
+        };
+        if let Some(w) = diagnostic.warning() {
+            warnings.push(format!("part `{}`: {w}", part.key));
+        }
+        let stop_when_accurate = part
+            .stop_when_accurate
+            .unwrap_or(exp.run.stop_when_accurate);
+        let Some(deltas) = part_deltas(ck, part, &pk, delta) else {
+            continue;
+        };
+        let index = parts.len();
+        parts.push(PlanPart {
+            key: part.key.clone(),
+            title: if part.title.is_empty() {
+                part.key.clone()
+            } else {
+                part.title.clone()
+            },
+            law_spec,
+            law: part_law.clone(),
+            diagnostic,
+            delta_study: part.delta_rad.is_some(),
+        });
+        part_jobs(
+            ck,
+            jc,
+            part,
+            &pk,
+            index,
+            &deltas,
+            &part_law,
+            trials,
+            stop_when_accurate,
+            warnings,
+            &mut refused,
+            &mut jobs,
+        );
+    }
+    (parts, jobs, refused)
+}
+
+/// The part an experiment without `[[part]]` runs: standard ILC, BEA and
+/// COILC with the file's law.
+fn main_part() -> PartSpec {
+    PartSpec {
+        key: MAIN_PART.into(),
+        title: "Standard ILC, BEA and COILC".into(),
+        methods: Method::ALL.into_iter().map(MethodName).collect(),
+        law: None,
+        delta_rad: None,
+        trials: None,
+        stop_when_accurate: None,
+        braking: None,
+    }
+}
+
+/// The initial feedforward `u₀` (`law.u0`; every part's law shares it),
+/// `intervals × dof`, N·m.
+fn initial_input(ck: &mut Ck, exp: &Experiment, intervals: usize, dof: usize) -> Option<Signal> {
+    Some(match &exp.law.u0.constant_nm {
+        None => Signal::zeros(intervals, dof),
+        Some(c) => {
+            let c = ck.per_joint(kp!("law", "u0", "constant_nm"), c, dof)?;
+            Signal::from_fn(intervals, dof, |_, row| row.copy_from_slice(&c))
+        }
+    })
+}
+
+/// What every part's jobs share (see [`part_jobs`]).
+struct JobCtx<'a> {
+    exp: &'a Experiment,
+    mu: f64,
+    bounds: &'a ConstraintBox,
+    coilc_box: &'a ConstraintBox,
+    position_box: &'a ConstraintBox,
+    controller_model: &'a Model,
+    uncertainty: &'a ModelUncertainty,
+    plan_ws: &'a PlanWorkspace,
+    reference: &'a Reference,
+    inside_box: bool,
+}
+
+/// One part's jobs: per method and δ its stop rule (with the workspace
+/// constraints for COILC), paper eqs. 11 and 13 and their workspace form,
+/// and the checked settings; an inadmissible method goes to `refused`.
+#[allow(clippy::too_many_arguments)]
+fn part_jobs(
+    ck: &mut Ck,
+    jc: &JobCtx,
+    part: &PartSpec,
+    pk: &KeyPath,
+    index: usize,
+    deltas: &[f64],
+    part_law: &LearningLaw,
+    trials: usize,
+    stop_when_accurate: bool,
+    warnings: &mut Vec<String>,
+    refused: &mut Vec<Refusal>,
+    jobs: &mut Vec<Job>,
+) {
+    let JobCtx {
+        exp,
+        mu,
+        bounds,
+        coilc_box,
+        position_box,
+        controller_model,
+        uncertainty,
+        plan_ws,
+        reference,
+        inside_box,
+    } = *jc;
+    for (mi, m) in part.methods.iter().enumerate() {
+        let mkey = pk.key("methods").index(mi);
+        for &d in deltas {
+            let eps = mu + d;
+            let rule = match m.0 {
+                Method::Standard => Ok(StopRule::Never),
+                Method::Bea => Method::Bea.stop_rule(bounds, eps),
+                Method::Coilc => Method::Coilc.stop_rule(coilc_box, eps),
+                Method::CoilcBraking => {
+                    braking_rule(ck, pk, part, coilc_box, controller_model, uncertainty)
+                }
+            };
+            let rule = match rule {
+                Ok(r)
+                    if plan_ws.rule.is_empty()
+                        || !matches!(m.0, Method::Coilc | Method::CoilcBraking) =>
+                {
+                    r
+                }
+                Ok(r) => match r.with_workspace(plan_ws.rule.clone()) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        ck.lib(mkey.clone(), e);
+                        continue;
+                    }
+                },
+                Err(e) => {
+                    ck.lib(mkey.clone(), e);
+                    continue;
+                }
+            };
+            // Paper eq. 11 (BEA) and eq. 13 (COILC), before any trial
+            // (a trajectory outside the box is reported once, above).
+            if !inside_box {
+                continue;
+            }
+            let adm = match m.0 {
+                Method::Standard => Ok(()),
+                Method::Bea => admissibility::check_bea(reference, position_box, eps).map(|_| ()),
+                Method::Coilc | Method::CoilcBraking => {
+                    admissibility::check_coilc(reference, position_box, mu).map(|_| ())
+                }
+            };
+            if adm.is_ok() {
+                if let Err(msg) = workspace_admissible(plan_ws, m.0, mu, eps, warnings, &part.key) {
+                    refused.push(Refusal {
+                        part: index,
+                        method: m.0,
+                        key: kp!("workspace"),
+                        message: format!(
+                            "`{}` cannot run this trajectory: {msg}; a smaller `accuracy.mu_rad` \
+                             or a desired path further from the constraint would be admissible",
+                            m.0.as_str()
+                        ),
+                    });
+                    continue;
+                }
+            }
+            if let Err(e) = adm {
+                let what = if part.delta_rad.is_some() {
+                    format!("with δ = {d} rad: {e}")
+                } else {
+                    e.to_string()
+                };
+                let margin = admissibility::position_margin(reference, position_box)
+                    .map_or(0.0, |w| w.margin);
+                let (rule, fix) = match m.0 {
+                    Method::Bea => (
+                        " (paper eq. 11: y_d stays at least ε inside every position bound)",
+                        format!(
+                            "; a BEA margin `accuracy.delta_rad` ≤ {:.4} rad would be admissible (ε ≤ {margin:.4} rad)",
+                            margin - mu
+                        ),
+                    ),
+                    _ => (
+                        " (paper eq. 13: y_d stays more than μ inside every position bound)",
+                        format!(
+                            "; `accuracy.mu_rad` < {margin:.4} rad would be admissible, or keep y_d further inside the box"
+                        ),
+                    ),
+                };
+                refused.push(Refusal {
+                    part: index,
+                    method: m.0,
+                    // A part the file does not write has no key of its
+                    // own: name the setting the user wrote instead.
+                    key: if exp.parts.is_empty() {
+                        match m.0 {
+                            Method::Bea => kp!("accuracy", "delta_rad"),
+                            _ => kp!("accuracy", "mu_rad"),
+                        }
+                    } else {
+                        mkey.clone()
+                    },
+                    message: format!(
+                        "`{}` cannot run this trajectory: {what}{rule}{fix}",
+                        m.0.as_str()
+                    ),
+                });
+                continue;
+            }
+            match IlcSettings::new(rule, part_law.clone(), bounds.clone(), mu, trials)
+                .and_then(|s| s.with_workspace(plan_ws.measured.clone()))
+            {
+                Ok(s) => jobs.push(Job {
+                    part: index,
+                    method: m.0,
+                    delta: d,
+                    eps,
+                    in_delta_study: part.delta_rad.is_some(),
+                    settings: s.with_stop_when_accurate(stop_when_accurate),
+                }),
+                Err(e) => ck.lib(mkey.clone(), e),
+            }
+        }
+    }
+}
+
+/// A part's key (a folder name, unique) and its method list (non-empty,
+/// no method twice); `false` when the part cannot be built.
+fn part_header_ok(
+    ck: &mut Ck,
+    part: &PartSpec,
+    pk: &KeyPath,
+    keys: &mut std::collections::HashSet<String>,
+) -> bool {
+    let valid_key = !part.key.is_empty()
+        && part
+            .key
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_' || c == '-');
+    if !valid_key {
+        ck.err(
+            pk.key("key"),
+            format!(
+                "must be a non-empty name of a–z, 0–9, `_` and `-` (it names a folder), got `{}`",
+                part.key
+            ),
+        );
+        return false;
+    }
+    if !keys.insert(part.key.clone()) {
+        ck.err(pk.key("key"), format!("`{}` names two parts", part.key));
+        return false;
+    }
+    if part.methods.is_empty() {
+        ck.err(
+            pk.key("methods"),
+            "is empty: a part runs at least one method",
+        );
+        return false;
+    }
+    let mut seen = Vec::new();
+    for (mi, m) in part.methods.iter().enumerate() {
+        if seen.contains(&m.0) {
+            ck.err(
+                pk.key("methods").index(mi),
+                format!("lists `{}` twice", m.0),
+            );
+        }
+        seen.push(m.0);
+    }
+    true
+}
+
+/// The part's δ values (`delta_rad`, each > 0), else the experiment's.
+fn part_deltas(ck: &mut Ck, part: &PartSpec, pk: &KeyPath, delta: f64) -> Option<Vec<f64>> {
+    let deltas = match &part.delta_rad {
+        None => vec![delta],
+        Some(ds) if ds.is_empty() => {
+            ck.err(pk.key("delta_rad"), "is empty; give at least one δ");
+            return None;
+        }
+        Some(ds) => {
+            let mut ok = Vec::new();
+            for (i, d) in ds.iter().enumerate() {
+                if let Some(d) = ck.positive(pk.key("delta_rad").index(i), *d) {
+                    ok.push(d);
+                }
+            }
+            ok
+        }
+    };
+    Some(deltas)
+}
+
+/// The arm model (`[arm]`): its source, friction and armature, the
+/// payload, the joint coordinates' offset. Returns the model without and
+/// with the payload, its consistency findings and the offset.
+fn arm_section(
+    ck: &mut Ck,
+    exp: &Experiment,
+    base_dir: &Path,
+    resolved: &mut Experiment,
+    inputs: &mut Vec<InputFile>,
+) -> Option<(Model, Model, Vec<String>, Vec<f64>)> {
     // The arm.
     let arm_key = kp!("arm");
     let a = &exp.arm;
-    let mut inputs = Vec::new();
     let base = match source_model(
-        ck,
-        &arm_key,
-        &a.model,
-        &a.urdf,
-        &a.tip,
-        &a.table,
-        base_dir,
-        &mut inputs,
+        ck, &arm_key, &a.model, &a.urdf, &a.tip, &a.table, base_dir, inputs,
     )? {
         Some(m) => m,
         None => {
@@ -479,8 +991,21 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
     };
     resolved.joints.offset_rad = Some(offset.clone());
 
+    Some((base, truth, model_warnings, offset))
+}
+
+/// The box and limits (`[limits]`), from the file's user coordinates into
+/// model coordinates, the arm model's where the file is silent.
+fn limits_section(
+    ck: &mut Ck,
+    exp: &Experiment,
+    base: &Model,
+    offset: &[f64],
+    resolved: &mut Experiment,
+) -> Option<Limits> {
     // Limits (user coordinates in the file, model coordinates here).
     let lim = &exp.limits;
+    let dof = base.dof();
     let model_pos = base.position_limits();
     let pos =
         |ck: &mut Ck, name: &str, given: &Option<Vec<f64>>, upper: bool| -> Option<Vec<f64>> {
@@ -551,7 +1076,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
     if torque.iter().all(Option::is_some) {
         resolved.limits.torque_nm = Some(torque.iter().map(|t| t.unwrap_or(0.0)).collect());
     }
-    let to_model = |v: &[f64]| -> Vec<f64> { v.iter().zip(&offset).map(|(x, o)| x - o).collect() };
+    let to_model = |v: &[f64]| -> Vec<f64> { v.iter().zip(offset).map(|(x, o)| x - o).collect() };
     let q_min = to_model(&pmin);
     let q_max = to_model(&pmax);
     let bounds = match ConstraintBox::new(
@@ -588,6 +1113,37 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         }
     };
 
+    Some(Limits {
+        bounds,
+        position_box,
+        coilc_box,
+        desired_limits,
+        velocity,
+        torque,
+    })
+}
+
+/// What [`limits_section`] makes of `[limits]` (model coordinates).
+struct Limits {
+    bounds: ConstraintBox,
+    position_box: ConstraintBox,
+    coilc_box: ConstraintBox,
+    desired_limits: Option<(Vec<f64>, Vec<f64>)>,
+    velocity: Option<Vec<f64>>,
+    torque: Vec<Option<f64>>,
+}
+
+/// The simulated arm with the run's limits and smoothed Coulomb law, and
+/// the same arm without the payload.
+fn simulated_arm(
+    ck: &mut Ck,
+    exp: &Experiment,
+    base: &Model,
+    truth: Model,
+    torque: &[Option<f64>],
+    velocity: Option<&[f64]>,
+) -> Option<(Model, Model)> {
+    let a = &exp.arm;
     // The simulated arm: limits, smoothed Coulomb law.
     let limits: Vec<JointLimits> = truth
         .links()
@@ -595,11 +1151,11 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         .enumerate()
         .map(|(j, l)| JointLimits {
             torque: torque[j],
-            velocity: velocity.as_ref().map(|v| v[j]),
+            velocity: velocity.map(|v| v[j]),
             ..l.limits
         })
         .collect();
-    truth = match truth.with_limits(&limits) {
+    let truth = match truth.with_limits(&limits) {
         Ok(m) => m,
         Err(e) => {
             ck.lib(kp!("limits"), e);
@@ -611,7 +1167,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         CoulombSmoothing::Tanh => CoulombLaw::Tanh { v_s: vs },
         CoulombSmoothing::TanhSymmetric => CoulombLaw::TanhSymmetric { v_s: vs },
     };
-    truth = truth.with_coulomb_law(coulomb).ok()?;
+    let truth = truth.with_coulomb_law(coulomb).ok()?;
     // The same arm without the payload (the limits are the base's: the
     // payload changes no link's limits).
     let unloaded_truth = base
@@ -620,18 +1176,25 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         .with_coulomb_law(coulomb)
         .ok()?;
 
+    Some((truth, unloaded_truth))
+}
+
+/// The controller's model (`[estimate]`, else the arm without its
+/// payload) and the same with the actuator limits a controller knows.
+fn estimate_section(
+    ck: &mut Ck,
+    exp: &Experiment,
+    base_dir: &Path,
+    base: &Model,
+    truth: &Model,
+    inputs: &mut Vec<InputFile>,
+) -> Option<(Model, Model)> {
+    let dof = base.dof();
     // The estimate.
     let e = &exp.estimate;
     let est_key = kp!("estimate");
     let mut estimate = match source_model(
-        ck,
-        &est_key,
-        &e.model,
-        &e.urdf,
-        &e.tip,
-        &e.table,
-        base_dir,
-        &mut inputs,
+        ck, &est_key, &e.model, &e.urdf, &e.tip, &e.table, base_dir, inputs,
     )? {
         Some(m) => m,
         None => base.clone(),
@@ -673,31 +1236,11 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
             return None;
         }
     };
-    let uncertainty = uncertainty(ck, exp.uncertainty.as_ref(), dof)?;
-    let draws = uncertainty_draws(&unloaded_truth, &uncertainty);
+    Some((estimate, controller_model))
+}
 
-    // The time grid and the trajectory.
-    let sim = &exp.simulation;
-    let h = ck.positive(kp!("simulation", "h_s"), sim.h_s)?;
-    let reference = trajectory(
-        ck,
-        exp,
-        h,
-        &offset,
-        dof,
-        base_dir,
-        &mut resolved,
-        &mut inputs,
-    )?;
-    // resolved.toml names every file by its copy in the results folder.
-    for f in &inputs {
-        match f.key.as_str() {
-            "arm.urdf" => resolved.arm.urdf = Some(f.path.clone()),
-            "estimate.urdf" => resolved.estimate.urdf = Some(f.path.clone()),
-            _ => {}
-        }
-    }
-
+/// `μ` and `δ` (`[accuracy]`: `delta_rad` or `eps_rad = μ + δ`), rad.
+fn accuracy_section(ck: &mut Ck, exp: &Experiment) -> Option<(f64, f64)> {
     // Accuracy.
     let mu = ck.positive(kp!("accuracy", "mu_rad"), exp.accuracy.mu_rad)?;
     let delta = match (exp.accuracy.delta_rad, exp.accuracy.eps_rad) {
@@ -721,6 +1264,17 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         }
     };
 
+    Some((mu, delta))
+}
+
+/// The computed-torque gains (`[feedback]`: a bandwidth and damping, or
+/// `kp` and `kd`).
+fn feedback_section(
+    ck: &mut Ck,
+    exp: &Experiment,
+    dof: usize,
+    resolved: &mut Experiment,
+) -> Option<ComputedTorque> {
     // Feedback.
     let fb = &exp.feedback;
     let controller = match (&fb.omega_n_rad_s, &fb.kp, &fb.kd) {
@@ -750,6 +1304,13 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         }
     };
 
+    Some(controller)
+}
+
+/// The simulator's settings (`[simulation]`: sub-steps, event tolerance,
+/// initial-state error, disturbance) and the trial budget's range.
+fn sim_section(ck: &mut Ck, exp: &Experiment, h: f64, dof: usize) -> Option<SimConfig> {
+    let sim = &exp.simulation;
     // Simulation settings.
     if !(1..=MAX_SUBSTEPS).contains(&sim.substeps) {
         ck.err(
@@ -812,27 +1373,26 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         );
     }
 
-    // The initial feedforward (every part's law shares it).
-    let u0 = match &exp.law.u0.constant_nm {
-        None => Signal::zeros(reference.grid().intervals, dof),
-        Some(c) => {
-            let c = ck.per_joint(kp!("law", "u0", "constant_nm"), c, dof)?;
-            Signal::from_fn(reference.grid().intervals, dof, |_, row| {
-                row.copy_from_slice(&c)
-            })
-        }
-    };
+    Some(sim_config)
+}
 
-    // Admissibility of the trajectory that every method shares: inside the
-    // box, desired speeds inside the velocity limits, inside the desired
-    // limits.
-    let plan_ws = plan_workspace(ck, &exp.workspace, &controller_model, &truth, &reference)
-        .unwrap_or_default();
+/// The admissibility every method shares: `y_d` inside the position box,
+/// desired speeds inside the velocity limits, inside the desired limits.
+/// Returns whether `y_d` is strictly inside the box.
+fn shared_admissibility(
+    ck: &mut Ck,
+    exp: &Experiment,
+    reference: &Reference,
+    position_box: &ConstraintBox,
+    bounds: &ConstraintBox,
+    desired_limits: Option<&(Vec<f64>, Vec<f64>)>,
+) -> bool {
+    let lim = &exp.limits;
     let inside_box = matches!(
-        admissibility::position_margin(&reference, &position_box),
+        admissibility::position_margin(reference, position_box),
         Ok(w) if w.margin > 0.0
     );
-    match admissibility::position_margin(&reference, &position_box) {
+    match admissibility::position_margin(reference, position_box) {
         Ok(w) if w.margin <= 0.0 => ck.err(
             kp!("trajectory"),
             format!(
@@ -846,7 +1406,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         Err(e) => ck.lib(kp!("trajectory"), e),
     }
     // Desired speeds in plain units: the worst joint against its limit.
-    if let Ok(Some(w)) = admissibility::velocity_margin(&reference, &bounds) {
+    if let Ok(Some(w)) = admissibility::velocity_margin(reference, bounds) {
         let j = w.output;
         let v = reference.qd().get(w.sample, j);
         let limit = match (bounds.qd_min(), bounds.qd_max()) {
@@ -873,7 +1433,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
     }
     if let Some((lo, hi)) = &desired_limits {
         if let Ok(b) = ConstraintBox::positions(lo.clone(), hi.clone()) {
-            if let Ok(w) = admissibility::position_margin(&reference, &b) {
+            if let Ok(w) = admissibility::position_margin(reference, &b) {
                 if w.margin < 0.0 {
                     ck.err(
                         kp!("trajectory"),
@@ -889,315 +1449,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         }
     }
 
-    // Can the arm follow y_d at all (torque, speed, start pose)?
-    feasibility_checks(
-        ck,
-        &mut warnings,
-        &Feasible {
-            truth: &truth,
-            estimate: &estimate,
-            reference: &reference,
-            torque: &torque,
-            torque_in_file: lim.torque_nm.is_some(),
-            velocity: if lim.coilc_stops_on_velocity {
-                velocity.as_deref()
-            } else {
-                None
-            },
-            kp: &controller.kp,
-            mu,
-        },
-    );
-
-    // Parts and jobs.
-    if exp.parts.is_empty() {
-        resolved.parts = vec![PartSpec {
-            key: MAIN_PART.into(),
-            title: "Standard ILC, BEA and COILC".into(),
-            methods: Method::ALL.into_iter().map(MethodName).collect(),
-            law: None,
-            delta_rad: None,
-            trials: None,
-            stop_when_accurate: None,
-            braking: None,
-        }];
-    }
-    let mut parts = Vec::new();
-    let mut jobs = Vec::new();
-    let mut keys = std::collections::HashSet::new();
-    let ctx = LawCtx {
-        dof,
-        h,
-        controller: &controller,
-        torque: &torque,
-        estimate: &estimate,
-        truth: &truth,
-        reference: &reference,
-        draws: &draws,
-    };
-    let main_law = law(ck, &kp!("law"), &exp.law, &ctx);
-    // Parts that share a law and a trial count share its verdict.
-    let mut verdicts: Vec<(LearningLaw, usize, Diagnostic)> = Vec::new();
-    let mut refused: Vec<Refusal> = Vec::new();
-    for (pi, part) in resolved.parts.clone().iter().enumerate() {
-        let pk = KeyPath::default().key("part").index(pi);
-        let valid_key = !part.key.is_empty()
-            && part
-                .key
-                .chars()
-                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_' || c == '-');
-        if !valid_key {
-            ck.err(
-                pk.key("key"),
-                format!(
-                    "must be a non-empty name of a–z, 0–9, `_` and `-` (it names a folder), got `{}`",
-                    part.key
-                ),
-            );
-            continue;
-        }
-        if !keys.insert(part.key.clone()) {
-            ck.err(pk.key("key"), format!("`{}` names two parts", part.key));
-            continue;
-        }
-        if part.methods.is_empty() {
-            ck.err(
-                pk.key("methods"),
-                "is empty: a part runs at least one method",
-            );
-            continue;
-        }
-        let mut seen = Vec::new();
-        for (mi, m) in part.methods.iter().enumerate() {
-            if seen.contains(&m.0) {
-                ck.err(
-                    pk.key("methods").index(mi),
-                    format!("lists `{}` twice", m.0),
-                );
-            }
-            seen.push(m.0);
-        }
-        let (law_spec, part_law) = match &part.law {
-            Some(l) => (l.clone(), law(ck, &pk.key("law"), l, &ctx)),
-            None => (exp.law.clone(), main_law.clone()),
-        };
-        let Some((part_law, diagnostic)) = part_law else {
-            continue;
-        };
-        let trials = part.trials.unwrap_or(exp.run.trials);
-        if !(1..=MAX_TRIALS).contains(&trials) {
-            ck.err(
-                pk.key("trials"),
-                format!("must be 1 … {MAX_TRIALS}, got {trials}"),
-            );
-            continue;
-        }
-        let diagnostic = match verdicts
-            .iter()
-            .find(|(l, t, _)| *l == part_law && *t == trials)
-        {
-            _ if !verdict => diagnostic,
-            Some((_, _, d)) => d.clone(),
-            None => {
-                let d = with_verdict(
-                    diagnostic,
-                    &part_law,
-                    &ctx,
-                    &u0,
-                    &sim_config,
-                    trials,
-                    &mut warnings,
-                    &part.key,
-                );
-                verdicts.push((part_law.clone(), trials, d.clone()));
-                d
-            }
-        };
-        if let Some(w) = diagnostic.warning() {
-            warnings.push(format!("part `{}`: {w}", part.key));
-        }
-        let stop_when_accurate = part
-            .stop_when_accurate
-            .unwrap_or(exp.run.stop_when_accurate);
-        let deltas = match &part.delta_rad {
-            None => vec![delta],
-            Some(ds) if ds.is_empty() => {
-                ck.err(pk.key("delta_rad"), "is empty; give at least one δ");
-                continue;
-            }
-            Some(ds) => {
-                let mut ok = Vec::new();
-                for (i, d) in ds.iter().enumerate() {
-                    if let Some(d) = ck.positive(pk.key("delta_rad").index(i), *d) {
-                        ok.push(d);
-                    }
-                }
-                ok
-            }
-        };
-        let index = parts.len();
-        parts.push(PlanPart {
-            key: part.key.clone(),
-            title: if part.title.is_empty() {
-                part.key.clone()
-            } else {
-                part.title.clone()
-            },
-            law_spec,
-            law: part_law.clone(),
-            diagnostic,
-            delta_study: part.delta_rad.is_some(),
-        });
-        for (mi, m) in part.methods.iter().enumerate() {
-            let mkey = pk.key("methods").index(mi);
-            for &d in &deltas {
-                let eps = mu + d;
-                let rule = match m.0 {
-                    Method::Standard => Ok(StopRule::Never),
-                    Method::Bea => Method::Bea.stop_rule(&bounds, eps),
-                    Method::Coilc => Method::Coilc.stop_rule(&coilc_box, eps),
-                    Method::CoilcBraking => {
-                        braking_rule(ck, &pk, part, &coilc_box, &controller_model, &uncertainty)
-                    }
-                };
-                let rule = match rule {
-                    Ok(r)
-                        if plan_ws.rule.is_empty()
-                            || !matches!(m.0, Method::Coilc | Method::CoilcBraking) =>
-                    {
-                        r
-                    }
-                    Ok(r) => match r.with_workspace(plan_ws.rule.clone()) {
-                        Ok(r) => r,
-                        Err(e) => {
-                            ck.lib(mkey.clone(), e);
-                            continue;
-                        }
-                    },
-                    Err(e) => {
-                        ck.lib(mkey.clone(), e);
-                        continue;
-                    }
-                };
-                // Paper eq. 11 (BEA) and eq. 13 (COILC), before any trial
-                // (a trajectory outside the box is reported once, above).
-                if !inside_box {
-                    continue;
-                }
-                let adm = match m.0 {
-                    Method::Standard => Ok(()),
-                    Method::Bea => {
-                        admissibility::check_bea(&reference, &position_box, eps).map(|_| ())
-                    }
-                    Method::Coilc | Method::CoilcBraking => {
-                        admissibility::check_coilc(&reference, &position_box, mu).map(|_| ())
-                    }
-                };
-                if adm.is_ok() {
-                    if let Err(msg) =
-                        workspace_admissible(&plan_ws, m.0, mu, eps, &mut warnings, &part.key)
-                    {
-                        refused.push(Refusal {
-                            part: index,
-                            method: m.0,
-                            key: kp!("workspace"),
-                            message: format!(
-                                "`{}` cannot run this trajectory: {msg}; a smaller `accuracy.mu_rad` \
-                                 or a desired path further from the constraint would be admissible",
-                                m.0.as_str()
-                            ),
-                        });
-                        continue;
-                    }
-                }
-                if let Err(e) = adm {
-                    let what = if part.delta_rad.is_some() {
-                        format!("with δ = {d} rad: {e}")
-                    } else {
-                        e.to_string()
-                    };
-                    let margin = admissibility::position_margin(&reference, &position_box)
-                        .map_or(0.0, |w| w.margin);
-                    let (rule, fix) = match m.0 {
-                        Method::Bea => (
-                            " (paper eq. 11: y_d stays at least ε inside every position bound)",
-                            format!(
-                                "; a BEA margin `accuracy.delta_rad` ≤ {:.4} rad would be admissible (ε ≤ {margin:.4} rad)",
-                                margin - mu
-                            ),
-                        ),
-                        _ => (
-                            " (paper eq. 13: y_d stays more than μ inside every position bound)",
-                            format!(
-                                "; `accuracy.mu_rad` < {margin:.4} rad would be admissible, or keep y_d further inside the box"
-                            ),
-                        ),
-                    };
-                    refused.push(Refusal {
-                        part: index,
-                        method: m.0,
-                        // A part the file does not write has no key of its
-                        // own: name the setting the user wrote instead.
-                        key: if exp.parts.is_empty() {
-                            match m.0 {
-                                Method::Bea => kp!("accuracy", "delta_rad"),
-                                _ => kp!("accuracy", "mu_rad"),
-                            }
-                        } else {
-                            mkey.clone()
-                        },
-                        message: format!(
-                            "`{}` cannot run this trajectory: {what}{rule}{fix}",
-                            m.0.as_str()
-                        ),
-                    });
-                    continue;
-                }
-                match IlcSettings::new(rule, part_law.clone(), bounds.clone(), mu, trials)
-                    .and_then(|s| s.with_workspace(plan_ws.measured.clone()))
-                {
-                    Ok(s) => jobs.push(Job {
-                        part: index,
-                        method: m.0,
-                        delta: d,
-                        eps,
-                        in_delta_study: part.delta_rad.is_some(),
-                        settings: s.with_stop_when_accurate(stop_when_accurate),
-                    }),
-                    Err(e) => ck.lib(mkey.clone(), e),
-                }
-            }
-        }
-    }
-    let dropped_methods = drop_or_refuse(ck, &mut warnings, &parts, &jobs, refused);
-    resolved.accuracy = AccuracySpec {
-        mu_rad: mu,
-        delta_rad: Some(delta),
-        eps_rad: None,
-    };
-    Some(Plan {
-        resolved,
-        truth,
-        unloaded_truth,
-        estimate,
-        controller,
-        sim: sim_config,
-        reference,
-        offset,
-        bounds,
-        torque_limits: torque,
-        desired_limits,
-        mu,
-        delta,
-        u0,
-        parts,
-        jobs,
-        warnings,
-        model_warnings,
-        dropped_methods,
-        inputs,
-        workspace: plan_ws,
-    })
+    inside_box
 }
 
 /// The workspace form of paper eq. 13 for COILC: the desired path stays
@@ -1378,12 +1630,14 @@ struct LawCtx<'a> {
 }
 
 /// The law of `spec` (at `key`) and the diagnostic that fits it.
-fn law(
+/// The learning signal of `law` (`signal` and its gains, absolute or
+/// relative to the feedback gains); keys that do not apply are errors.
+fn learning_signal(
     ck: &mut Ck,
     key: &KeyPath,
     spec: &LawSpec,
     c: &LawCtx,
-) -> Option<(LearningLaw, Diagnostic)> {
+) -> Option<LearningSignal> {
     let dof = c.dof;
     let gain = |ck: &mut Ck,
                 abs: &Option<PerJoint>,
@@ -1487,6 +1741,17 @@ fn law(
             }
         }
     };
+    Some(signal)
+}
+
+fn law(
+    ck: &mut Ck,
+    key: &KeyPath,
+    spec: &LawSpec,
+    c: &LawCtx,
+) -> Option<(LearningLaw, Diagnostic)> {
+    let dof = c.dof;
+    let signal = learning_signal(ck, key, spec, c)?;
     let mut law = LearningLaw::new(signal);
     law.weighting = match spec.weighting {
         WeightingKind::Constant => Weighting::Constant,
