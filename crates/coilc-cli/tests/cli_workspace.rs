@@ -122,7 +122,12 @@ fn summary_counts_are_a_recount_of_the_kept_trials_and_the_report_draws_the_clea
         );
     }
     // Standard ILC crosses the floor; COILC stops before it.
-    assert!(s["methods"]["standard"]["workspace_violations"].as_u64().unwrap() > 0);
+    assert!(
+        s["methods"]["standard"]["workspace_violations"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
     assert_eq!(s["methods"]["coilc"]["workspace_violations"], 0);
     // The terminal's methods table has the column, standard's count in it.
     assert!(stdout.contains("workspace violations"), "{stdout}");
@@ -139,7 +144,8 @@ fn summary_counts_are_a_recount_of_the_kept_trials_and_the_report_draws_the_clea
     // as the recount says.
     let svg = read(&out.join("workspace_floor_clearance.svg"));
     assert!(svg.contains("floor@tip"));
-    let vl: Value = serde_json::from_str(&read(&out.join("workspace_floor_clearance.vl.json"))).unwrap();
+    let vl: Value =
+        serde_json::from_str(&read(&out.join("workspace_floor_clearance.vl.json"))).unwrap();
     let text = vl.to_string();
     assert!(text.contains("floor@tip") && text.contains("limit (clearance 0)"));
     let panels = vl["concat"].as_array().unwrap();
@@ -160,7 +166,10 @@ fn summary_counts_are_a_recount_of_the_kept_trials_and_the_report_draws_the_clea
     assert!(std_min < 0.0);
     let drawn = lowest(&panels[0], "trial 0");
     // The drawn series is thinned for the chart but keeps the dip.
-    assert!(drawn < 0.0 && drawn >= std_min - 1e-12, "{drawn} vs {std_min}");
+    assert!(
+        drawn < 0.0 && drawn >= std_min - 1e-12,
+        "{drawn} vs {std_min}"
+    );
     let html = read(&out.join("report.html"));
     assert!(html.contains("Workspace constraint floor@tip: clearance"));
     assert!(html.contains("workspace constraint floor@tip"));
@@ -290,7 +299,11 @@ fn a_sweep_over_a_workspace_key_counts_its_violations() {
     assert!(standard[0] > standard[1] && standard[1] > 0, "{standard:?}");
     let s: Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
     for (m, n) in &sums {
-        assert_eq!(s["methods"][m]["workspace_violations"].as_u64(), Some(*n), "{m}");
+        assert_eq!(
+            s["methods"][m]["workspace_violations"].as_u64(),
+            Some(*n),
+            "{m}"
+        );
     }
     let printed = ok(&coilc(&["check", f.to_str().unwrap()]));
     assert!(

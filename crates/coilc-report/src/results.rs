@@ -1176,7 +1176,12 @@ fn workspace_figure(ctx: &Ctx, main: &[&RunResult], i: usize) -> Option<Figure> 
         .workspace
         .desired_path_m
         .get(i)
-        .map(|d| d.iter().enumerate().map(|(k, &x)| (grid.time(k), x)).collect())
+        .map(|d| {
+            d.iter()
+                .enumerate()
+                .map(|(k, &x)| (grid.time(k), x))
+                .collect()
+        })
         .unwrap_or_default();
     let mut panels = Vec::new();
     for r in main {
@@ -1186,13 +1191,6 @@ fn workspace_figure(ctx: &Ctx, main: &[&RunResult], i: usize) -> Option<Figure> 
             format!("clearance of {tag} (m)"),
         )
         .hline(HLine::new(0.0, "limit (clearance 0)", LIMIT, false));
-        if !desired.is_empty() {
-            panel = panel.series(
-                Series::new("y_d", desired.clone(), Style::Line)
-                    .color(INK)
-                    .dashed(),
-            );
-        }
         let mut stops = Vec::new();
         for k in drawn_trials(r) {
             let Some(cl) = k.workspace_clearance_m.get(i) else {
@@ -1209,6 +1207,14 @@ fn workspace_figure(ctx: &Ctx, main: &[&RunResult], i: usize) -> Option<Figure> 
                 stops.push(*last);
             }
             panel = panel.series(Series::new(format!("trial {}", k.trial), pts, Style::Line));
+        }
+        // Drawn over the trials: a converged trial would hide it.
+        if !desired.is_empty() {
+            panel = panel.series(
+                Series::new("y_d", desired.clone(), Style::Line)
+                    .color(INK)
+                    .dashed(),
+            );
         }
         if !stops.is_empty() {
             panel = panel.series(
@@ -1345,7 +1351,13 @@ fn workspace_text(
     let region = match c.region() {
         Region::Halfspaces(hs) => hs
             .iter()
-            .map(|h| format!("n̂·p ≤ {} m with n̂ = {}", num(h.offset_m()), fmt_vec(&h.normal())))
+            .map(|h| {
+                format!(
+                    "n̂·p ≤ {} m with n̂ = {}",
+                    num(h.offset_m()),
+                    fmt_vec(&h.normal())
+                )
+            })
             .collect::<Vec<_>>()
             .join(" and "),
         Region::Box { min, max, keep } => format!(
