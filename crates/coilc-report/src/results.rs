@@ -482,7 +482,8 @@ fn summary_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
 }
 
 fn delta_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
-    let mut t = Table::new([
+    let ws = &ctx.plan.workspace.measured;
+    let mut head = vec![
         "method",
         "δ (rad)",
         "ε (rad)",
@@ -491,11 +492,15 @@ fn delta_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
         "stayed accurate",
         "robot time Σ S_l (s)",
         "violations (samples outside box)",
-    ]);
+    ];
+    if !ws.is_empty() {
+        head.push("workspace violations (samples outside)");
+    }
+    let mut t = Table::new(head);
     let mut sorted: Vec<&&RunResult> = rs.iter().collect();
     sorted.sort_by(|a, b| a.eps.total_cmp(&b.eps));
     for r in sorted {
-        t.push_row([
+        let mut row = vec![
             r.method.as_str().to_string(),
             format!("{:.3}", r.delta),
             format!("{:.3}", r.eps),
@@ -507,7 +512,11 @@ fn delta_table(ctx: &Ctx, part: &PlanPart, rs: &[&RunResult]) -> Table {
                 .robot_time_s
                 .map_or("-".into(), |v| format!("{v:.3}")),
             violations(r).to_string(),
-        ]);
+        ];
+        if !ws.is_empty() {
+            row.push(workspace_cell(r, ws));
+        }
+        t.push_row(row);
     }
     t.caption(format!(
         "{} — {}; μ = {} rad",
