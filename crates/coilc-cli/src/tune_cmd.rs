@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
-use coilc::experiment::tune::{self, Trial, Tried, TuneOptions, TuneOutcome};
+use coilc::experiment::tune::{self, Grade, Trial, Tried, TuneOptions, TuneOutcome};
 use coilc::experiment::{self, Problems};
 
 use crate::cli::{TuneArgs, MAX_OVERRIDES};
@@ -39,58 +39,49 @@ fn csv_path(tuned: &Path) -> PathBuf {
     tuned.with_file_name(format!("{stem}.candidates.csv"))
 }
 
-/// Successes first (fewest trials, then robot time), then the rest by
-/// their last trial's error.
-fn ranking(o: &TuneOutcome) -> Vec<usize> {
-    let mut idx: Vec<usize> = (0..o.tried.len()).collect();
-    let key = |t: &Tried| -> (u8, usize, f64) {
-        match &t.trial {
-            Trial::Ran(r) if t.succeeded() => (
-                0,
-                r.first_accurate_trial.unwrap_or(usize::MAX),
-                r.robot_time_s.unwrap_or(f64::INFINITY),
-            ),
-            Trial::Ran(r) => (
-                1,
-                0,
-                r.final_max_error_rad
-                    .filter(|x| x.is_finite())
-                    .unwrap_or(f64::INFINITY),
-            ),
-            Trial::Pruned(_) => (2, 0, 0.0),
-            Trial::Refused(_) => (3, 0, 0.0),
-        }
-    };
-    idx.sort_by(|&a, &b| {
-        let (ka, kb) = (key(&o.tried[a]), key(&o.tried[b]));
-        ka.0.cmp(&kb.0)
-            .then(ka.1.cmp(&kb.1))
-            .then(ka.2.total_cmp(&kb.2))
-            .then(a.cmp(&b))
-    });
-    idx
+/// A plant's short name in the printed table: `simulated` or `draw I`
+/// (the legend above the table gives the full names).
+fn plant_short(i: usize) -> String {
+    if i == 0 {
+        "simulated".into()
+    } else {
+        format!("draw {i}")
+    }
 }
 
-/// One candidate's columns: trials to μ, robot time, violations, early
-/// stops, saturated samples, final max|e|, outcome.
-fn columns(t: &Tried) -> [String; 7] {
+/// One candidate's columns: trials to μ, accuracy held, robot time,
+/// violations, early stops, saturated samples, final max|e|, outcome — all
+/// on its worst plant.
+fn columns(t: &Tried) -> [String; 8] {
     match &t.trial {
-        Trial::Ran(r) => [
-            r.first_accurate_trial
-                .map_or("never".into(), |x| x.to_string()),
-            r.robot_time_s.map_or("-".into(), |x| format!("{x:.3}")),
-            r.violations.to_string(),
-            r.early_stops.to_string(),
-            r.saturated_samples.to_string(),
-            r.final_max_error_rad
-                .map_or("-".into(), |x| format!("{x:.4}")),
-            if t.succeeded() {
-                "reaches μ".into()
-            } else {
-                tune::limitation_of(r)
-            },
-        ],
+        Trial::Ran(runs) => {
+            let r = runs.row();
+            [
+                r.first_accurate_trial
+                    .map_or("never".into(), |x| x.to_string()),
+                match (r.first_accurate_trial, r.accuracy_lost_at_trial) {
+                    (None, _) => "-".into(),
+                    (Some(_), None) => "yes".into(),
+                    (Some(_), Some(l)) => format!("lost at {l}"),
+                },
+                r.robot_time_s.map_or("-".into(), |x| format!("{x:.3}")),
+                r.violations.to_string(),
+                r.early_stops.to_string(),
+                r.saturated_samples.to_string(),
+                r.final_max_error_rad
+                    .map_or("-".into(), |x| format!("{x:.4}")),
+                match Grade::of(r) {
+                    Grade::Holds => "reaches μ".into(),
+                    Grade::Lost => format!(
+                        "reaches μ, not accurate at trial {}",
+                        r.accuracy_lost_at_trial.unwrap_or_default()
+                    ),
+                    _ => tune::limitation_of(r),
+                },
+            ]
+        }
         Trial::Pruned(why) | Trial::Refused(why) => [
+            "-".into(),
             "-".into(),
             "-".into(),
             "-".into(),
@@ -99,6 +90,14 @@ fn columns(t: &Tried) -> [String; 7] {
             "-".into(),
             why.replace('\n', " "),
         ],
+    }
+}
+
+/// The worst plant's full name (CSV) and short name (table).
+fn worst_plant(t: &Tried) -> (String, String) {
+    match &t.trial {
+        Trial::Ran(runs) => (runs.worst_plant().to_string(), plant_short(runs.worst)),
+        _ => ("-".into(), "-".into()),
     }
 }
 
@@ -112,46 +111,95 @@ fn csv_field(s: &str) -> String {
 
 fn candidates_csv(o: &TuneOutcome) -> String {
     let mut s = String::from(
-        "rank,law,verdict,first_accurate_trial,robot_time_s,violations,early_stops,saturated_samples,final_max_error_rad,outcome\n",
+        "rank,law,verdict,worst_plant,first_accurate_trial,accuracy_lost_at_trial,robot_time_s,violations,early_stops,saturated_samples,final_max_error_rad,outcome\n",
     );
-    for (rank, &i) in ranking(o).iter().enumerate() {
+    for (rank, &i) in o.ranking().iter().enumerate() {
         let t = &o.tried[i];
         let c = columns(t);
+        let lost = t
+            .row()
+            .and_then(|r| r.accuracy_lost_at_trial)
+            .map_or(String::new(), |l| l.to_string());
+        let fields = [
+            c[0].clone(),
+            lost,
+            c[2].clone(),
+            c[3].clone(),
+            c[4].clone(),
+            c[5].clone(),
+            c[6].clone(),
+            c[7].clone(),
+        ];
         let _ = writeln!(
             s,
-            "{},{},{},{}",
+            "{},{},{},{},{}",
             rank + 1,
             csv_field(&t.candidate.label),
             csv_field(&t.verdict),
-            c.iter().map(|x| csv_field(x)).collect::<Vec<_>>().join(",")
+            csv_field(&worst_plant(t).0),
+            fields.iter().map(|x| csv_field(x)).collect::<Vec<_>>().join(",")
         );
     }
     s
 }
 
+/// The plants' names when there is more than the simulated arm (the
+/// legend of the table's short names).
+fn plants_legend(o: &TuneOutcome) -> Option<String> {
+    let runs = o.tried.iter().find_map(|t| match &t.trial {
+        Trial::Ran(r) if r.plants.len() > 1 => Some(r),
+        _ => None,
+    })?;
+    let names: Vec<String> = runs
+        .plants
+        .iter()
+        .enumerate()
+        .map(|(i, p)| format!("{} = {}", plant_short(i), p.plant))
+        .collect();
+    Some(format!(
+        "plants (each candidate scores as its worst): {}",
+        names.join("; ")
+    ))
+}
+
 fn print_table(out: &mut dyn Write, o: &TuneOutcome) -> Result<()> {
+    if let Some(l) = plants_legend(o) {
+        writeln!(out, "{l}")?;
+    }
     writeln!(
         out,
-        "{:>4}  {:<50} {:<24} {:>7} {:>9} {:>6} {:>5} {:>6} {:>9}  outcome",
-        "rank", "law", "verdict", "trials", "robot (s)", "viol.", "stops", "sat.", "max|e|"
+        "{:>4}  {:<50} {:<24} {:<11} {:>7} {:>11} {:>9} {:>6} {:>5} {:>6} {:>9}  outcome",
+        "rank",
+        "law",
+        "verdict",
+        "worst plant",
+        "trials",
+        "accurate",
+        "robot (s)",
+        "viol.",
+        "stops",
+        "sat.",
+        "max|e|"
     )?;
-    let order = ranking(o);
+    let order = o.ranking();
     for (rank, &i) in order.iter().take(PRINTED_ROWS).enumerate() {
         let t = &o.tried[i];
         let c = columns(t);
         writeln!(
             out,
-            "{:>4}  {:<50} {:<24} {:>7} {:>9} {:>6} {:>5} {:>6} {:>9}  {}",
+            "{:>4}  {:<50} {:<24} {:<11} {:>7} {:>11} {:>9} {:>6} {:>5} {:>6} {:>9}  {}",
             rank + 1,
             t.candidate.label,
             t.verdict,
+            worst_plant(t).1,
             c[0],
             c[1],
             c[2],
             c[3],
             c[4],
             c[5],
-            c[6]
+            c[6],
+            c[7]
         )?;
     }
     if order.len() > PRINTED_ROWS {
@@ -162,11 +210,24 @@ fn print_table(out: &mut dyn Write, o: &TuneOutcome) -> Result<()> {
 
 /// The tuned experiment as a file: comments saying what was tried and why
 /// this law, then the complete experiment.
-fn tuned_file(args: &TuneArgs, o: &TuneOutcome, method: &str) -> String {
+fn tuned_file(args: &TuneArgs, o: &TuneOutcome, method: &str, trials: usize) -> String {
     let mut s = String::new();
+    let vary = if args.vary.is_some() {
+        " (--vary feedback)"
+    } else {
+        ""
+    };
+    let plants = o
+        .tried
+        .iter()
+        .find_map(|t| match &t.trial {
+            Trial::Ran(r) => Some(r.plants.len()),
+            _ => None,
+        })
+        .unwrap_or(1);
     let _ = writeln!(
         s,
-        "# Tuned by `coilc tune` from {} for {method}: {} candidate laws tried",
+        "# Tuned by `coilc tune` from {}{vary} for {method}: {} candidate laws tried",
         args.file.display(),
         o.tried.len()
     );
@@ -174,10 +235,19 @@ fn tuned_file(args: &TuneArgs, o: &TuneOutcome, method: &str) -> String {
         s,
         "# (D and PD signals, gains relative to the feedback, Q-filter cutoffs, tails),"
     );
-    let _ = writeln!(
-        s,
-        "# each run on the simulated arm until its first accurate trial."
-    );
+    if plants > 1 {
+        let _ = writeln!(
+            s,
+            "# each run for all {trials} trials on the simulated arm and the {} extreme",
+            plants - 1
+        );
+        let _ = writeln!(
+            s,
+            "# [uncertainty] draws; a law scores as its worst plant."
+        );
+    } else {
+        let _ = writeln!(s, "# each run for all {trials} trials on the simulated arm.");
+    }
     match (o.best, o.closest) {
         (Some(i), _) => {
             let t = &o.tried[i];
@@ -185,13 +255,31 @@ fn tuned_file(args: &TuneArgs, o: &TuneOutcome, method: &str) -> String {
             let _ = writeln!(
                 s,
                 "# Chosen: {} — accurate at trial {} (from 0) after {} s of robot time,",
-                t.candidate.label, c[0], c[1]
+                t.candidate.label, c[0], c[2]
             );
+            match t.row().and_then(|r| r.accuracy_lost_at_trial) {
+                None => {
+                    let _ = writeln!(
+                        s,
+                        "# no sample outside the box, within mu in every later trial;"
+                    );
+                }
+                Some(l) => {
+                    let _ = writeln!(
+                        s,
+                        "# no sample outside the box, but not accurate at trial {l}: no candidate"
+                    );
+                    let _ = writeln!(s, "# stayed within mu after reaching it;");
+                }
+            }
             let _ = writeln!(
                 s,
-                "# no sample outside the box; the fewest trials to mu of all candidates"
+                "# the fewest trials to mu of those (ties by robot time). Verdict: {}.",
+                t.verdict
             );
-            let _ = writeln!(s, "# (ties by robot time). Verdict: {}.", t.verdict);
+            if plants > 1 {
+                let _ = writeln!(s, "# Worst plant: {}.", worst_plant(t).0);
+            }
         }
         (None, Some(i)) => {
             let _ = writeln!(
@@ -271,7 +359,7 @@ pub fn run(args: TuneArgs, out: &mut dyn Write) -> Result<bool> {
     let csv = csv_path(&tuned);
     coilc::persist::write_atomic(
         &tuned,
-        tuned_file(&args, &outcome, method.as_str()).as_bytes(),
+        tuned_file(&args, &outcome, method.as_str(), exp.run.trials).as_bytes(),
     )
     .with_context(|| format!("writing {}", tuned.display()))?;
     coilc::persist::write_atomic(&csv, candidates_csv(&outcome).as_bytes())
@@ -285,12 +373,23 @@ pub fn run(args: TuneArgs, out: &mut dyn Write) -> Result<bool> {
     }
     match (outcome.best, outcome.closest) {
         (Some(i), _) => {
+            let t = &outcome.tried[i];
+            let held = match t.row().and_then(|r| r.accuracy_lost_at_trial) {
+                None => ", stays within μ".to_string(),
+                Some(l) => format!(", not accurate at trial {l}: no candidate stayed within μ"),
+            };
+            let plant = match &t.trial {
+                Trial::Ran(r) if r.plants.len() > 1 => {
+                    format!(", worst plant: {}", plant_short(r.worst))
+                }
+                _ => String::new(),
+            };
             writeln!(
                 out,
-                "chosen: {} ({} reaches μ at trial {}); wrote {} and {}",
-                outcome.tried[i].candidate.label,
+                "chosen: {} ({} reaches μ at trial {}{held}{plant}); wrote {} and {}",
+                t.candidate.label,
                 method.as_str(),
-                columns(&outcome.tried[i])[0],
+                columns(t)[0],
                 tuned.display(),
                 csv.display()
             )?;

@@ -1650,6 +1650,8 @@ fn parse_row(cells: &[String], at: usize) -> Option<experiment::MethodRow> {
             "" => None,
             t => Some(t.parse().ok()?),
         },
+        // Not a journal column either (only `coilc tune` reads it).
+        accuracy_lost_at_trial: None,
         robot_time_s: opt_f(2)?,
         violations: c(3)?.parse().ok()?,
         velocity_violations: c(4)?.parse().ok()?,

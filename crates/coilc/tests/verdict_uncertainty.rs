@@ -8,29 +8,20 @@ use std::path::Path;
 use coilc::experiment::{build, parse};
 use coilc::ilc::convergence::ConvergenceVerdict;
 
-const TWO_LINK: &str = r#"
-name = "two-link"
-[arm]
-model = "planar2r"
-payload = { mass_kg = 0.5, position_m = [0.0, 0.0, 0.0] }
-[limits]
-position_min_rad = [-1.0, -0.5]
-position_max_rad = [1.2, 1.15]
-torque_nm = [100.0, 60.0]
-[trajectory]
-start_rad = [0.0, 0.2]
-segment = [{ to_rad = [0.8, 1.1], duration_s = 2.0 }, { to_rad = [0.0, 0.2], duration_s = 2.0 }]
-[accuracy]
-mu_rad = 0.02
-delta_rad = 0.02
-[feedback]
-omega_n_rad_s = 8.0
-[law]
-signal = "d"
-gd_over_kd = 1.9
-[run]
-trials = 15
-"#;
+/// The shared two-link file (`tests/fixtures/two-link-d.toml`) with roomy
+/// torque limits and a D law just below the `2 K_d` of monotone
+/// convergence on the simulated arm.
+fn two_link() -> String {
+    let mut text = include_str!("fixtures/two-link-d.toml").to_string();
+    for (from, to) in [
+        ("torque_nm = [60.0, 30.0]", "torque_nm = [100.0, 60.0]"),
+        ("gd_over_kd = 3.0", "gd_over_kd = 1.9"),
+    ] {
+        assert!(text.contains(from), "the fixture lost `{from}`");
+        text = text.replace(from, to);
+    }
+    text
+}
 
 fn verdict(text: &str) -> ConvergenceVerdict {
     let (exp, src) = parse("two-link.toml", text, &[]).unwrap();
@@ -48,16 +39,17 @@ fn key(v: &ConvergenceVerdict) -> (coilc::ilc::convergence::VerdictKind, f64) {
 
 #[test]
 fn the_verdict_is_the_worst_over_the_uncertainty_draws() {
-    let alone = verdict(TWO_LINK);
+    let two_link = two_link();
+    let alone = verdict(&two_link);
     assert_eq!(alone.plant, "the simulated arm");
     let uncertain = format!(
-        "{TWO_LINK}[uncertainty]\npayload_mass_kg = [0.0, 2.0]\npayload_position_m = [0.0, 0.0, 0.0]\n"
+        "{two_link}[uncertainty]\npayload_mass_kg = [0.0, 2.0]\npayload_position_m = [0.0, 0.0, 0.0]\n"
     );
     let worst = verdict(&uncertain);
     assert!(key(&worst) >= key(&alone), "{worst:?} vs {alone:?}");
     // The heaviest draw is the unloaded arm with 2 kg at the tip: the same
     // arm as a file whose payload is 2 kg.
-    let heavy = verdict(&TWO_LINK.replace("mass_kg = 0.5", "mass_kg = 2.0"));
+    let heavy = verdict(&two_link.replace("mass_kg = 0.5", "mass_kg = 2.0"));
     assert!(key(&worst) >= key(&heavy), "{worst:?} vs {heavy:?}");
     if worst.plant.contains("2 kg") {
         assert_eq!(worst.kind, heavy.kind);
@@ -72,6 +64,6 @@ fn the_verdict_is_the_worst_over_the_uncertainty_draws() {
     }
     // The lightest draw (no payload) is a plant too: the worst is at least
     // its verdict.
-    let light = verdict(&TWO_LINK.replace("mass_kg = 0.5", "mass_kg = 0.0"));
+    let light = verdict(&two_link.replace("mass_kg = 0.5", "mass_kg = 0.0"));
     assert!(key(&worst) >= key(&light), "{worst:?} vs {light:?}");
 }

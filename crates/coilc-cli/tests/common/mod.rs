@@ -52,3 +52,27 @@ pub fn run_summary(
     let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
     serde_json::from_str(&text).unwrap()
 }
+
+/// The shared two-link experiment (`crates/coilc/tests/fixtures/two-link-d.toml`:
+/// planar2r, an unmodelled 0.5 kg payload, a diverging D law, 15 trials).
+pub fn two_link_d() -> String {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../coilc/tests/fixtures/two-link-d.toml"
+    );
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+/// `text` with the line `from` replaced by `to` (it must be there: a
+/// variant that silently kept the original would test the wrong file).
+pub fn with_line(text: &str, from: &str, to: &str) -> String {
+    assert!(
+        text.lines().any(|l| l == from),
+        "no line `{from}` in\n{text}"
+    );
+    text.lines()
+        .map(|l| if l == from { to } else { l })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + "\n"
+}

@@ -176,7 +176,18 @@ pub struct Plan {
     /// Methods left out because the trajectory is not admissible for them
     /// while other methods of their part can run (also in `warnings`).
     pub dropped_methods: Vec<DroppedMethod>,
+    /// The other plants the convergence verdict is the worst over: the
+    /// `[uncertainty]` section's extreme draws (a name saying which, and the
+    /// simulated arm with that draw's payload and link scales, limits and
+    /// Coulomb law as `truth`); empty without an `[uncertainty]`. `coilc
+    /// tune` runs its candidates on these too.
+    pub uncertainty_draws: Vec<(String, Model)>,
 }
+
+/// The name of the plan's own simulated arm (`truth`) among the plants a
+/// verdict or a tune is the worst over (beside
+/// [`Plan::uncertainty_draws`]).
+pub const SIMULATED_ARM: &str = "the simulated arm";
 
 /// A method [`build`] left out of a part (see [`Plan::dropped_methods`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -1118,6 +1129,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         model_warnings,
         dropped_methods,
         inputs,
+        uncertainty_draws: draws,
     })
 }
 
@@ -1453,7 +1465,7 @@ fn with_verdict(
             .map(|(q, v)| (q.as_slice(), v.as_slice())),
         trials,
     };
-    let mut plants: Vec<(&str, &Model)> = vec![("the simulated arm", c.truth)];
+    let mut plants: Vec<(&str, &Model)> = vec![(SIMULATED_ARM, c.truth)];
     plants.extend(c.draws.iter().map(|(n, m)| (n.as_str(), m)));
     match worst_verdict(&case, &plants) {
         Ok(v) => diagnostic.with_verdict(v),

@@ -65,7 +65,7 @@ use std::path::Path;
 
 pub use build::{
     build, build_with, DroppedMethod, InputFile, Job, Plan, PlanPart, INPUTS_DIR, MAIN_PART,
-    MAX_INTERVALS, MAX_SUBSTEPS,
+    MAX_INTERVALS, MAX_SUBSTEPS, SIMULATED_ARM,
 };
 pub use csv::{read_trajectory_csv, sha256_hex};
 pub use examples::{example, examples, Example};

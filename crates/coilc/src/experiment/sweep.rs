@@ -108,6 +108,11 @@ pub struct MethodRow {
     pub method: String,
     /// First accurate trial (from 0), if any.
     pub first_accurate_trial: Option<usize>,
+    /// The first later trial that was not accurate, if any
+    /// ([`crate::ilc::metrics::RunSummary::accuracy_lost_at_trial`]; not a
+    /// journal column: `coilc tune` ranks a law that loses accuracy below
+    /// every law that keeps it).
+    pub accuracy_lost_at_trial: Option<usize>,
     /// Robot time until accuracy, s.
     pub robot_time_s: Option<f64>,
     /// Samples outside the position box, all trials.
@@ -135,6 +140,7 @@ impl MethodRow {
         Self {
             method: method.to_string(),
             first_accurate_trial: None,
+            accuracy_lost_at_trial: None,
             robot_time_s: None,
             violations: 0,
             velocity_violations: 0,
@@ -651,6 +657,7 @@ pub fn run_scenario(plan: &Plan, stall: &StallSpec, keep: bool) -> ScenarioResul
                 rows.push(MethodRow {
                     method: method.clone(),
                     first_accurate_trial: o.summary.first_accurate_trial,
+                    accuracy_lost_at_trial: o.summary.accuracy_lost_at_trial,
                     robot_time_s: o.summary.robot_time_s,
                     violations: o.trials.iter().map(|t| t.samples_outside).sum(),
                     velocity_violations: o.trials.iter().map(|t| t.velocity_violations).sum(),

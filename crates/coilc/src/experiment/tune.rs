@@ -1,28 +1,36 @@
 //! `coilc tune`: a search over learning laws for one method on the
-//! experiment's simulated arm.
+//! experiment's simulated arm and its `[uncertainty]` draws.
 //!
 //! The question an engineer bringing their own arm asks first is which law
 //! learns on *their* plant. A tune answers it by trying: each candidate is
 //! the experiment with only its `[law]` (and, with
 //! [`TuneOptions::vary_feedback`], its `[feedback]`) replaced, built through
 //! the same checks as a file and run by the sweep's per-scenario runner
-//! ([`run_scenario`]) with only the chosen method, ending at the first
-//! accurate trial. The linearised diagnostic of each candidate's law prunes
-//! those it predicts to diverge before any trial is simulated.
+//! ([`run_scenario`]) with only the chosen method, for the whole budget
+//! `run.trials`. With an `[uncertainty]` section it runs on every plant the
+//! convergence verdict is the worst over: the simulated arm and the
+//! section's extreme draws ([`super::Plan::uncertainty_draws`], the same
+//! models the verdict uses), and a candidate scores as its worst plant. The
+//! linearised diagnostic of each candidate's law (the worst over those
+//! plants) prunes those it predicts to diverge before any trial is
+//! simulated.
 //!
 //! The search space (see [`candidates`]) covers the choices that decide
 //! convergence in practice: the signal (D or PD), the gains relative to the
 //! feedback (`Γ_d = r_d K_d`, `Γ_p = r_p K_p`), a zero-phase Q-filter
 //! (against high-frequency growth) and the tail rule after an early stop.
-//! Objective: the fewest trials to `μ` with no sample outside the box, ties
-//! by robot time `Σ S_l`.
+//!
+//! Objective ([`Grade`], [`score_cmp`]), on the worst plant: first the laws
+//! that reach `μ` with no sample outside the box and stay within `μ` in
+//! every later trial, then those that reach `μ` and lose it, then the rest;
+//! within a class the fewest trials to `μ`, ties by robot time `Σ S_l`.
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use crate::ilc::Method;
 
-use super::build::{build, MAIN_PART};
+use super::build::{build, MAIN_PART, SIMULATED_ARM};
 use super::load::{Problems, Source};
 use super::spec::{
     Experiment, FeedbackSpec, LawSpec, MethodName, PartSpec, PerJoint, SignalKind, StallSpec,
@@ -65,6 +73,114 @@ pub struct Candidate {
     pub feedback: FeedbackSpec,
 }
 
+/// How one run of a candidate fared, best first: the objective's classes.
+/// A law that reaches `μ` and then loses it ranks below every law that
+/// keeps it, however much sooner it got there: on a robot it would be
+/// taken at a trial that is not accurate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Grade {
+    /// Reached `μ` with no sample outside the box and every later trial of
+    /// the budget stayed within `μ`.
+    Holds,
+    /// Reached `μ` with no sample outside the box, but a later trial was
+    /// not accurate ([`MethodRow::accuracy_lost_at_trial`]).
+    Lost,
+    /// Finished with no sample outside the box without reaching `μ`.
+    Never,
+    /// Some sample left the box.
+    Violates,
+    /// Diverged or failed (`status` is not `ok`).
+    Failed,
+}
+
+impl Grade {
+    /// The grade of one run.
+    pub fn of(r: &MethodRow) -> Self {
+        if r.status != "ok" {
+            Self::Failed
+        } else if r.violations > 0 {
+            Self::Violates
+        } else if r.first_accurate_trial.is_none() {
+            Self::Never
+        } else if r.accuracy_lost_at_trial.is_some() {
+            Self::Lost
+        } else {
+            Self::Holds
+        }
+    }
+
+    /// The run reached `μ` with no sample outside the box and finished
+    /// normally ([`Grade::Holds`] or [`Grade::Lost`]).
+    pub fn reaches_mu(self) -> bool {
+        self <= Self::Lost
+    }
+}
+
+/// The objective's order of runs (smaller is better): [`Grade`], then
+/// trials to `μ`, then robot time `Σ S_l` (s), then the last trial's
+/// `sup‖e‖` (rad; the only key left for a run that never reached `μ`).
+pub fn score_cmp(a: &MethodRow, b: &MethodRow) -> std::cmp::Ordering {
+    let key = |r: &MethodRow| {
+        (
+            Grade::of(r),
+            r.first_accurate_trial.unwrap_or(usize::MAX),
+            r.robot_time_s.unwrap_or(f64::INFINITY),
+            r.final_max_error_rad
+                .filter(|x| x.is_finite())
+                .unwrap_or(f64::INFINITY),
+        )
+    };
+    let (ka, kb) = (key(a), key(b));
+    ka.0.cmp(&kb.0)
+        .then(ka.1.cmp(&kb.1))
+        .then(ka.2.total_cmp(&kb.2))
+        .then(ka.3.total_cmp(&kb.3))
+}
+
+/// One plant's run of a candidate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantRun {
+    /// The plant: [`super::SIMULATED_ARM`] or an `[uncertainty]` draw's
+    /// name ([`super::Plan::uncertainty_draws`]).
+    pub plant: String,
+    /// The method's row on that plant, as a sweep records it.
+    pub row: MethodRow,
+}
+
+/// A candidate's runs on every plant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Runs {
+    /// The simulated arm first, then the `[uncertainty]` draws in the
+    /// verdict's order.
+    pub plants: Vec<PlantRun>,
+    /// The plant whose run scores worst ([`score_cmp`]; the first such on
+    /// a tie): the candidate's score.
+    pub worst: usize,
+}
+
+impl Runs {
+    /// The runs, with the worst found (at least one run).
+    fn new(plants: Vec<PlantRun>) -> Self {
+        let mut worst = 0;
+        for (i, p) in plants.iter().enumerate() {
+            if score_cmp(&p.row, &plants[worst].row).is_gt() {
+                worst = i;
+            }
+        }
+        Self { plants, worst }
+    }
+
+    /// The worst plant's run.
+    pub fn row(&self) -> &MethodRow {
+        &self.plants[self.worst].row
+    }
+
+    /// The worst plant's name.
+    pub fn worst_plant(&self) -> &str {
+        &self.plants[self.worst].plant
+    }
+}
+
 /// What became of a candidate.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Trial {
@@ -73,8 +189,8 @@ pub enum Trial {
     /// The plan's checks refused the candidate (e.g. a gain too large for
     /// the sample step); the message says why.
     Refused(String),
-    /// Simulated: the method's row, as a sweep records it.
-    Ran(MethodRow),
+    /// Simulated on every plant.
+    Ran(Runs),
 }
 
 /// One candidate and its result.
@@ -82,8 +198,8 @@ pub enum Trial {
 pub struct Tried {
     /// The candidate.
     pub candidate: Candidate,
-    /// The convergence verdict for the candidate's law on the simulated
-    /// arm (`monotone`, `transient growth ×G`, `diverges`, or, without a
+    /// The convergence verdict for the candidate's law, the worst over the
+    /// plants (`monotone`, `transient growth ×G`, `diverges`, or, without a
     /// coupled verdict, `converges, not monotone` / `no prediction`).
     pub verdict: String,
     /// The result.
@@ -91,37 +207,43 @@ pub struct Tried {
 }
 
 impl Tried {
-    /// The run reached `μ` with no sample outside the box and finished
-    /// normally.
+    /// On every plant the run reached `μ` with no sample outside the box
+    /// and finished normally (it may have lost accuracy later: see
+    /// [`Grade`]).
     pub fn succeeded(&self) -> bool {
-        matches!(&self.trial, Trial::Ran(r) if r.first_accurate_trial.is_some()
-            && r.violations == 0
-            && r.status == "ok")
+        matches!(&self.trial, Trial::Ran(r) if Grade::of(r.row()).reaches_mu())
     }
 
-    /// Ordering key of a successful candidate: trials to `μ`, then robot
-    /// time, s.
-    fn key(&self) -> Option<(usize, f64)> {
+    /// The worst plant's run, if the candidate ran.
+    pub fn row(&self) -> Option<&MethodRow> {
         match &self.trial {
-            Trial::Ran(r) if self.succeeded() => Some((
-                r.first_accurate_trial.unwrap_or(usize::MAX),
-                r.robot_time_s.unwrap_or(f64::INFINITY),
-            )),
+            Trial::Ran(r) => Some(r.row()),
             _ => None,
         }
     }
+}
 
-    /// The run's final `sup‖e‖`, rad (infinite when it did not run or the
-    /// error was not finite).
-    fn final_error(&self) -> f64 {
-        match &self.trial {
-            Trial::Ran(r) => r
-                .final_max_error_rad
-                .filter(|x| x.is_finite())
-                .unwrap_or(f64::INFINITY),
-            _ => f64::INFINITY,
-        }
-    }
+/// The candidates' order: those that ran by their worst plant's
+/// [`score_cmp`], then the pruned, then the refused; ties in
+/// [`candidates`] order.
+pub fn ranking(tried: &[Tried]) -> Vec<usize> {
+    let class = |t: &Tried| match t.trial {
+        Trial::Ran(_) => 0,
+        Trial::Pruned(_) => 1,
+        Trial::Refused(_) => 2,
+    };
+    let mut idx: Vec<usize> = (0..tried.len()).collect();
+    idx.sort_by(|&a, &b| {
+        let (ta, tb) = (&tried[a], &tried[b]);
+        class(ta)
+            .cmp(&class(tb))
+            .then_with(|| match (ta.row(), tb.row()) {
+                (Some(ra), Some(rb)) => score_cmp(ra, rb),
+                _ => std::cmp::Ordering::Equal,
+            })
+            .then(a.cmp(&b))
+    });
+    idx
 }
 
 /// The result of a tune.
@@ -129,10 +251,10 @@ impl Tried {
 pub struct TuneOutcome {
     /// Every candidate, in [`candidates`] order.
     pub tried: Vec<Tried>,
-    /// The best successful candidate (index into `tried`), if any.
+    /// The best successful candidate (index into `tried`), if any: the
+    /// first of [`ranking`].
     pub best: Option<usize>,
-    /// Without a success: the candidate whose last trial came closest to
-    /// `μ`, if any ran.
+    /// Without a success: the candidate that ran and scored best, if any.
     pub closest: Option<usize>,
     /// The experiment with the best (or closest) candidate's law and
     /// feedback; the input experiment when nothing ran.
@@ -143,13 +265,15 @@ pub struct TuneOutcome {
 
 impl TuneOutcome {
     /// What limits the closest candidate when none succeeded: divergence, a
-    /// stall at a constraint, torque saturation, or too few trials.
+    /// stall at a constraint, torque saturation, or too few trials (on its
+    /// worst plant).
     pub fn limitation(&self) -> Option<String> {
-        let t = &self.tried[self.closest?];
-        let Trial::Ran(r) = &t.trial else {
-            return None;
-        };
-        Some(limitation_of(r))
+        Some(limitation_of(self.tried[self.closest?].row()?))
+    }
+
+    /// The candidates in [`ranking`] order.
+    pub fn ranking(&self) -> Vec<usize> {
+        ranking(&self.tried)
     }
 }
 
@@ -275,14 +399,15 @@ pub fn candidates(base: &Experiment, vary_feedback: bool) -> Vec<Candidate> {
 }
 
 /// The experiment one candidate runs: the base with the candidate's law
-/// and feedback, one part `main` with `method` only, ending at the first
-/// accurate trial (the budget stays `run.trials`).
+/// and feedback, one part `main` with `method` only, for the whole budget
+/// `run.trials` (not ending at the first accurate trial: whether accuracy
+/// holds afterwards is part of the objective).
 fn candidate_experiment(base: &Experiment, c: &Candidate, method: Method) -> Experiment {
     let mut e = base.clone();
     e.law = c.law.clone();
     e.feedback = c.feedback.clone();
     e.sweep = None;
-    e.run.stop_when_accurate = true;
+    e.run.stop_when_accurate = false;
     e.parts = vec![PartSpec {
         key: MAIN_PART.to_string(),
         title: String::new(),
@@ -351,15 +476,40 @@ fn try_one(
             trial: Trial::Pruned("the linearised diagnostic predicts divergence".to_string()),
         };
     }
-    let result = run_scenario(&plan, &StallSpec::default(), false);
-    let trial = match result.rows.into_iter().next() {
-        Some(row) => Trial::Ran(row),
-        None => Trial::Refused("the plan has no run of the method".to_string()),
-    };
+    // The simulated arm, then each `[uncertainty]` draw in its place: the
+    // same plan (law, feedback, box, controller on the estimate) run on
+    // every plant the verdict is the worst over.
+    let mut plan = plan;
+    let mut draws = std::mem::take(&mut plan.uncertainty_draws);
+    // A draw that is the simulated arm itself (a range that starts at the
+    // file's payload) would only repeat its run.
+    draws.retain(|(_, m)| *m != plan.truth);
+    let mut plants = Vec::with_capacity(1 + draws.len());
+    for (name, model) in std::iter::once((SIMULATED_ARM.to_string(), None))
+        .chain(draws.into_iter().map(|(n, m)| (n, Some(m))))
+    {
+        if let Some(m) = model {
+            plan.truth = m;
+        }
+        match run_scenario(&plan, &StallSpec::default(), false)
+            .rows
+            .into_iter()
+            .next()
+        {
+            Some(row) => plants.push(PlantRun { plant: name, row }),
+            None => {
+                return Tried {
+                    candidate: c.clone(),
+                    verdict,
+                    trial: Trial::Refused("the plan has no run of the method".to_string()),
+                }
+            }
+        }
+    }
     Tried {
         candidate: c.clone(),
         verdict,
-        trial,
+        trial: Trial::Ran(Runs::new(plants)),
     }
 }
 
@@ -415,21 +565,13 @@ where
 /// Picks the best candidate (or the closest one) and writes its law into
 /// the experiment.
 fn select(base: &Experiment, tried: Vec<Tried>, total: usize) -> TuneOutcome {
-    let best = (0..tried.len())
-        .filter_map(|i| tried[i].key().map(|k| (i, k)))
-        .min_by(|a, b| {
-            a.1 .0
-                .cmp(&b.1 .0)
-                .then(a.1 .1.total_cmp(&b.1 .1))
-                .then(a.0.cmp(&b.0))
-        })
-        .map(|(i, _)| i);
-    let closest = if best.is_some() {
-        None
-    } else {
-        (0..tried.len())
-            .filter(|&i| matches!(tried[i].trial, Trial::Ran(_)))
-            .min_by(|&a, &b| tried[a].final_error().total_cmp(&tried[b].final_error()))
+    let first = ranking(&tried)
+        .first()
+        .copied()
+        .filter(|&i| tried[i].row().is_some());
+    let (best, closest) = match first {
+        Some(i) if tried[i].succeeded() => (Some(i), None),
+        other => (None, other),
     };
     let mut tuned = base.clone();
     if let Some(i) = best.or(closest) {
