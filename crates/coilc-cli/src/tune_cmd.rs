@@ -96,7 +96,7 @@ fn columns(t: &Tried) -> [String; 8] {
 /// The worst plant's full name (CSV) and short name (table).
 fn worst_plant(t: &Tried) -> (String, String) {
     match &t.trial {
-        Trial::Ran(runs) => (runs.worst_plant().to_string(), plant_short(runs.worst)),
+        Trial::Ran(runs) => (runs.worst_plant().to_string(), plant_short(runs.worst())),
         _ => ("-".into(), "-".into()),
     }
 }
@@ -147,11 +147,11 @@ fn candidates_csv(o: &TuneOutcome) -> String {
 /// legend of the table's short names).
 fn plants_legend(o: &TuneOutcome) -> Option<String> {
     let runs = o.tried.iter().find_map(|t| match &t.trial {
-        Trial::Ran(r) if r.plants.len() > 1 => Some(r),
+        Trial::Ran(r) if r.plants().len() > 1 => Some(r),
         _ => None,
     })?;
     let names: Vec<String> = runs
-        .plants
+        .plants()
         .iter()
         .enumerate()
         .map(|(i, p)| format!("{} = {}", plant_short(i), p.plant))
@@ -221,7 +221,7 @@ fn tuned_file(args: &TuneArgs, o: &TuneOutcome, method: &str, trials: usize) -> 
         .tried
         .iter()
         .find_map(|t| match &t.trial {
-            Trial::Ran(r) => Some(r.plants.len()),
+            Trial::Ran(r) => Some(r.plants().len()),
             _ => None,
         })
         .unwrap_or(1);
@@ -379,8 +379,8 @@ pub fn run(args: TuneArgs, out: &mut dyn Write) -> Result<bool> {
                 Some(l) => format!(", not accurate at trial {l}: no candidate stayed within μ"),
             };
             let plant = match &t.trial {
-                Trial::Ran(r) if r.plants.len() > 1 => {
-                    format!(", worst plant: {}", plant_short(r.worst))
+                Trial::Ran(r) if r.plants().len() > 1 => {
+                    format!(", worst plant: {}", plant_short(r.worst()))
                 }
                 _ => String::new(),
             };

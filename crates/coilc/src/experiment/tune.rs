@@ -152,22 +152,37 @@ pub struct PlantRun {
 pub struct Runs {
     /// The simulated arm first, then the `[uncertainty]` draws in the
     /// verdict's order.
-    pub plants: Vec<PlantRun>,
+    plants: Vec<PlantRun>,
     /// The plant whose run scores worst ([`score_cmp`]; the first such on
     /// a tie): the candidate's score.
-    pub worst: usize,
+    worst: usize,
 }
 
 impl Runs {
-    /// The runs, with the worst found (at least one run).
-    fn new(plants: Vec<PlantRun>) -> Self {
+    /// The runs with their worst plant found; `None` without a run.
+    pub fn new(plants: Vec<PlantRun>) -> Option<Self> {
+        if plants.is_empty() {
+            return None;
+        }
         let mut worst = 0;
         for (i, p) in plants.iter().enumerate() {
             if score_cmp(&p.row, &plants[worst].row).is_gt() {
                 worst = i;
             }
         }
-        Self { plants, worst }
+        Some(Self { plants, worst })
+    }
+
+    /// Every plant's run: the simulated arm first, then the
+    /// `[uncertainty]` draws in the verdict's order.
+    pub fn plants(&self) -> &[PlantRun] {
+        &self.plants
+    }
+
+    /// The index in [`Runs::plants`] of the plant whose run scores worst
+    /// ([`score_cmp`]; the first such on a tie): the candidate's score.
+    pub fn worst(&self) -> usize {
+        self.worst
     }
 
     /// The worst plant's run.
@@ -506,10 +521,14 @@ fn try_one(
             }
         }
     }
+    let trial = match Runs::new(plants) {
+        Some(r) => Trial::Ran(r),
+        None => Trial::Refused("no plant to run on".to_string()),
+    };
     Tried {
         candidate: c.clone(),
         verdict,
-        trial: Trial::Ran(Runs::new(plants)),
+        trial,
     }
 }
 
