@@ -1,10 +1,10 @@
 //! The learning loop: trial, record, metrics, update — repeated.
 
 use crate::error::{Error, Result};
-use crate::ilc::metrics::{trial_metrics, RunStatus, RunSummary, TrialMetrics};
+use crate::ilc::metrics::{trial_metrics, workspace_metrics, RunStatus, RunSummary, TrialMetrics};
 use crate::ilc::{
     admissibility, ConstraintBox, LawWorkspace, LearningLaw, LearningState, Method, StopRule,
-    TrialRecord, Weighting,
+    TrialRecord, Weighting, Workspace,
 };
 use crate::signal::{Reference, Signal};
 
@@ -28,6 +28,7 @@ pub struct IlcSettings {
     mu: f64,
     trials: usize,
     stop_when_accurate: bool,
+    workspace: Workspace,
 }
 
 /// Largest iteration budget [`IlcSettings::new`] accepts (a run keeps one
@@ -85,7 +86,29 @@ impl IlcSettings {
             mu,
             trials,
             stop_when_accurate: false,
+            workspace: Workspace::none(),
         })
+    }
+
+    /// Measure every trial also against `workspace` (resolved on the
+    /// simulated arm, `dof` joints): [`TrialMetrics::min_workspace_clearance_m`]
+    /// and the samples outside, for every method — the rule stops on its
+    /// own copy only for COILC.
+    pub fn with_workspace(mut self, workspace: Workspace) -> Result<Self> {
+        if !workspace.is_empty() && workspace.dof() != self.bounds.dof() {
+            return Err(Error::DimensionMismatch {
+                argument: "workspace joints",
+                expected: self.bounds.dof(),
+                found: workspace.dof(),
+            });
+        }
+        self.workspace = workspace;
+        Ok(self)
+    }
+
+    /// The workspace constraints every trial is measured against.
+    pub fn workspace(&self) -> &Workspace {
+        &self.workspace
     }
 
     /// End the run at the first accurate trial (paper step iv) instead of
@@ -302,7 +325,7 @@ pub fn run_ilc_with(
         StopRule::ErrorBound { eps } => {
             admissibility::check_bea(reference, settings.bounds(), *eps)?;
         }
-        StopRule::OutputConstraint { bounds } | StopRule::Braking { bounds, .. } => {
+        StopRule::OutputConstraint { bounds, .. } | StopRule::Braking { bounds, .. } => {
             admissibility::check_coilc(reference, bounds, settings.mu())?;
         }
     }
@@ -370,7 +393,8 @@ pub fn run_ilc_with(
             }
             Err(e) => return Err(e),
         }
-        let m = trial_metrics(&record, settings.bounds())?;
+        let mut m = trial_metrics(&record, settings.bounds())?;
+        workspace_metrics(&mut m, &record, settings.workspace())?;
         if let Some(f) = hooks.observer.as_mut() {
             f(l, &record, &m, &u);
         }
@@ -472,13 +496,17 @@ mod tests {
         // COILC stopping on positions only, measured against the full box: fine
         // (velocity bounds are then a reported check).
         let coilc_pos = StopRule::OutputConstraint {
+            workspace: crate::ilc::Workspace::none(),
             bounds: pos.clone(),
         };
         assert!(IlcSettings::new(coilc_pos, law(), full.clone(), 0.05, 3).is_ok());
         // COILC stopping on another box than the run's: refused.
         let other = ConstraintBox::positions(vec![-2.0, -1.0], vec![1.0, 1.0]).unwrap();
         let e = IlcSettings::new(
-            StopRule::OutputConstraint { bounds: other },
+            StopRule::OutputConstraint {
+                bounds: other,
+                workspace: crate::ilc::Workspace::none(),
+            },
             law(),
             full.clone(),
             0.05,
@@ -491,7 +519,10 @@ mod tests {
         );
         // Velocity bounds the run's box does not have: refused.
         let e = IlcSettings::new(
-            StopRule::OutputConstraint { bounds: full },
+            StopRule::OutputConstraint {
+                bounds: full,
+                workspace: crate::ilc::Workspace::none(),
+            },
             law(),
             pos.clone(),
             0.05,
