@@ -137,7 +137,11 @@ fn candidates_csv(o: &TuneOutcome) -> String {
             csv_field(&t.candidate.label),
             csv_field(&t.verdict),
             csv_field(&worst_plant(t).0),
-            fields.iter().map(|x| csv_field(x)).collect::<Vec<_>>().join(",")
+            fields
+                .iter()
+                .map(|x| csv_field(x))
+                .collect::<Vec<_>>()
+                .join(",")
         );
     }
     s
@@ -241,12 +245,12 @@ fn tuned_file(args: &TuneArgs, o: &TuneOutcome, method: &str, trials: usize) -> 
             "# each run for all {trials} trials on the simulated arm and the {} extreme",
             plants - 1
         );
+        let _ = writeln!(s, "# [uncertainty] draws; a law scores as its worst plant.");
+    } else {
         let _ = writeln!(
             s,
-            "# [uncertainty] draws; a law scores as its worst plant."
+            "# each run for all {trials} trials on the simulated arm."
         );
-    } else {
-        let _ = writeln!(s, "# each run for all {trials} trials on the simulated arm.");
     }
     match (o.best, o.closest) {
         (Some(i), _) => {

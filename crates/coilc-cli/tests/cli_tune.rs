@@ -234,7 +234,10 @@ fn a_law_that_loses_accuracy_ranks_below_a_slower_one_that_keeps_it() {
         .unwrap_or_else(|| panic!("no lost law faster than a kept one: {rows:?}"));
     // The rule: every law that keeps accuracy ranks above every law that
     // loses it.
-    assert!(held.iter().all(|&h| lost.iter().all(|&l| h < l)), "{rows:?}");
+    assert!(
+        held.iter().all(|&h| lost.iter().all(|&l| h < l)),
+        "{rows:?}"
+    );
     // The table's claim about that law is what `coilc run` does with it.
     let label = &rows[faster]["law"];
     let run = coilc_with(&file, &dir.join("lost-run"), &law_sets(label));
@@ -245,7 +248,9 @@ fn a_law_that_loses_accuracy_ranks_below_a_slower_one_that_keeps_it() {
     );
     assert_eq!(run["stayed_accurate"].as_bool(), Some(false), "{run}");
     assert_eq!(
-        run["accuracy_lost_at_trial"].as_u64().map(|x| x.to_string()),
+        run["accuracy_lost_at_trial"]
+            .as_u64()
+            .map(|x| x.to_string()),
         Some(rows[faster]["accuracy_lost_at_trial"].clone()),
         "{run}"
     );

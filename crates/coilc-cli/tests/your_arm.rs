@@ -100,7 +100,11 @@ fn the_faster_law_the_tune_ranked_lower_loses_accuracy() {
     // The candidates CSV written with the tuned file ranks the chosen law
     // first and this one, though faster, below every law that kept μ.
     let csv = std::fs::read_to_string(guide_file("ur5-tuned.candidates.csv")).unwrap();
-    let rows: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
     assert_eq!(
         &rows[0][1..6],
         &[

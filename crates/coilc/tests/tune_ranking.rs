@@ -32,12 +32,7 @@ fn runs(rows: Vec<MethodRow>) -> Runs {
 }
 
 fn tried(rows: Vec<MethodRow>) -> Tried {
-    let (exp, _) = parse(
-        "f.toml",
-        include_str!("fixtures/two-link-d.toml"),
-        &[],
-    )
-    .unwrap();
+    let (exp, _) = parse("f.toml", include_str!("fixtures/two-link-d.toml"), &[]).unwrap();
     Tried {
         candidate: candidates(&exp, false).remove(0),
         verdict: "monotone".to_string(),
@@ -57,7 +52,10 @@ fn a_law_that_loses_accuracy_ranks_below_every_law_that_keeps_it() {
     assert!(Grade::Lost.reaches_mu() && !Grade::Never.reaches_mu());
     let never = row(None, None, 0.0);
     assert!(score_cmp(&lost_fast, &never).is_lt());
-    let t = vec![tried(vec![lost_fast.clone()]), tried(vec![kept_slow.clone()])];
+    let t = vec![
+        tried(vec![lost_fast.clone()]),
+        tried(vec![kept_slow.clone()]),
+    ];
     assert_eq!(ranking(&t), vec![1, 0]);
 }
 
