@@ -493,7 +493,9 @@ fn try_one(
     }
     // The simulated arm, then each `[uncertainty]` draw in its place: the
     // same plan (law, feedback, box, controller on the estimate) run on
-    // every plant the verdict is the worst over.
+    // every plant the verdict is the worst over. A draw changes masses
+    // only, never the kinematics, so what the plan resolved on the
+    // simulated arm's frames (the workspace constraints) holds for it too.
     let mut plan = plan;
     let mut draws = std::mem::take(&mut plan.uncertainty_draws);
     // A draw that is the simulated arm itself (a range that starts at the
