@@ -17,41 +17,13 @@ mod common;
 use coilc::ilc::{deceleration_bound, ConstraintBox, ModelUncertainty, StopRule};
 use coilc::paper::{PaperExperiment, BRAKING_MARGIN};
 use coilc::sim::{ComputedTorque, SimConfig, Simulator};
-use coilc::{DhConvention, DhRow, JointLimits, LinkSpec, Model, ModelBuilder};
+use coilc::{JointLimits, Model};
 use common::Rng;
 
 const H: f64 = 1e-3;
-/// A random arm of 2–4 revolute links with DH rows, masses and inertias
-/// drawn at random, torque limits of 60–200 N·m and velocity limits of
-/// 1–3 rad/s.
+/// A random arm of 2–4 revolute links ([`common::random_limited_arm`]).
 fn random_arm(rng: &mut Rng) -> Model {
-    let n = 2 + (rng.next_u64() % 3) as usize;
-    let mut b = ModelBuilder::new("random-brake", DhConvention::Standard);
-    for i in 0..n {
-        let dh = DhRow {
-            a: rng.uniform(0.05, 0.5),
-            alpha: rng.uniform(-1.6, 1.6),
-            d: rng.uniform(-0.2, 0.2),
-            ..DhRow::default()
-        };
-        let m = rng.uniform(0.3, 4.0);
-        let com = [
-            rng.uniform(-0.2, 0.0),
-            rng.uniform(-0.05, 0.05),
-            rng.uniform(-0.05, 0.05),
-        ];
-        let inertia = rng.inertia(m);
-        b = b.link(
-            LinkSpec::revolute(format!("l{i}"), dh)
-                .with_inertial(m, com, inertia)
-                .with_limits(JointLimits {
-                    position: None,
-                    velocity: Some(rng.uniform(1.0, 3.0)),
-                    torque: Some(rng.uniform(60.0, 200.0)),
-                }),
-        );
-    }
-    b.build().unwrap()
+    common::random_limited_arm(rng, "random-brake", 4, false)
 }
 
 fn random_box(rng: &mut Rng, model: &Model) -> ConstraintBox {

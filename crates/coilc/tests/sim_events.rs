@@ -8,26 +8,14 @@
 //! the located stop time is compared with. The same for BEA's tube
 //! `|q − q_d| = ε`. The crossing is placed between samples on purpose.
 
+mod common;
+
 use coilc::ilc::{ConstraintBox, StopReason, StopRule, TrialRecord};
 use coilc::sim::{ComputedTorque, SimConfig, Simulator};
-use coilc::{DhConvention, DhRow, LinkSpec, ModelBuilder, Reference, Signal, TimeGrid};
-
-fn slider(mass: f64) -> coilc::Model {
-    ModelBuilder::new("slider", DhConvention::Standard)
-        .gravity([0.0, 0.0, 0.0])
-        .link(
-            LinkSpec::prismatic("slide", DhRow::default()).with_inertial(
-                mass,
-                [0.0; 3],
-                [[0.0; 3]; 3],
-            ),
-        )
-        .build()
-        .unwrap()
-}
+use coilc::{Reference, Signal, TimeGrid};
 
 fn run(rule: &StopRule, force: f64, mass: f64, substeps: usize) -> TrialRecord {
-    let model = slider(mass);
+    let model = common::slider(mass, None);
     let grid = TimeGrid::new(1e-3, 1000).unwrap();
     let zeros = || Signal::zeros(grid.samples(), 1);
     let reference = Reference::new(grid, zeros(), zeros(), zeros()).unwrap();

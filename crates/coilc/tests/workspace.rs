@@ -14,9 +14,7 @@ use coilc::ilc::{
     Workspace, WorkspaceConstraint,
 };
 use coilc::sim::{ComputedTorque, SimConfig, Simulator};
-use coilc::{
-    DhConvention, DhRow, JointLimits, LinkSpec, Model, ModelBuilder, Reference, Signal, TimeGrid,
-};
+use coilc::{DhConvention, DhRow, LinkSpec, Model, ModelBuilder, Reference, Signal, TimeGrid};
 use common::Rng;
 use serde_json::Value;
 
@@ -167,32 +165,10 @@ fn clearances_match_their_closed_forms() {
     assert!(b.clearance(&[f64::NAN, 5.0, 5.0]).is_nan());
 }
 
-/// A random arm of 2–5 revolute links (DH rows at random, torque and
-/// velocity limits), the shape the braking tests use.
+/// A random arm of 2–5 revolute links with a random tool frame
+/// ([`common::random_limited_arm`]).
 fn random_arm(rng: &mut Rng) -> Model {
-    let n = 2 + (rng.next_u64() % 4) as usize;
-    let mut b = ModelBuilder::new("random-ws", DhConvention::Standard);
-    for i in 0..n {
-        let dh = DhRow {
-            a: rng.uniform(0.05, 0.5),
-            alpha: rng.uniform(-1.6, 1.6),
-            d: rng.uniform(-0.2, 0.2),
-            ..DhRow::default()
-        };
-        let m = rng.uniform(0.3, 4.0);
-        let com = [rng.uniform(-0.2, 0.0), rng.uniform(-0.05, 0.05), 0.0];
-        let inertia = rng.inertia(m);
-        b = b.link(
-            LinkSpec::revolute(format!("l{}", i + 1), dh)
-                .with_inertial(m, com, inertia)
-                .with_limits(JointLimits {
-                    position: None,
-                    velocity: Some(rng.uniform(1.0, 3.0)),
-                    torque: Some(rng.uniform(60.0, 200.0)),
-                }),
-        );
-    }
-    b.tool(rng.transform()).build().unwrap()
+    common::random_limited_arm(rng, "random-ws", 5, true)
 }
 
 #[test]
@@ -335,23 +311,6 @@ fn workspace_stop_reasons_round_trip() {
     assert_eq!(r.joint(), None);
 }
 
-/// A slider of `mass` kg along the base z axis (limits ±10 m), no gravity.
-fn slider(mass: f64) -> Model {
-    ModelBuilder::new("slider", DhConvention::Standard)
-        .gravity([0.0, 0.0, 0.0])
-        .link(
-            LinkSpec::prismatic("slide", DhRow::default())
-                .with_inertial(mass, [0.0; 3], [[0.0; 3]; 3])
-                .with_limits(JointLimits {
-                    position: Some((-10.0, 10.0)),
-                    velocity: None,
-                    torque: None,
-                }),
-        )
-        .build()
-        .unwrap()
-}
-
 /// Like tests/sim_events.rs for the joint box: a constant force `F` on a
 /// slider of mass `m` from rest gives `z(t) = F t²/(2m)` (RK4 integrates a
 /// quadratic exactly), so a plane `z ≤ Y` is reached at `t* = √(2mY/F)`.
@@ -360,7 +319,7 @@ fn a_workspace_crossing_is_located_to_the_event_tolerance() {
     let (m, f, y): (f64, f64, f64) = (2.0, 3.0, 0.3337);
     let t_star = (2.0 * m * y / f).sqrt();
     assert!((t_star * 1e3).fract() > 0.01);
-    let model = slider(m);
+    let model = common::slider(m, Some((-10.0, 10.0)));
     let grid = TimeGrid::new(1e-3, 1000).unwrap();
     let zeros = || Signal::zeros(grid.samples(), 1);
     let reference = Reference::new(grid, zeros(), zeros(), zeros()).unwrap();

@@ -489,3 +489,58 @@ pub fn ur5() -> Model {
     )
     .expect("the UR5 URDF loads")
 }
+
+/// A random arm of 2 … `max_links` revolute links (DH rows, masses and
+/// inertias at random; torque limits of 60–200 N·m, velocity limits of
+/// 1–3 rad/s), with a random tool transform when `tool`: the shape the
+/// braking and workspace property tests draw.
+pub fn random_limited_arm(rng: &mut Rng, name: &str, max_links: usize, tool: bool) -> Model {
+    let n = 2 + (rng.next_u64() % (max_links as u64 - 1)) as usize;
+    let mut b = ModelBuilder::new(name, DhConvention::Standard);
+    for i in 0..n {
+        let dh = DhRow {
+            a: rng.uniform(0.05, 0.5),
+            alpha: rng.uniform(-1.6, 1.6),
+            d: rng.uniform(-0.2, 0.2),
+            ..DhRow::default()
+        };
+        let m = rng.uniform(0.3, 4.0);
+        let com = [
+            rng.uniform(-0.2, 0.0),
+            rng.uniform(-0.05, 0.05),
+            rng.uniform(-0.05, 0.05),
+        ];
+        let inertia = rng.inertia(m);
+        b = b.link(
+            LinkSpec::revolute(format!("l{i}"), dh)
+                .with_inertial(m, com, inertia)
+                .with_limits(coilc::JointLimits {
+                    position: None,
+                    velocity: Some(rng.uniform(1.0, 3.0)),
+                    torque: Some(rng.uniform(60.0, 200.0)),
+                }),
+        );
+    }
+    if tool {
+        b = b.tool(rng.transform());
+    }
+    b.build().unwrap()
+}
+
+/// One prismatic joint of `mass` kg along the base z axis, no gravity, no
+/// friction, with position limits `limits` (m) if given.
+pub fn slider(mass: f64, limits: Option<(f64, f64)>) -> Model {
+    ModelBuilder::new("slider", DhConvention::Standard)
+        .gravity([0.0, 0.0, 0.0])
+        .link(
+            LinkSpec::prismatic("slide", DhRow::default())
+                .with_inertial(mass, [0.0; 3], [[0.0; 3]; 3])
+                .with_limits(coilc::JointLimits {
+                    position: limits,
+                    velocity: None,
+                    torque: None,
+                }),
+        )
+        .build()
+        .unwrap()
+}
