@@ -47,14 +47,15 @@ pub enum Command {
     /// Search the learning law for one method on the experiment's
     /// simulated arm (and its `[uncertainty]` draws) and write the
     /// experiment with the best law found: exit 0 when some law reaches μ
-    /// with no sample outside the box, 3 when none does.
+    /// with no sample outside the box (or a `[[workspace]]` region), 3 when
+    /// none does.
     ///
     /// Every candidate law runs the whole `run.trials` on the simulated arm
     /// and, when the file has an `[uncertainty]` section, on the same
     /// extreme draws the convergence verdict uses; a candidate scores as
     /// its worst plant (named in the table's `worst plant` column).
     /// Ranking: first the laws that reach μ with no sample outside the box
-    /// and stay within μ in every later trial; then the laws that reach μ
+    /// or a workspace region and stay within μ in every later trial; then the laws that reach μ
     /// and lose it later (below every law that stays accurate, however much
     /// sooner they reach μ); then the rest. Within each, the fewest trials
     /// to μ, ties by robot time.

@@ -1626,6 +1626,7 @@ fn row_dict<'py>(
     d.set_item("robot_time_s", m.robot_time_s)?;
     d.set_item("violations", m.violations)?;
     d.set_item("velocity_violations", m.velocity_violations)?;
+    d.set_item("workspace_violations", m.workspace_violations)?;
     d.set_item("early_stops", m.early_stops)?;
     d.set_item("final_max_error_rad", m.final_max_error_rad)?;
     d.set_item("stalled", m.stalled)?;
@@ -1661,6 +1662,11 @@ fn parse_row(cells: &[String], at: usize) -> Option<experiment::MethodRow> {
         final_max_error_rad: opt_f(6)?,
         stalled: c(7)?.parse().ok()?,
         status: c(8)?.to_string(),
+        // The last journal column, present only with [[workspace]] tables.
+        workspace_violations: match c(9) {
+            None => 0,
+            Some(t) => t.parse().ok()?,
+        },
     })
 }
 

@@ -74,7 +74,16 @@ fn within_a_class_fewer_trials_then_less_robot_time_win() {
         status: "diverged at trial 4: the simulated state became non-finite".into(),
         ..row(None, None, 0.0)
     };
+    // A law that drives a point through a workspace constraint is as
+    // disqualified as one that leaves the joint box.
+    let through_the_table = MethodRow {
+        workspace_violations: 7,
+        ..row(Some(1), None, 1.0)
+    };
     assert_eq!(Grade::of(&outside), Grade::Violates);
+    assert_eq!(Grade::of(&through_the_table), Grade::Violates);
+    assert!(score_cmp(&row(Some(9), None, 30.0), &through_the_table).is_lt());
+    assert!(coilc::experiment::tune::limitation_of(&through_the_table).contains("workspace"));
     assert_eq!(Grade::of(&diverged), Grade::Failed);
     assert!(score_cmp(&row(None, None, 0.0), &outside).is_lt());
     assert!(score_cmp(&outside, &diverged).is_lt());

@@ -87,7 +87,7 @@ pub enum Grade {
     Lost,
     /// Finished with no sample outside the box without reaching `μ`.
     Never,
-    /// Some sample left the box.
+    /// Some sample left the box or a workspace constraint's region.
     Violates,
     /// Diverged or failed (`status` is not `ok`).
     Failed,
@@ -98,7 +98,7 @@ impl Grade {
     pub fn of(r: &MethodRow) -> Self {
         if r.status != "ok" {
             Self::Failed
-        } else if r.violations > 0 {
+        } else if r.violations > 0 || r.workspace_violations > 0 {
             Self::Violates
         } else if r.first_accurate_trial.is_none() {
             Self::Never
@@ -299,6 +299,12 @@ pub fn limitation_of(r: &MethodRow) -> String {
     }
     if r.violations > 0 {
         return format!("{} samples outside the box", r.violations);
+    }
+    if r.workspace_violations > 0 {
+        return format!(
+            "{} samples outside a workspace constraint",
+            r.workspace_violations
+        );
     }
     if r.stalled {
         return "a stall: stopped trials end at a constraint and their stop time no longer \
