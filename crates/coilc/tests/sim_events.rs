@@ -8,26 +8,14 @@
 //! the located stop time is compared with. The same for BEA's tube
 //! `|q − q_d| = ε`. The crossing is placed between samples on purpose.
 
+mod common;
+
 use coilc::ilc::{ConstraintBox, StopReason, StopRule, TrialRecord};
 use coilc::sim::{ComputedTorque, SimConfig, Simulator};
-use coilc::{DhConvention, DhRow, LinkSpec, ModelBuilder, Reference, Signal, TimeGrid};
-
-fn slider(mass: f64) -> coilc::Model {
-    ModelBuilder::new("slider", DhConvention::Standard)
-        .gravity([0.0, 0.0, 0.0])
-        .link(
-            LinkSpec::prismatic("slide", DhRow::default()).with_inertial(
-                mass,
-                [0.0; 3],
-                [[0.0; 3]; 3],
-            ),
-        )
-        .build()
-        .unwrap()
-}
+use coilc::{Reference, Signal, TimeGrid};
 
 fn run(rule: &StopRule, force: f64, mass: f64, substeps: usize) -> TrialRecord {
-    let model = slider(mass);
+    let model = common::slider(mass, None);
     let grid = TimeGrid::new(1e-3, 1000).unwrap();
     let zeros = || Signal::zeros(grid.samples(), 1);
     let reference = Reference::new(grid, zeros(), zeros(), zeros()).unwrap();
@@ -54,7 +42,15 @@ fn constraint_crossing_matches_closed_form() {
     assert!((t_star * 1e3).fract() > 0.01);
     for substeps in [1, 3] {
         let bounds = ConstraintBox::positions(vec![-1.0], vec![y]).unwrap();
-        let rec = run(&StopRule::OutputConstraint { bounds }, f, m, substeps);
+        let rec = run(
+            &StopRule::OutputConstraint {
+                bounds,
+                workspace: coilc::ilc::Workspace::none(),
+            },
+            f,
+            m,
+            substeps,
+        );
         assert_eq!(rec.reason(), StopReason::PositionMax(0));
         assert!(
             (rec.stop_time() - t_star).abs() <= 1e-9,
@@ -87,7 +83,15 @@ fn error_tube_crossing_matches_closed_form() {
 #[test]
 fn no_crossing_runs_to_the_end() {
     let bounds = ConstraintBox::positions(vec![-1.0], vec![10.0]).unwrap();
-    let rec = run(&StopRule::OutputConstraint { bounds }, 3.0, 2.0, 1);
+    let rec = run(
+        &StopRule::OutputConstraint {
+            bounds,
+            workspace: coilc::ilc::Workspace::none(),
+        },
+        3.0,
+        2.0,
+        1,
+    );
     assert_eq!(rec.reason(), StopReason::Completed);
     assert_eq!(rec.len(), 1001);
     assert_eq!(rec.stop_time(), 1.0);

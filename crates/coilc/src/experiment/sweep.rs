@@ -108,12 +108,21 @@ pub struct MethodRow {
     pub method: String,
     /// First accurate trial (from 0), if any.
     pub first_accurate_trial: Option<usize>,
+    /// The first later trial that was not accurate, if any
+    /// ([`crate::ilc::metrics::RunSummary::accuracy_lost_at_trial`]; not a
+    /// journal column: `coilc tune` ranks a law that loses accuracy below
+    /// every law that keeps it).
+    pub accuracy_lost_at_trial: Option<usize>,
     /// Robot time until accuracy, s.
     pub robot_time_s: Option<f64>,
     /// Samples outside the position box, all trials.
     pub violations: usize,
     /// Samples over a velocity limit, all trials.
     pub velocity_violations: usize,
+    /// Samples with some constrained point outside its `[[workspace]]`
+    /// region, all trials (0 without workspace constraints; the journal
+    /// has the column only when the base experiment has constraints).
+    pub workspace_violations: usize,
     /// Trials stopped before `T`.
     pub early_stops: usize,
     /// Samples at a torque limit, all trials (not a journal column; `coilc
@@ -135,9 +144,11 @@ impl MethodRow {
         Self {
             method: method.to_string(),
             first_accurate_trial: None,
+            accuracy_lost_at_trial: None,
             robot_time_s: None,
             violations: 0,
             velocity_violations: 0,
+            workspace_violations: 0,
             early_stops: 0,
             saturated_samples: 0,
             final_max_error_rad: None,
@@ -651,9 +662,15 @@ pub fn run_scenario(plan: &Plan, stall: &StallSpec, keep: bool) -> ScenarioResul
                 rows.push(MethodRow {
                     method: method.clone(),
                     first_accurate_trial: o.summary.first_accurate_trial,
+                    accuracy_lost_at_trial: o.summary.accuracy_lost_at_trial,
                     robot_time_s: o.summary.robot_time_s,
                     violations: o.trials.iter().map(|t| t.samples_outside).sum(),
                     velocity_violations: o.trials.iter().map(|t| t.velocity_violations).sum(),
+                    workspace_violations: o
+                        .trials
+                        .iter()
+                        .map(|t| t.workspace_samples_outside)
+                        .sum(),
                     early_stops: o.trials.iter().filter(|t| !t.reason.is_completed()).count(),
                     saturated_samples: o.trials.iter().map(|t| t.saturated_samples).sum(),
                     final_max_error_rad: fin,
@@ -692,6 +709,9 @@ mod tests {
             samples_outside: 0,
             velocity_violations: 0,
             saturated_samples: 0,
+            min_workspace_clearance_m: None,
+            workspace_samples_outside: 0,
+            workspace_outside: Vec::new(),
         }
     }
 
