@@ -383,12 +383,11 @@ const ROW_NAMES: [&str; 6] = ["q", "qd", "qdd", "tau", "u", "e"];
 /// more branches, a large part of a per-sample push.
 #[inline]
 fn copy_rows_finite<const N: usize>(dst: [&mut [f64]; N], src: [&[f64]; N]) -> bool {
-    // `v − v` is +0 for a finite `v` and NaN otherwise.
     let mut bits = 0u64;
     for (d, s) in dst.into_iter().zip(src) {
         for (a, b) in d.iter_mut().zip(s) {
             *a = *b;
-            bits |= (*b - *b).to_bits();
+            bits |= crate::ilc::stop::finite_bits(*b);
         }
     }
     bits == 0

@@ -581,7 +581,7 @@ impl StopMonitor {
     /// [`StopMonitor::check_ahead`] for the box rule in one pass over the
     /// joints, `true` when the arm goes on: every `y_j`, `ẏ_j` and their
     /// predictions finite and strictly inside the box (the comparisons
-    /// fail for NaN and ±∞ where the box bounds the value; `v − v ≠ 0`
+    /// fail for NaN and ±∞ where the box bounds the value; `finite_bits`
     /// catches a non-finite velocity the box does not bound). Exactly
     /// when the full check continues (the verdict is `Continue` there iff
     /// every value is finite and both margins are `> 0`); `false` means
@@ -611,7 +611,7 @@ impl StopMonitor {
             }
             _ => {
                 for (v, pv) in speeds {
-                    go &= (v - v == 0.0) & (pv - pv == 0.0);
+                    go &= (finite_bits(v) | finite_bits(pv)) == 0;
                 }
             }
         }
@@ -677,14 +677,14 @@ impl StopMonitor {
         }
         let (py, pv) = ahead.split_at_mut(n);
         let half_h2 = 0.5 * h * h;
-        // `v − v` is +0 for a finite `v` and NaN otherwise (as in
-        // `first_non_finite`), so the prediction is checked as it is made.
+        // The prediction is checked for finiteness as it is made
+        // (`finite_bits`).
         let mut bits = 0u64;
         for ((((p, v), y), yd1), a) in py.iter_mut().zip(pv.iter_mut()).zip(y).zip(ydot).zip(yddot)
         {
             *p = y + h * yd1 + half_h2 * a;
             *v = yd1 + h * a;
-            bits |= (*p - *p).to_bits() | (*v - *v).to_bits();
+            bits |= finite_bits(*p) | finite_bits(*v);
         }
         let (py, pv) = (&*py, &*pv);
         if bits != 0 {
@@ -696,15 +696,24 @@ impl StopMonitor {
     }
 }
 
+/// `0` for a finite `x`, non-zero for NaN and ±∞: `x − x` is `+0` for a
+/// finite `x` and NaN otherwise. OR-ed over a row, one branch-free test of
+/// a whole row (per-sample code: no early exit, so no branch per value).
+#[inline(always)]
+#[allow(clippy::eq_op)]
+pub(crate) fn finite_bits(x: f64) -> u64 {
+    (x - x).to_bits()
+}
+
 /// The first joint whose `y` or `ẏ` is NaN or infinite.
 #[inline]
 fn first_non_finite(y: &[f64], ydot: &[f64]) -> Option<usize> {
-    // `v − v` is +0 for a finite `v` and NaN otherwise: one branch-free
-    // pass, and the search only when it finds something.
+    // One branch-free pass (`finite_bits`), and the search only when it
+    // finds something.
     let bits = y
         .iter()
         .chain(ydot)
-        .fold(0u64, |acc, v| acc | (v - v).to_bits());
+        .fold(0u64, |acc, v| acc | finite_bits(*v));
     if bits == 0 {
         return None;
     }
