@@ -589,7 +589,9 @@ pub fn methods_table(summary: &Value) -> Table {
                 cell(&v["failed"]),
                 v["accurate_fraction"]
                     .as_f64()
-                    .map_or_else(|| "-".into(), |f| format!("{:.0} %", 100.0 * f)),
+                    // One decimal, as the report: 199 of 200 is 99.5 %, not
+                    // a rounded "100 %".
+                    .map_or_else(|| "-".into(), |f| format!("{:.1} %", 100.0 * f)),
                 cell(&v["first_accurate_trial"]["median"]),
                 v["robot_time_s"]["median"]
                     .as_f64()
@@ -645,7 +647,14 @@ mod tests {
         let cells: Vec<&str> = row.split_whitespace().collect();
         assert_eq!(
             cells,
-            ["coilc", "4", "1", "75", "%", "3", "12.35", "0", "0", "2"]
+            ["coilc", "4", "1", "75.0", "%", "3", "12.35", "0", "0", "2"]
         );
+        let nearly = json!({"methods": {"coilc": {
+            "scenarios": 200, "failed": 0, "accurate_fraction": 0.995,
+            "first_accurate_trial": {"median": 11.0}, "robot_time_s": {"median": 29.3},
+            "violations": 0, "scenarios_with_violations": 0, "stalled": 7,
+        }}});
+        let text = methods_table(&nearly).to_text();
+        assert!(text.contains("99.5 %") && !text.contains("100"), "{text}");
     }
 }
