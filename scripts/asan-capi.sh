@@ -28,6 +28,9 @@ else
   export RUSTC_BOOTSTRAP=1
 fi
 echo "asan-capi: rustc ${toolchain[*]:-(default)} $(rustc "${toolchain[@]}" --version)" >&2
+# No incremental artefacts: a one-off build, and they more than double its
+# disk use (about 1 GB without them).
+CARGO_INCREMENTAL=0 \
 RUSTFLAGS="-Zsanitizer=address" RUSTDOCFLAGS="-Zsanitizer=address" \
 ASAN_OPTIONS="detect_leaks=0" \
 CARGO_TARGET_DIR="target/asan-$name" \
