@@ -432,6 +432,11 @@ impl Workspace {
         self.inner.as_ref().map_or(0, |i| i.items.len())
     }
 
+    /// The model the set was resolved on (`None` when empty).
+    pub fn model(&self) -> Option<&Model> {
+        self.inner.as_deref().map(|i| &i.model)
+    }
+
     /// Number of joints of the model the set was resolved on (0 when empty).
     pub fn dof(&self) -> usize {
         self.inner.as_ref().map_or(0, |i| i.model.dof())

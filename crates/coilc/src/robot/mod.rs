@@ -37,6 +37,7 @@
 
 mod error;
 mod state;
+mod workspace;
 
 use crate::ilc::{
     LawWorkspace, LearningLaw, StopMonitor, StopReason, StopRule, TrialRecord, Verdict,
@@ -45,6 +46,7 @@ use crate::{Model, Reference, Signal};
 
 pub use error::{ErrorKind, SessionError};
 pub use state::{SessionKey, SESSION_STATE_VERSION};
+pub use workspace::parse_workspace;
 
 /// Result of a session call.
 pub type SessionResult<T> = std::result::Result<T, SessionError>;

@@ -1,10 +1,11 @@
 //! The session's state file: the learning state (input, trial index, law,
 //! grid, history) under a compatibility key that also covers the stop
-//! rule, the predictive option, the trajectory and the weighting model.
+//! rule and its workspace constraints, the predictive option, the
+//! trajectory and the weighting model.
 //!
 //! ```json
 //! {"format": "coilc-session-state", "version": 1,
-//!  "key": {"dof", "h", "intervals", "rule", "predictive",
+//!  "key": {"dof", "h", "intervals", "rule", "workspace", "predictive",
 //!          "trajectory_sha256", "weighting_model"},
 //!  "state": { …a coilc-learning-state object… }}
 //! ```
@@ -14,7 +15,7 @@ use std::path::Path;
 use sha2::{Digest, Sha256};
 
 use super::{Session, SessionError, SessionResult, TrialSummary, MAX_TRIAL};
-use crate::ilc::{LearningLaw, LearningState, StopReason};
+use crate::ilc::{LearningLaw, LearningState, StopReason, StopRule, Workspace};
 use crate::{Model, Reference, Signal};
 
 /// Version of the session state format.
@@ -35,8 +36,15 @@ pub struct SessionKey {
     pub h: f64,
     /// Grid intervals `N`.
     pub intervals: usize,
-    /// The stop rule, every parameter (its `Debug` form: exact floats).
+    /// The stop rule, every parameter but its workspace constraints (its
+    /// `Debug` form: exact floats).
     pub rule: String,
+    /// The rule's workspace constraints, every parameter (`Debug` form),
+    /// and the model their frames were resolved on (name and SHA-256);
+    /// empty (and absent from the file) when there are none, so files
+    /// written before workspace constraints existed still load.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub workspace: String,
     /// Whether the COILC and braking rules stop one sample ahead.
     pub predictive: bool,
     /// SHA-256 of the trajectory (`h`, `N`, `q_d`, `q̇_d`, `q̈_d` bits).
@@ -82,6 +90,27 @@ pub(super) fn model_key(m: &Model) -> String {
     format!("{} sha256:{}", m.name(), hex(&d))
 }
 
+/// The key's `rule` and `workspace` fields of `rule`: the rule without
+/// its workspace (the `Debug` form keys had before workspace constraints
+/// existed), and the constraints with the model they were resolved on —
+/// not the model's whole `Debug` form, which would make the key (and a
+/// refusal's message) kilobytes long.
+fn rule_keys(rule: &StopRule) -> (String, String) {
+    let ws = rule.workspace();
+    let Some(model) = ws.model() else {
+        return (format!("{rule:?}"), String::new());
+    };
+    let bare = rule
+        .clone()
+        .with_workspace(Workspace::none())
+        .map_or_else(|_| format!("{rule:?}"), |r| format!("{r:?}"));
+    let constraints: Vec<_> = ws.constraints().collect();
+    (
+        bare,
+        format!("on {}: {constraints:?}", model_key(model)),
+    )
+}
+
 /// The postcondition of an update or a load: every input value finite
 /// and within the law's torque clamp.
 pub(super) fn check_input(u: &Signal, law: &LearningLaw) -> SessionResult<()> {
@@ -116,11 +145,13 @@ impl Session {
         let (rule, _) = self.rule.as_ref()?;
         let (_, _, model) = self.law.as_ref()?;
         let g = self.reference.grid();
+        let (rule, workspace) = rule_keys(rule);
         Some(SessionKey {
             dof: self.dof(),
             h: g.h(),
             intervals: g.intervals(),
-            rule: format!("{rule:?}"),
+            rule,
+            workspace,
             predictive: self.predictive,
             trajectory_sha256: self.trajectory_sha256.clone(),
             weighting_model: model.clone(),
@@ -197,6 +228,20 @@ impl Session {
         }
         if k.rule != key.rule {
             return differ("stop rule", &k.rule, &key.rule);
+        }
+        if k.workspace != key.workspace {
+            let show = |s: &str| {
+                if s.is_empty() {
+                    "none".to_string()
+                } else {
+                    s.to_string()
+                }
+            };
+            return differ(
+                "workspace constraints",
+                &show(&k.workspace),
+                &show(&key.workspace),
+            );
         }
         if k.predictive != key.predictive {
             return differ("predictive stop", &k.predictive, &key.predictive);
