@@ -174,8 +174,8 @@ const char *coilc_version(void);
  *  thread, the pointer until the thread exits. */
 const char *coilc_last_error_message(void);
 
-/** The name of a COILC_REASON_* code ("position_max", ...; "unknown" for
- *  other values), a static string. Thread-safe. */
+/** The name of a COILC_REASON_* code ("position_max", "workspace", ...;
+ *  "unknown" for other values), a static string. Thread-safe. */
 const char *coilc_reason_name(int reason);
 
 /* ---- session: setup ----------------------------------------------------- */
@@ -277,10 +277,42 @@ int coilc_session_set_law(coilc_session *s, int signal,
                           size_t lead, double gamma, const char *model,
                           const double *torque_limit);
 
+/** Makes the session's COILC or braking rule also stop when a point of the
+ *  arm reaches the boundary of its workspace region (not while a trial is
+ *  open). `toml` is the text of one or more [[workspace]] tables, in the
+ *  experiment file's format (base frame, m):
+ *
+ *      [[workspace]]
+ *      name = "table"            # letters, digits, _ - . (stop reasons)
+ *      frame = "tool0"           # "tip", a link or URDF frame, or "linkN"
+ *      point_m = [0, 0, 0.05]    # offset in that frame (default 0)
+ *      halfspace = [{ normal = [0, 0, -1], offset_m = -0.1 }]
+ *                                # allowed where normal . p <= offset_m
+ *      # or: box_min_m = [..], box_max_m = [..], keep = "inside" | "outside"
+ *
+ *  The frames are resolved on the model named by coilc_session_set_law
+ *  (model-based weighting): without one the call is refused
+ *  (COILC_ERR_STATE) — give the model there. A stop on a constraint has
+ *  reason COILC_REASON_WORKSPACE with the constraint's 1-based index (in
+ *  the rule's order: along the chain, tables on the same frame in their
+ *  given order) in the verdict's "joint" field; under the braking rule a
+ *  constraint stops within its mapped braking distance. The call replaces
+ *  the rule's workspace constraints and keeps its joint box; setting the
+ *  rule again (coilc_session_set_monitor / _set_braking) clears them. The
+ *  state file's key covers them. Refused for standard ILC and BEA
+ *  (COILC_ERR_INVALID), before a rule is set and during a trial
+ *  (COILC_ERR_STATE). A frame the model does not have is COILC_ERR_INVALID
+ *  with a message naming it and listing the model's frames; a TOML error
+ *  names its line. At most 1 MiB of text. On failure the session is
+ *  unchanged. Returns COILC_OK, COILC_ERR_NULL, COILC_ERR_INVALID or
+ *  COILC_ERR_STATE. */
+int coilc_session_set_workspace(coilc_session *s, const char *toml);
+
 /* ---- session: learning state ------------------------------------------ */
 
 /** Writes the learning state (trial index, grid, law, learned input, stop
- *  history, under a key of dof, grid, law, stop rule, predictive option,
+ *  history, under a key of dof, grid, law, stop rule (with its workspace
+ *  constraints), predictive option,
  *  trajectory hash and weighting model; versioned JSON) to `path`
  *  atomically: a temporary file
  *  `.NAME.tmp-<pid>-<n>` in the same directory, fsync, rename, fsync of the

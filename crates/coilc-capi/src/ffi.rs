@@ -58,7 +58,7 @@ pub struct CoilcTrialInfo {
 
 /// Runs `f` under `catch_unwind` and turns its result into a status code.
 #[inline]
-fn guard(name: &str, f: impl FnOnce() -> Result<(), Fail>) -> c_int {
+pub(crate) fn guard(name: &str, f: impl FnOnce() -> Result<(), Fail>) -> c_int {
     match catch_unwind(AssertUnwindSafe(f)) {
         Ok(Ok(())) => COILC_OK,
         Ok(Err(Fail(code))) => {
@@ -80,7 +80,7 @@ fn guard(name: &str, f: impl FnOnce() -> Result<(), Fail>) -> c_int {
 /// session another thread is using are refused. Allocation-free and
 /// non-blocking (one compare-and-swap).
 #[inline]
-fn session(s: *mut coilc_session) -> Result<Held, Fail> {
+pub(crate) fn session(s: *mut coilc_session) -> Result<Held, Fail> {
     if s.is_null() {
         return Err(fail(COILC_ERR_NULL, format_args!("the session is NULL")));
     }
@@ -224,6 +224,7 @@ pub extern "C" fn coilc_reason_name(reason: c_int) -> *const c_char {
         7 => c"braking",
         8 => c"non_finite",
         9 => c"ended_by_driver",
+        10 => c"workspace",
         _ => c"unknown",
     };
     s.as_ptr()

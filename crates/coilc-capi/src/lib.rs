@@ -41,6 +41,7 @@ pub mod ffi;
 pub mod registry;
 pub mod session;
 pub mod status;
+pub mod workspace;
 
 use std::os::raw::c_int;
 

@@ -174,7 +174,10 @@ pub fn weighting_model(spec: &str) -> Result<Model, Fail> {
 /// One learning session (see the module docs).
 #[derive(Debug)]
 pub struct Session {
-    inner: robot::Session,
+    pub(crate) inner: robot::Session,
+    /// The model `set_law` named (model-based weighting): the frames of
+    /// workspace constraints are resolved on it (`crate::workspace`).
+    pub(crate) model: Option<Model>,
 }
 
 impl Session {
@@ -212,7 +215,7 @@ impl Session {
         let reference =
             Reference::new(grid, sig(q_d)?, sig(qd_d)?, sig(qdd_d)?).map_err(|e| from_error(&e))?;
         let inner = robot::Session::new(reference).map_err(|e| session_fail(&e))?;
-        Ok(Self { inner })
+        Ok(Self { inner, model: None })
     }
 
     /// `(intervals + 1)·dof`, refused when zero, overflowing or above
@@ -443,7 +446,9 @@ impl Session {
         };
         self.inner
             .set_law(law, estimate.as_ref())
-            .map_err(|e| session_fail(&e))
+            .map_err(|e| session_fail(&e))?;
+        self.model = estimate;
+        Ok(())
     }
 
     /// Starts the next trial. Needs the stop rule and the law.

@@ -1,7 +1,7 @@
 //! `include/coilc.h` matches the library: the same exported functions
 //! (names, parameter counts, and every parameter's and the return's full C
 //! type, mapped from the Rust types of the `#[no_mangle] extern "C" fn`s in
-//! `src/ffi.rs`), and the same `#define COILC_*` values as the Rust
+//! `src/ffi.rs` and `src/workspace.rs`), and the same `#define COILC_*` values as the Rust
 //! constants (`COILC_ABI_VERSION` included); the header's structs have the
 //! Rust layout; and the header compiles cleanly as C99 and as C++17
 //! (`-Wall -Wextra -Werror -pedantic`).
@@ -9,10 +9,16 @@
 use std::collections::BTreeMap;
 
 const HEADER: &str = include_str!("../include/coilc.h");
-const FFI: &str = include_str!("../src/ffi.rs");
+const FFI_RS: &str = include_str!("../src/ffi.rs");
+const WORKSPACE_RS: &str = include_str!("../src/workspace.rs");
 const STATUS: &str = include_str!("../src/status.rs");
 const SESSION: &str = include_str!("../src/session.rs");
 const LIB: &str = include_str!("../src/lib.rs");
+
+/// Every source file with `#[no_mangle]` exports, as one text.
+fn ffi() -> String {
+    format!("{FFI_RS}\n{WORKSPACE_RS}")
+}
 
 /// Parameter count of a parenthesised list (`void` and `()` are 0).
 fn params(list: &str) -> usize {
@@ -75,7 +81,8 @@ fn header_functions() -> BTreeMap<String, usize> {
 /// `name → parameter count` of the exported Rust functions.
 fn rust_functions() -> BTreeMap<String, usize> {
     let mut out = BTreeMap::new();
-    let mut rest = FFI;
+    let all = ffi();
+    let mut rest = all.as_str();
     while let Some(i) = rest.find("#[no_mangle]") {
         rest = &rest[i + "#[no_mangle]".len()..];
         let sig_start = rest
@@ -341,7 +348,7 @@ fn rust_signatures(ffi: &str) -> BTreeMap<String, Signature> {
 #[test]
 fn header_types_match_the_rust_signatures() {
     let h = header_signatures(HEADER);
-    let r = rust_signatures(FFI);
+    let r = rust_signatures(&ffi());
     assert_eq!(
         h.keys().collect::<Vec<_>>(),
         r.keys().collect::<Vec<_>>(),
@@ -356,6 +363,15 @@ fn header_types_match_the_rust_signatures() {
     // Spot checks that the spelling is C's.
     assert_eq!(r["coilc_version"], ("const char *".to_string(), vec![]));
     assert_eq!(r["coilc_session_free"].1, ["coilc_session * *"]);
+    assert_eq!(
+        r["coilc_session_set_workspace"],
+        (
+            "int".to_string(),
+            ["coilc_session *", "const char *"]
+                .map(String::from)
+                .to_vec()
+        )
+    );
     assert_eq!(
         r["coilc_session_check"],
         (

@@ -274,3 +274,92 @@ fn the_error_paths_of_the_per_sample_calls_allocate_nothing() {
     );
     free(s);
 }
+
+/// With workspace constraints (`coilc_session_set_workspace`: forward
+/// kinematics of the constrained points every sample, predictive stop on)
+/// a whole trial of per-sample calls allocates nothing, and neither does a
+/// workspace stop (its reason and the constraint's index) or the checks
+/// and refused pushes after it.
+#[test]
+fn per_sample_calls_with_workspace_constraints_allocate_nothing() {
+    use coilc_capi::workspace::coilc_session_set_workspace;
+    let far = c"[[workspace]]\nname = \"floor\"\nframe = \"tip\"\n\
+halfspace = [{ normal = [0, 0, -1], offset_m = 50.0 }]\n\
+[[workspace]]\nname = \"elbow\"\nframe = \"link3\"\npoint_m = [0, 0, 0.05]\n\
+halfspace = [{ normal = [0, 0, -1], offset_m = 50.0 }]\n\
+[[workspace]]\nname = \"fixture\"\nframe = \"tip\"\n\
+box_min_m = [20, 20, 20]\nbox_max_m = [21, 21, 21]\nkeep = \"outside\"\n";
+    let s = puma_session();
+    // SAFETY (all calls): live session, NUL-terminated text, 6-long buffers.
+    assert_eq!(
+        unsafe { coilc_session_set_workspace(s, far.as_ptr()) },
+        COILC_OK,
+        "{}",
+        last()
+    );
+    let (q_d, v_d, _) = trajectory(DOF, N, H);
+    let (mut u, tau) = ([0.0; DOF], [1.0; DOF]);
+    assert_eq!(unsafe { coilc_session_begin_trial(s) }, COILC_OK);
+    let mut stops = 0;
+    let n = allocations(|| {
+        for k in 0..=N {
+            let (q, qd) = (&q_d[k * DOF..][..DOF], &v_d[k * DOF..][..DOF]);
+            let mut v = CoilcVerdict::default();
+            let rc = unsafe { coilc_session_check(s, k, q.as_ptr(), qd.as_ptr(), DOF, &mut v) };
+            assert_eq!(rc, COILC_OK);
+            stops += v.stop;
+            let rc = unsafe { coilc_session_input_at(s, k, u.as_mut_ptr(), DOF) };
+            assert_eq!(rc, COILC_OK);
+            let rc = unsafe {
+                coilc_session_push(
+                    s,
+                    k,
+                    q.as_ptr(),
+                    qd.as_ptr(),
+                    ptr::null(),
+                    tau.as_ptr(),
+                    DOF,
+                )
+            };
+            assert_eq!(rc, COILC_OK);
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in {} samples", N + 1);
+    assert_eq!(stops, 0, "the far constraints never fire");
+    assert_eq!(unsafe { coilc_session_update(s) }, COILC_OK, "{}", last());
+
+    // A ceiling below the arm: the first check stops on it (index 2, after
+    // the elbow's constraint on link 3).
+    let low = c"[[workspace]]\nname = \"elbow\"\nframe = \"link3\"\n\
+halfspace = [{ normal = [0, 0, -1], offset_m = 50.0 }]\n\
+[[workspace]]\nname = \"ceiling\"\nframe = \"tip\"\n\
+halfspace = [{ normal = [0, 0, 1], offset_m = -50.0 }]\n";
+    assert_eq!(
+        unsafe { coilc_session_set_workspace(s, low.as_ptr()) },
+        COILC_OK,
+        "{}",
+        last()
+    );
+    assert_eq!(unsafe { coilc_session_begin_trial(s) }, COILC_OK);
+    let (q, qd) = (&q_d[..DOF], &v_d[..DOF]);
+    let mut v = CoilcVerdict::default();
+    let mut again = CoilcVerdict::default();
+    let n = allocations(|| unsafe {
+        assert_eq!(
+            coilc_session_check(s, 0, q.as_ptr(), qd.as_ptr(), DOF, &mut v),
+            COILC_OK
+        );
+        assert_eq!(
+            coilc_session_check(s, 0, q.as_ptr(), qd.as_ptr(), DOF, &mut again),
+            COILC_OK
+        );
+        assert_eq!(
+            coilc_session_push(s, 0, q.as_ptr(), qd.as_ptr(), ptr::null(), tau.as_ptr(), DOF),
+            COILC_ERR_STATE
+        );
+    });
+    assert_eq!(n, 0, "{n} allocations at a workspace stop");
+    assert_eq!((v.stop, v.reason, v.joint), (1, COILC_REASON_WORKSPACE, 2));
+    assert_eq!(again, v, "the stop is latched");
+    free(s);
+}
