@@ -1297,6 +1297,37 @@ impl Learner {
     fn set_predictive(&mut self, on: bool) -> PyResult<()> {
         self.session.set_predictive(on).map_err(session_err)
     }
+    /// Makes the COILC or braking rule also stop when a point of the arm
+    /// reaches its workspace region: `toml_text` is one or more
+    /// `[[workspace]]` tables in the experiment file's format (`name`,
+    /// `frame`, `point_m`, `halfspace = [{ normal, offset_m }]` or
+    /// `box_min_m`/`box_max_m` with `keep`; base frame, m), the frames
+    /// resolved on the controller's estimate model. Replaces the rule's
+    /// workspace constraints (those of the experiment's `[[workspace]]`
+    /// tables too); `check` then returns `"workspace:NAME@FRAME"` on a
+    /// stop. ValueError (naming the frame, key or line) for a bad table,
+    /// an unknown frame, or a standard/BEA learner; CoilcError during a
+    /// trial. On error nothing changes. The same call as C's
+    /// `coilc_session_set_workspace`.
+    fn set_workspace(&mut self, toml_text: &str) -> PyResult<()> {
+        self.session
+            .set_workspace_toml(&self.plan.estimate, toml_text)
+            .map_err(session_err)
+    }
+    /// The workspace constraints the rule stops on, `NAME@FRAME` each, in
+    /// evaluation order (along the chain).
+    #[getter]
+    fn workspace(&self) -> Vec<String> {
+        self.session
+            .rule()
+            .map(|r| {
+                r.workspace()
+                    .constraints()
+                    .map(|c| c.tag().to_string())
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
     /// The constraint box `(q_min, q_max)`, rad, each (dof,).
     #[getter]
     fn bounds<'py>(
