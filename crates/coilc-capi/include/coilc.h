@@ -214,6 +214,9 @@ int coilc_session_free(coilc_session **session);
  *  dof     the session's joint count (the length of every array).
  *  eps     BEA's tube radius, rad, > 0 (ignored by the others).
  *
+ *  Workspace constraints set before (coilc_session_set_workspace) are
+ *  cleared: set them again after the rule.
+ *
  *  Returns COILC_OK, COILC_ERR_NULL, COILC_ERR_LENGTH,
  *  COILC_ERR_NON_FINITE, COILC_ERR_INVALID or COILC_ERR_STATE. */
 int coilc_session_set_monitor(coilc_session *s, int method,
@@ -238,6 +241,8 @@ int coilc_session_set_monitor(coilc_session *s, int method,
  *  a_max   deceleration each joint can produce, rad/s^2, > 0, dof values.
  *  dof     the session's joint count.
  *  margin  distance kept from every bound, rad, >= 0.
+ *
+ *  Clears workspace constraints set before, as coilc_session_set_monitor.
  *
  *  Returns COILC_OK, COILC_ERR_NULL, COILC_ERR_LENGTH,
  *  COILC_ERR_NON_FINITE, COILC_ERR_INVALID or COILC_ERR_STATE. */
