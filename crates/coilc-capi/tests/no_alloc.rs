@@ -354,7 +354,15 @@ halfspace = [{ normal = [0, 0, 1], offset_m = -50.0 }]\n";
             COILC_OK
         );
         assert_eq!(
-            coilc_session_push(s, 0, q.as_ptr(), qd.as_ptr(), ptr::null(), tau.as_ptr(), DOF),
+            coilc_session_push(
+                s,
+                0,
+                q.as_ptr(),
+                qd.as_ptr(),
+                ptr::null(),
+                tau.as_ptr(),
+                DOF
+            ),
             COILC_ERR_STATE
         );
     });

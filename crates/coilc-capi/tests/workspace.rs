@@ -218,7 +218,12 @@ fn a_state_saved_under_one_table_is_refused_under_another() {
         assert_eq!(coilc_session_save(a, file.as_ptr()), COILC_OK, "{}", last());
         let same = new_session(COILC_METHOD_COILC, Some("puma560"));
         assert_eq!(set_ws(same, &tables(-0.5)), COILC_OK);
-        assert_eq!(coilc_session_load(same, file.as_ptr()), COILC_OK, "{}", last());
+        assert_eq!(
+            coilc_session_load(same, file.as_ptr()),
+            COILC_OK,
+            "{}",
+            last()
+        );
         let other = new_session(COILC_METHOD_COILC, Some("puma560"));
         assert_eq!(set_ws(other, &tables(-0.4)), COILC_OK);
         assert_eq!(
@@ -289,7 +294,10 @@ fn refusals_name_the_problem_and_change_nothing() {
     let s = new_session(COILC_METHOD_COILC, None);
     assert_eq!(set_ws(s, &tables(0.0)), COILC_ERR_STATE);
     let m = last();
-    assert!(m.contains("no arm model") && m.contains("coilc_session_set_law"), "{m}");
+    assert!(
+        m.contains("no arm model") && m.contains("coilc_session_set_law"),
+        "{m}"
+    );
     common::free(s);
 
     // BEA stops on no constraint.
@@ -317,7 +325,9 @@ fn compiler() -> Option<String> {
         std::env::var("COILC_REQUIRE_CC").map_or(true, |v| v != "1"),
         "COILC_REQUIRE_CC=1 but no C compiler `{cc}` was found"
     );
-    eprintln!("SKIPPED the C program test: no C compiler `{cc}` (COILC_REQUIRE_CC=1 fails instead)");
+    eprintln!(
+        "SKIPPED the C program test: no C compiler `{cc}` (COILC_REQUIRE_CC=1 fails instead)"
+    );
     None
 }
 
@@ -378,7 +388,9 @@ fn a_c_program_stops_on_the_table_and_hears_about_a_bad_frame() {
     );
     let bad = text.lines().find(|l| l.starts_with("badframe")).unwrap();
     assert!(
-        bad.starts_with(&format!("badframe {COILC_ERR_INVALID} coilc_session_set_workspace")),
+        bad.starts_with(&format!(
+            "badframe {COILC_ERR_INVALID} coilc_session_set_workspace"
+        )),
         "{bad}"
     );
     assert!(bad.contains("'tap'"), "{bad}");

@@ -53,9 +53,7 @@ fn session(r: &Reference, rule: StopRule) -> Session {
     s.set_rule(rule).unwrap();
     let dof = r.dof();
     s.set_law(
-        LearningLaw::new(LearningSignal::D {
-            gd: vec![1.0; dof],
-        }),
+        LearningLaw::new(LearningSignal::D { gd: vec![1.0; dof] }),
         None,
     )
     .unwrap();
@@ -96,7 +94,10 @@ fn workspace_text_parses_with_the_experiment_files_parser() {
     let e = parse_workspace("").unwrap_err();
     assert!(e.to_string().contains("no [[workspace]] table"), "{e}");
     let e = parse_workspace(&text.replace("keep = \"outside\"", "")).unwrap_err();
-    assert!(e.to_string().contains("workspace[2] ('fixture').keep"), "{e}");
+    assert!(
+        e.to_string().contains("workspace[2] ('fixture').keep"),
+        "{e}"
+    );
     let e = parse_workspace(&text.replace("point_m", "point")).unwrap_err();
     assert!(e.to_string().contains("point"), "{e}");
     assert_eq!(e.kind(), ErrorKind::Invalid);
@@ -308,7 +309,11 @@ fn the_predictive_stop_keeps_measured_samples_above_the_table() {
                 assert!(seen[k] <= 0.0, "case {case}: the plain check stops outside");
                 // Outside by at most the last sample's descent (the plane
                 // is horizontal: the clearance is the height above it).
-                assert!(-seen[k] <= step + 1e-12, "case {case}: {} > {step}", -seen[k]);
+                assert!(
+                    -seen[k] <= step + 1e-12,
+                    "case {case}: {} > {step}",
+                    -seen[k]
+                );
             }
         }
         assert_eq!(stops[1].0, stops[0].0 + 1, "case {case}: one sample apart");

@@ -105,10 +105,7 @@ fn rule_keys(rule: &StopRule) -> (String, String) {
         .with_workspace(Workspace::none())
         .map_or_else(|_| format!("{rule:?}"), |r| format!("{r:?}"));
     let constraints: Vec<_> = ws.constraints().collect();
-    (
-        bare,
-        format!("on {}: {constraints:?}", model_key(model)),
-    )
+    (bare, format!("on {}: {constraints:?}", model_key(model)))
 }
 
 /// The postcondition of an update or a load: every input value finite

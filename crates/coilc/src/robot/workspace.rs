@@ -1,8 +1,7 @@
 //! Workspace constraints on the robot side: the session's COILC or braking
 //! rule also stops when a constrained point of the arm reaches its region
-//! (docs/robot-session.md; the regions: [`crate::ilc::workspace`]). The
-//! constraints are the experiment file's `[[workspace]]` tables, parsed by
-//! the one parser
+//! (docs/robot-session.md, docs/workspace.md). The constraints are the
+//! experiment file's `[[workspace]]` tables, parsed by the one parser
 //! ([`crate::experiment::WorkspaceSpec`]) and resolved on the controller's
 //! model; the C ABI (`coilc_session_set_workspace`) and Python
 //! (`Learner.set_workspace`) call [`Session::set_workspace_toml`].
