@@ -365,13 +365,10 @@ pub fn example(args: ExampleArgs, out: &mut dyn Write) -> Result<()> {
     match args.out {
         None => write!(out, "{}", ex.toml)?,
         Some(dir) => {
-            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-            let path = dir.join(format!("{}.toml", ex.name));
-            coilc_report::outdir::write_atomic(&path, ex.toml.as_bytes())?;
-            writeln!(out, "{}", path.display())?;
-            for (file, text) in ex.files {
-                let p = dir.join(file);
-                coilc_report::outdir::write_atomic(&p, text.as_bytes())?;
+            let written = ex
+                .write_to(&dir)
+                .with_context(|| format!("writing example `{name}` into {}", dir.display()))?;
+            for p in written {
                 writeln!(out, "{}", p.display())?;
             }
         }

@@ -700,8 +700,13 @@ impl Experiment {
     }
 
     /// The built-in example experiment `name` (`coilc example` lists them).
+    /// An example with data files (`ur5-table`'s URDF, `csv-trajectory`'s
+    /// CSV) needs `dir`: the experiment and its files are written there
+    /// (as `coilc example NAME --out DIR`) and loaded from it. With `dir`,
+    /// any example is written and loaded that way.
     #[staticmethod]
-    fn example(name: &str) -> PyResult<Self> {
+    #[pyo3(signature = (name, dir=None))]
+    fn example(name: &str, dir: Option<PathBuf>) -> PyResult<Self> {
         let ex = experiment::example(name).ok_or_else(|| {
             let names: Vec<&str> = experiment::examples().iter().map(|e| e.name).collect();
             value_err(format!(
@@ -709,14 +714,28 @@ impl Experiment {
                 names.join(", ")
             ))
         })?;
-        let (exp, src) =
-            experiment::parse(&format!("<built-in {name}>"), ex.toml, &[]).map_err(problems)?;
-        Ok(Self {
-            exp,
-            src,
-            base: PathBuf::from("."),
-            overrides: Vec::new(),
-        })
+        let Some(dir) = dir else {
+            if !ex.files.is_empty() {
+                let files: Vec<&str> = ex.files.iter().map(|(f, _)| *f).collect();
+                return Err(value_err(format!(
+                    "dir: example `{name}` reads {} next to its file; pass dir=… to write them \
+                     there and load it",
+                    files.join(", ")
+                )));
+            }
+            let (exp, src) =
+                experiment::parse(&format!("<built-in {name}>"), ex.toml, &[]).map_err(problems)?;
+            return Ok(Self {
+                exp,
+                src,
+                base: PathBuf::from("."),
+                overrides: Vec::new(),
+            });
+        };
+        let written = ex
+            .write_to(&dir)
+            .map_err(|e| value_err(format!("dir: writing into {}: {e}", dir.display())))?;
+        Self::from_toml(written[0].clone(), None)
     }
 
     /// The experiment as a dict (every default filled in).

@@ -154,3 +154,18 @@ def test_sweep_rows_equal_single_runs_of_the_same_values():
 def test_sweep_of_a_file_without_a_sweep_section_is_an_experiment_error():
     with pytest.raises(coilc.ExperimentError):
         coilc.sweep(coilc.Experiment.from_toml(str(SMALL)))
+
+
+def test_an_example_with_data_files_is_written_and_loaded_from_dir(tmp_path):
+    # ur5-table reads ur5.urdf next to its file: without dir it is refused
+    # with a message naming the file and the argument, never loaded from
+    # whatever the current folder holds.
+    with pytest.raises(ValueError, match=r"ur5\.urdf.*dir="):
+        coilc.Experiment.example("ur5-table")
+    e = coilc.Experiment.example("ur5-table", dir=str(tmp_path))
+    assert (tmp_path / "ur5-table.toml").read_text() == (EXPERIMENTS / "ur5-table.toml").read_text()
+    assert (tmp_path / "ur5.urdf").read_bytes() == (EXPERIMENTS / "ur5.urdf").read_bytes()
+    info = e.check()
+    assert info["dof"] == 6 and info["name"] == "ur5-table"
+    # Examples without files still load without a folder.
+    assert coilc.Experiment.example("planar-2link").name == "planar-2link"

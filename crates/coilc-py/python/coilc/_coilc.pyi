@@ -77,8 +77,10 @@ class Experiment:
     @staticmethod
     def from_dict(d: Dict[str, Any], base_dir: Optional[Path] = None) -> "Experiment": ...
     @staticmethod
-    def example(name: str) -> "Experiment":
-        """A built-in example (as `coilc example NAME`)."""
+    def example(name: str, dir: Optional[Union[str, PathLike]] = None) -> "Experiment":
+        """A built-in example (as `coilc example NAME`); an example with data
+        files (ur5-table, csv-trajectory) needs `dir`, where the experiment
+        and its files are written and loaded from."""
     @property
     def name(self) -> str: ...
     def to_dict(self) -> Dict[str, Any]: ...

@@ -69,6 +69,27 @@ pub fn examples() -> &'static [Example] {
     EXAMPLES
 }
 
+impl Example {
+    /// Writes the experiment file (`NAME.toml`) and its data files into
+    /// `dir` (created if missing), each atomically
+    /// ([`crate::persist::write_atomic`]); returns the paths written, the
+    /// experiment file first. The file names its data files relative to
+    /// itself, so it loads from there.
+    pub fn write_to(&self, dir: &std::path::Path) -> std::io::Result<Vec<std::path::PathBuf>> {
+        std::fs::create_dir_all(dir)?;
+        let mut written = Vec::with_capacity(1 + self.files.len());
+        let path = dir.join(format!("{}.toml", self.name));
+        crate::persist::write_atomic(&path, self.toml.as_bytes())?;
+        written.push(path);
+        for (file, text) in self.files {
+            let p = dir.join(file);
+            crate::persist::write_atomic(&p, text.as_bytes())?;
+            written.push(p);
+        }
+        Ok(written)
+    }
+}
+
 /// The shipped experiment called `name`.
 pub fn example(name: &str) -> Option<&'static Example> {
     EXAMPLES.iter().find(|e| e.name == name)
