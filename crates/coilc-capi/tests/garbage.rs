@@ -787,9 +787,13 @@ static LOADED: AtomicUsize = AtomicUsize::new(0);
 
 #[test]
 fn garbage_gets_a_status_code() {
+    // A fixed seed: the coverage asserts below (every status seen, some
+    // update and load succeeding) are about these 300 cases, so an
+    // unlucky unseeded draw cannot fail them at random.
     let config = ProptestConfig {
         cases: 300,
         failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2026),
         ..ProptestConfig::default()
     };
     let mut runner = proptest::test_runner::TestRunner::new(config);
