@@ -3,7 +3,9 @@
 //! included) fails `coilc check` and `coilc run` with exit 2, naming the
 //! joint, the time, the torque needed and the limit; the reported need is
 //! the binding one (1 % above it passes with a warning, 1 % below fails);
-//! a desired speed above a velocity limit fails in plain units.
+//! a desired speed above a velocity limit fails in plain units; one above
+//! COILC's velocity margin (90 % of a limit it stops on) drops COILC with a
+//! warning naming joint, time and speed, and the other methods run.
 
 mod common;
 
@@ -110,4 +112,40 @@ fn a_desired_speed_above_its_limit_fails_in_plain_units() {
         err.contains("desired speed 1.500 rad/s > limit 1 rad/s at t = 0.750 s, joint 1 (`limits.velocity_rad_s`)"),
         "{err}"
     );
+}
+
+#[test]
+fn a_desired_speed_inside_coilcs_velocity_margin_drops_only_coilc() {
+    let d = tmp("feasibility", "speed-margin");
+    let f = planar(&d);
+    // The shoulder peaks at 1.5 rad/s: 94 % of a 1.6 rad/s limit, above the
+    // margin; 88 % of 1.7 rad/s, inside it.
+    let (code, out, err) = check(&f, "limits.velocity_rad_s=[1.6, 3.0]");
+    assert_eq!(code, Some(0), "{err}");
+    let all = format!("{out}{err}");
+    assert!(all.contains("2 run(s)"), "{all}");
+    assert!(
+        all.contains("`coilc` cannot run this trajectory: desired speed 1.500 rad/s is 94 % of the limit 1.600 rad/s at t = 0.750 s, joint 1")
+            && all.contains("limits.coilc_stops_on_velocity = false")
+            && all.contains("dropped from part `main`"),
+        "{all}"
+    );
+    let (code, out, err) = check(&f, "limits.velocity_rad_s=[1.7, 3.0]");
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        out.contains("3 run(s)") && !format!("{out}{err}").contains("desired speed"),
+        "{out}{err}"
+    );
+    // Stopping on positions only, the same speed is admissible for COILC.
+    let o = coilc(&[
+        "check",
+        f.to_str().unwrap(),
+        "--set",
+        "limits.velocity_rad_s=[1.6, 3.0]",
+        "--set",
+        "limits.coilc_stops_on_velocity=false",
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(out.contains("3 run(s)"), "{out}");
 }

@@ -531,11 +531,6 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
             reference: &reference,
             torque: &torque,
             torque_in_file: lim.torque_nm.is_some(),
-            velocity: if lim.coilc_stops_on_velocity {
-                velocity.as_deref()
-            } else {
-                None
-            },
             kp: &controller.kp,
             mu,
         },
@@ -823,6 +818,15 @@ fn part_jobs(
                 }
             };
             if adm.is_ok() {
+                if let Err(msg) = velocity_margin_admissible(coilc_box, reference, m.0) {
+                    refused.push(Refusal {
+                        part: index,
+                        method: m.0,
+                        key: kp!("limits", "coilc_stops_on_velocity"),
+                        message: format!("`{}` cannot run this trajectory: {msg}", m.0.as_str()),
+                    });
+                    continue;
+                }
                 if let Err(msg) = workspace_admissible(plan_ws, m.0, mu, eps, warnings, &part.key) {
                     refused.push(Refusal {
                         part: index,
@@ -1465,6 +1469,38 @@ fn shared_admissibility(
     }
 
     inside_box
+}
+
+/// COILC's velocity margin: where it stops on velocity limits, the desired
+/// speed stays at most [`SPEED_MARGIN_FRACTION`](super::feasibility::SPEED_MARGIN_FRACTION)
+/// of each limit (`experiment::feasibility`); an `Err` names joint, time,
+/// speed and limit and the two ways out.
+fn velocity_margin_admissible(
+    coilc_box: &ConstraintBox,
+    reference: &Reference,
+    method: Method,
+) -> std::result::Result<(), String> {
+    use super::feasibility::{speed_peak, SPEED_MARGIN_FRACTION};
+    if !matches!(method, Method::Coilc | Method::CoilcBraking) {
+        return Ok(());
+    }
+    let Some(hi) = coilc_box.qd_max() else {
+        return Ok(());
+    };
+    match speed_peak(reference, hi) {
+        Some((j, t, speed, lim)) if speed.abs() > SPEED_MARGIN_FRACTION * lim => Err(format!(
+            "desired speed {:.3} rad/s is {:.0} % of the limit {lim:.3} rad/s at t = {t:.3} s, \
+             joint {}, more than the {:.0} % COILC admits where it stops on velocity limits (its \
+             trials would stall at the limit: the velocity form of paper eq. 13's margin); slow \
+             the trajectory down, or set `limits.coilc_stops_on_velocity = false` to stop on \
+             positions only",
+            speed.abs(),
+            100.0 * speed.abs() / lim,
+            j + 1,
+            100.0 * SPEED_MARGIN_FRACTION
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// The workspace form of paper eq. 13 for COILC: the desired path stays
@@ -2299,8 +2335,6 @@ struct Feasible<'a> {
     torque: &'a [Option<f64>],
     /// `limits.torque_nm` was written (else the limits are the model's).
     torque_in_file: bool,
-    /// Velocity limits where COILC stops on them.
-    velocity: Option<&'a [f64]>,
     kp: &'a [f64],
     mu: f64,
 }
@@ -2309,9 +2343,7 @@ struct Feasible<'a> {
 /// limits, desired speeds against velocity limits COILC stops on, and the
 /// start pose's sag under the unmodelled load (see [`super::feasibility`]).
 fn feasibility_checks(ck: &mut Ck, warnings: &mut Vec<String>, f: &Feasible) {
-    use super::feasibility::{
-        speed_peak, start_sag, torque_peak, SPEED_WARNING_FRACTION, TORQUE_WARNING_FRACTION,
-    };
+    use super::feasibility::{start_sag, torque_peak, TORQUE_WARNING_FRACTION};
     let limit_key = if f.torque_in_file {
         "`limits.torque_nm`"
     } else {
@@ -2349,18 +2381,6 @@ fn feasibility_checks(ck: &mut Ck, warnings: &mut Vec<String>, f: &Feasible) {
                 100.0 * p.fraction(),
                 p.allowed
             ));
-        }
-    }
-    if let Some(v) = f.velocity {
-        if let Some((j, t, speed, lim)) = speed_peak(f.reference, v) {
-            if speed.abs() > SPEED_WARNING_FRACTION * lim {
-                warnings.push(format!(
-                    "desired speed {:.3} rad/s is {:.0} % of the limit {lim:.3} rad/s at t = {t:.3} s, joint {}: COILC stops on velocity limits (`limits.coilc_stops_on_velocity`) and its trials will stall there; slow the trajectory down or stop on positions only",
-                    speed.abs(),
-                    100.0 * speed.abs() / lim,
-                    j + 1
-                ));
-            }
         }
     }
     if let Some(sag) = start_sag(f.truth, f.estimate, f.kp, f.reference.q().sample(0)) {

@@ -10,10 +10,15 @@
 //!   have no room left for feedback (a warning). The same for the
 //!   estimate's feedforward `τ̂_d(t)`, the torque the controller commands
 //!   before learning (a warning: the learned input can correct it).
-//! - **Speed.** Where a method stops on velocity limits (COILC with
-//!   `limits.coilc_stops_on_velocity`), a desired speed above
-//!   [`SPEED_WARNING_FRACTION`] of the limit leaves the feedback no room:
-//!   trials stop at the limit with a small error and the stop time stalls.
+//! - **Speed.** Where COILC stops on velocity limits
+//!   (`limits.coilc_stops_on_velocity`), the desired speed must stay below
+//!   [`SPEED_MARGIN_FRACTION`] of each limit — the velocity margin COILC
+//!   needs, as paper eq. 13 keeps `y_d` more than `μ` inside the position
+//!   bounds: a desired speed closer to the limit leaves the feedback no
+//!   room, trials stop at the limit with a small error and the stop time
+//!   stalls. Position accuracy `μ` bounds no velocity error, so the margin
+//!   is a stated fraction, not derived from `μ`; a plan refuses COILC
+//!   (dropped with a warning when other methods run) above it.
 //! - **Start pose.** Under computed torque on the estimate, the arm at rest
 //!   at `q_d(0)` settles where `K_p e = M̂⁻¹(q)(g(q) − ĝ(q))`: the
 //!   unmodelled load's sag. Above `μ` trial 0 starts with that error.
@@ -24,9 +29,10 @@ use crate::signal::Reference;
 
 /// Fraction of a torque limit above which a path's torque is warned of.
 pub const TORQUE_WARNING_FRACTION: f64 = 0.9;
-/// Fraction of a velocity limit above which a desired speed is warned of
-/// (for methods that stop on velocity limits).
-pub const SPEED_WARNING_FRACTION: f64 = 0.9;
+/// Largest fraction of a velocity limit COILC admits as a desired speed
+/// when it stops on velocity limits (the velocity margin; see the module
+/// docs).
+pub const SPEED_MARGIN_FRACTION: f64 = 0.9;
 
 /// The largest `|τ_j(t)| / limit_j` along a trajectory.
 #[derive(Debug, Clone, Copy, PartialEq)]
