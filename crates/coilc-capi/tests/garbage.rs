@@ -832,7 +832,13 @@ fn strings_from_the_library_are_valid() {
                 .unwrap(),
             "position_max"
         );
-        for code in [c_int::MIN, -1, 10, c_int::MAX] {
+        assert_eq!(
+            CStr::from_ptr(coilc_reason_name(COILC_REASON_WORKSPACE))
+                .to_str()
+                .unwrap(),
+            "workspace"
+        );
+        for code in [c_int::MIN, -1, COILC_REASON_WORKSPACE + 1, c_int::MAX] {
             assert_eq!(
                 CStr::from_ptr(coilc_reason_name(code)).to_str().unwrap(),
                 "unknown"
