@@ -175,10 +175,7 @@ fn the_error_paths_of_the_per_sample_calls_allocate_nothing() {
             coilc_session_check(s, 0, q.as_ptr(), q.as_ptr(), DOF, &mut v),
             COILC_ERR_STATE
         );
-        assert_eq!(
-            coilc_session_push(s, 0, q.as_ptr(), q.as_ptr(), ptr::null(), tau.as_ptr(), DOF),
-            COILC_ERR_STATE
-        );
+        assert_eq!(push(s, 0, &q, &q, &tau), COILC_ERR_STATE);
         // NULL handle and arguments, wrong lengths.
         assert_eq!(
             coilc_session_check(ptr::null_mut(), 0, q.as_ptr(), q.as_ptr(), DOF, &mut v),
@@ -218,30 +215,13 @@ fn the_error_paths_of_the_per_sample_calls_allocate_nothing() {
     assert_eq!(unsafe { coilc_session_begin_trial(s) }, COILC_OK);
     let n = allocations(|| unsafe {
         // Unchecked: refused; checked, then a NaN push names it.
-        assert_eq!(
-            coilc_session_push(s, 0, q.as_ptr(), q.as_ptr(), ptr::null(), tau.as_ptr(), DOF),
-            COILC_ERR_STATE
-        );
+        assert_eq!(push(s, 0, &q, &q, &tau), COILC_ERR_STATE);
         assert_eq!(
             coilc_session_check(s, 0, q.as_ptr(), q.as_ptr(), DOF, &mut v),
             COILC_OK
         );
-        assert_eq!(
-            coilc_session_push(
-                s,
-                0,
-                q.as_ptr(),
-                nan.as_ptr(),
-                ptr::null(),
-                tau.as_ptr(),
-                DOF
-            ),
-            COILC_ERR_NON_FINITE
-        );
-        assert_eq!(
-            coilc_session_push(s, 3, q.as_ptr(), q.as_ptr(), ptr::null(), tau.as_ptr(), DOF),
-            COILC_ERR_STATE
-        );
+        assert_eq!(push(s, 0, &q, &nan, &tau), COILC_ERR_NON_FINITE);
+        assert_eq!(push(s, 3, &q, &q, &tau), COILC_ERR_STATE);
         assert_eq!(
             coilc_session_check(s, 7, q.as_ptr(), q.as_ptr(), DOF, &mut v),
             COILC_ERR_STATE
@@ -260,10 +240,7 @@ fn the_error_paths_of_the_per_sample_calls_allocate_nothing() {
             COILC_OK
         );
         assert_eq!(v.stop, 1);
-        assert_eq!(
-            coilc_session_push(s, 0, q.as_ptr(), q.as_ptr(), ptr::null(), tau.as_ptr(), DOF),
-            COILC_ERR_STATE
-        );
+        assert_eq!(push(s, 0, &q, &q, &tau), COILC_ERR_STATE);
         let _ = black_box(coilc_last_error_message());
     });
     assert_eq!(n, 0, "{n} allocations on the error paths");
@@ -310,17 +287,7 @@ box_min_m = [20, 20, 20]\nbox_max_m = [21, 21, 21]\nkeep = \"outside\"\n";
             stops += v.stop;
             let rc = unsafe { coilc_session_input_at(s, k, u.as_mut_ptr(), DOF) };
             assert_eq!(rc, COILC_OK);
-            let rc = unsafe {
-                coilc_session_push(
-                    s,
-                    k,
-                    q.as_ptr(),
-                    qd.as_ptr(),
-                    ptr::null(),
-                    tau.as_ptr(),
-                    DOF,
-                )
-            };
+            let rc = push(s, k, q, qd, &tau);
             assert_eq!(rc, COILC_OK);
         }
     });
@@ -353,18 +320,7 @@ halfspace = [{ normal = [0, 0, 1], offset_m = -50.0 }]\n";
             coilc_session_check(s, 0, q.as_ptr(), qd.as_ptr(), DOF, &mut again),
             COILC_OK
         );
-        assert_eq!(
-            coilc_session_push(
-                s,
-                0,
-                q.as_ptr(),
-                qd.as_ptr(),
-                ptr::null(),
-                tau.as_ptr(),
-                DOF
-            ),
-            COILC_ERR_STATE
-        );
+        assert_eq!(push(s, 0, q, qd, &tau), COILC_ERR_STATE);
     });
     assert_eq!(n, 0, "{n} allocations at a workspace stop");
     assert_eq!((v.stop, v.reason, v.joint), (1, COILC_REASON_WORKSPACE, 2));

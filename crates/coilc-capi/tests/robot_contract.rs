@@ -92,20 +92,7 @@ fn full_trial(s: *mut coilc_session, dv: f64) -> i32 {
             );
             assert_eq!(out.stop, 0);
             let tau = [0.0; DOF];
-            assert_eq!(
-                coilc_session_push(
-                    s,
-                    k,
-                    qk.as_ptr(),
-                    vk.as_ptr(),
-                    ptr::null(),
-                    tau.as_ptr(),
-                    DOF
-                ),
-                COILC_OK,
-                "{}",
-                last()
-            );
+            assert_eq!(push(s, k, qk, &vk, &tau), COILC_OK, "{}", last());
         }
         coilc_session_update(s)
     }
@@ -414,18 +401,7 @@ fn a_stale_handle_is_refused_even_after_its_slot_is_reused() {
             coilc_session_input_at(copy, 0, u.as_mut_ptr(), DOF),
             COILC_ERR_INVALID
         );
-        assert_eq!(
-            coilc_session_push(
-                copy,
-                0,
-                q.as_ptr(),
-                q.as_ptr(),
-                ptr::null(),
-                q.as_ptr(),
-                DOF
-            ),
-            COILC_ERR_INVALID
-        );
+        assert_eq!(push(copy, 0, &q, &q, &q), COILC_ERR_INVALID);
         let mut c = copy;
         assert_eq!(coilc_session_free(&mut c), COILC_ERR_INVALID);
         // A value that is not a handle at all.
@@ -530,17 +506,7 @@ fn free_racing_per_sample_calls_is_never_a_use_after_free() {
                     assert_eq!(verdict.stop, 0, "q = q_d lies inside the box");
                     let rc = unsafe { coilc_session_input_at(s, k, u.as_mut_ptr(), DOF) };
                     codes.push(rc);
-                    let rc = unsafe {
-                        coilc_session_push(
-                            s,
-                            k,
-                            qk.as_ptr(),
-                            vk.as_ptr(),
-                            ptr::null(),
-                            tau.as_ptr(),
-                            DOF,
-                        )
-                    };
+                    let rc = push(s, k, qk, vk, &tau);
                     codes.push(rc);
                     if rc != COILC_OK {
                         break 'trials;
@@ -644,15 +610,7 @@ fn apply(s: &mut *mut coilc_session, c: &Call, file: &CString) -> i32 {
             }
             Call::Push(k) => {
                 let tau = [0.0];
-                coilc_session_push(
-                    *s,
-                    *k,
-                    q_of(*k, false).as_ptr(),
-                    qd.as_ptr(),
-                    ptr::null(),
-                    tau.as_ptr(),
-                    1,
-                )
+                push(*s, *k, &q_of(*k, false), &qd, &tau)
             }
             Call::Finish => coilc_session_finish(*s, ptr::null_mut()),
             Call::Update => coilc_session_update(*s),

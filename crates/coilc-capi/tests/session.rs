@@ -318,18 +318,7 @@ fn the_call_order_is_enforced() {
             "{}",
             last()
         );
-        assert_eq!(
-            coilc_session_push(
-                s,
-                0,
-                q.as_ptr(),
-                qd.as_ptr(),
-                ptr::null(),
-                tau.as_ptr(),
-                DOF
-            ),
-            COILC_ERR_STATE
-        );
+        assert_eq!(push(s, 0, &q, &qd, &tau), COILC_ERR_STATE);
         assert_eq!(coilc_session_update(s), COILC_ERR_STATE);
         assert_eq!(coilc_session_abort_trial(s), COILC_ERR_STATE);
         assert_eq!(coilc_session_begin_trial(s), COILC_OK);
@@ -340,49 +329,16 @@ fn the_call_order_is_enforced() {
             coilc_session_check(s, 1, q.as_ptr(), qd.as_ptr(), DOF, &mut v),
             COILC_ERR_STATE
         );
-        assert_eq!(
-            coilc_session_push(
-                s,
-                1,
-                q.as_ptr(),
-                qd.as_ptr(),
-                ptr::null(),
-                tau.as_ptr(),
-                DOF
-            ),
-            COILC_ERR_STATE
-        );
+        assert_eq!(push(s, 1, &q, &qd, &tau), COILC_ERR_STATE);
         // A push needs a check of its sample that said go on.
-        assert_eq!(
-            coilc_session_push(
-                s,
-                0,
-                q.as_ptr(),
-                qd.as_ptr(),
-                ptr::null(),
-                tau.as_ptr(),
-                DOF
-            ),
-            COILC_ERR_STATE
-        );
+        assert_eq!(push(s, 0, &q, &qd, &tau), COILC_ERR_STATE);
         assert!(last().contains("not checked"), "{}", last());
         assert_eq!(
             coilc_session_check(s, 0, q.as_ptr(), qd.as_ptr(), DOF, &mut v),
             COILC_OK
         );
         assert_eq!(v.stop, 0);
-        assert_eq!(
-            coilc_session_push(
-                s,
-                0,
-                q.as_ptr(),
-                qd.as_ptr(),
-                ptr::null(),
-                tau.as_ptr(),
-                DOF
-            ),
-            COILC_OK
-        );
+        assert_eq!(push(s, 0, &q, &qd, &tau), COILC_OK);
         // A trial the driver cuts short without a stop ends at its last
         // pushed sample, is not accurate, and is learned once.
         let mut info = CoilcTrialInfo::default();
@@ -418,18 +374,7 @@ fn the_call_order_is_enforced() {
             COILC_OK
         );
         assert_eq!(v.stop, 1);
-        assert_eq!(
-            coilc_session_push(
-                s,
-                0,
-                q.as_ptr(),
-                qd.as_ptr(),
-                ptr::null(),
-                tau.as_ptr(),
-                DOF
-            ),
-            COILC_ERR_STATE
-        );
+        assert_eq!(push(s, 0, &q, &qd, &tau), COILC_ERR_STATE);
         // Stopped at the first sample: nothing to learn.
         assert_eq!(coilc_session_update(s), COILC_ERR_STATE);
         assert!(last().contains("no sample was pushed"), "{}", last());
@@ -441,18 +386,7 @@ fn the_call_order_is_enforced() {
             coilc_session_check(s, 0, q.as_ptr(), qd.as_ptr(), DOF, &mut v),
             COILC_OK
         );
-        assert_eq!(
-            coilc_session_push(
-                s,
-                0,
-                q.as_ptr(),
-                nan.as_ptr(),
-                ptr::null(),
-                tau.as_ptr(),
-                DOF
-            ),
-            COILC_ERR_NON_FINITE
-        );
+        assert_eq!(push(s, 0, &q, &nan, &tau), COILC_ERR_NON_FINITE);
         assert_eq!(
             last(),
             "coilc_session_push: qd is not finite at sample 0 joint 2: NaN"

@@ -17,7 +17,7 @@ use coilc_capi::ffi::*;
 use coilc_capi::session::*;
 use coilc_capi::status::*;
 use coilc_capi::workspace::coilc_session_set_workspace;
-use common::last;
+use common::{last, push};
 
 const DOF: usize = 6;
 const N: usize = 300;
@@ -143,17 +143,7 @@ fn run(s: *mut coilc_session) -> (usize, CoilcVerdict) {
         if v.stop == 1 {
             return (k, v);
         }
-        let rc = unsafe {
-            coilc_session_push(
-                s,
-                k,
-                qk.as_ptr(),
-                vk.as_ptr(),
-                ptr::null(),
-                tau.as_ptr(),
-                DOF,
-            )
-        };
+        let rc = push(s, k, qk, vk, &tau);
         assert_eq!(rc, COILC_OK, "{}", last());
     }
     panic!("no stop");

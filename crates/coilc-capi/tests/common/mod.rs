@@ -2,7 +2,7 @@
 //! up through the C entry points, and a deterministic stand-in for an arm.
 #![allow(dead_code, unsafe_code)]
 
-use std::ffi::CStr;
+use std::ffi::{c_int, CStr};
 use std::ptr;
 
 use coilc_capi::ffi::*;
@@ -154,22 +154,34 @@ pub fn run_trial(s: *mut coilc_session, dof: usize, n: usize, h: f64) -> Option<
             unsafe { coilc_session_input_at(s, k, u.as_mut_ptr(), dof) },
             COILC_OK
         );
-        let rc = unsafe {
-            coilc_session_push(
-                s,
-                k,
-                q.as_ptr(),
-                qd.as_ptr(),
-                ptr::null(),
-                tau.as_ptr(),
-                dof,
-            )
-        };
+        let rc = push(s, k, &q, &qd, &tau);
         assert_eq!(rc, COILC_OK, "{}", last());
         u_prev.copy_from_slice(&u);
     }
     assert_eq!(unsafe { coilc_session_update(s) }, COILC_OK, "{}", last());
     stop
+}
+
+/// `coilc_session_push(s, k, q, qd, NULL, tau, q.len())`: one sample
+/// without a measured acceleration (`qd` and `tau` as long as `q`).
+pub fn push(s: *mut coilc_session, k: usize, q: &[f64], qd: &[f64], tau: &[f64]) -> c_int {
+    assert!(
+        qd.len() == q.len() && tau.len() == q.len(),
+        "push: buffers of unequal length"
+    );
+    // SAFETY: the library checks `s` (NULL, stale or live); each buffer
+    // holds `q.len()` values.
+    unsafe {
+        coilc_session_push(
+            s,
+            k,
+            q.as_ptr(),
+            qd.as_ptr(),
+            ptr::null(),
+            tau.as_ptr(),
+            q.len(),
+        )
+    }
 }
 
 /// The whole learned input.
