@@ -1394,7 +1394,6 @@ fn workspace_text(
 fn report_html(ctx: &Ctx, figures: &[(String, String)]) -> String {
     let p = ctx.plan;
     let e = &p.resolved;
-    let l = &e.limits;
     let mut rep = HtmlReport::new(format!("coilc — {}", e.name)).subtitle(format!(
         "coilc {} · {} · {}",
         env!("CARGO_PKG_VERSION"),
@@ -1404,6 +1403,43 @@ fn report_html(ctx: &Ctx, figures: &[(String, String)]) -> String {
     if !e.description.is_empty() {
         rep = rep.section(Section::new("Experiment").paragraph(e.description.clone()));
     }
+    rep = rep.section(settings_section(p));
+    // Summaries and figures first, the long per-trial tables last.
+    for (pi, part) in p.parts.iter().enumerate() {
+        let rs = runs_of(ctx, pi);
+        if rs.is_empty() {
+            continue;
+        }
+        let t = if part.delta_study {
+            delta_table(ctx, part, &rs)
+        } else {
+            summary_table(ctx, part, &rs)
+        };
+        rep = rep.section(Section::new(format!("Summary — {}", part.title)).table(t));
+    }
+    let mut f = Section::new("Figures");
+    for (caption, svg) in figures {
+        f = f.figure(html::Figure::new(caption.clone(), svg.clone()));
+    }
+    rep = rep.section(f);
+    for (pi, part) in p.parts.iter().enumerate() {
+        let rs = runs_of(ctx, pi);
+        if rs.is_empty() {
+            continue;
+        }
+        rep = rep.section(
+            Section::new(format!("Per trial — {}", part.title))
+                .table(per_trial_table(p, &rs).caption("Per trial")),
+        );
+    }
+    rep.render()
+}
+
+/// The report's Settings section: the arms, feedback, limits, grid,
+/// accuracy, workspace constraints and each part's law and diagnostic.
+fn settings_section(p: &Plan) -> Section {
+    let e = &p.resolved;
+    let l = &e.limits;
     let mut s = Section::new("Settings")
         .setting(
             "simulated arm",
@@ -1491,68 +1527,46 @@ fn report_html(ctx: &Ctx, figures: &[(String, String)]) -> String {
             ),
         );
     }
-    rep = rep.section(s);
-    // Summaries and figures first, the long per-trial tables last.
-    for (pi, part) in p.parts.iter().enumerate() {
-        let rs = runs_of(ctx, pi);
-        if rs.is_empty() {
-            continue;
-        }
-        let t = if part.delta_study {
-            delta_table(ctx, part, &rs)
-        } else {
-            summary_table(ctx, part, &rs)
-        };
-        rep = rep.section(Section::new(format!("Summary — {}", part.title)).table(t));
+    s
+}
+
+/// One row per kept trial of `rs` (with the workspace columns when the
+/// plan has constraints).
+fn per_trial_table(p: &Plan, rs: &[&RunResult]) -> Table {
+    let ws = !p.workspace.measured.is_empty();
+    let mut head = vec![
+        "trial",
+        "method",
+        "δ (rad)",
+        "S_l (s)",
+        "max |e| (rad)",
+        "stop reason",
+        "violations",
+    ];
+    if ws {
+        head.extend(["workspace violations", "min workspace clearance (m)"]);
     }
-    let mut f = Section::new("Figures");
-    for (caption, svg) in figures {
-        f = f.figure(html::Figure::new(caption.clone(), svg.clone()));
-    }
-    rep = rep.section(f);
-    for (pi, part) in p.parts.iter().enumerate() {
-        let rs = runs_of(ctx, pi);
-        if rs.is_empty() {
-            continue;
-        }
-        let ws = !p.workspace.measured.is_empty();
-        let mut head = vec![
-            "trial",
-            "method",
-            "δ (rad)",
-            "S_l (s)",
-            "max |e| (rad)",
-            "stop reason",
-            "violations",
-        ];
-        if ws {
-            head.extend(["workspace violations", "min workspace clearance (m)"]);
-        }
-        let mut t = Table::new(head);
-        for r in &rs {
-            for (l, m) in trial_rows(r) {
-                let mut row = vec![
-                    l.to_string(),
-                    r.method.as_str().to_string(),
-                    format!("{:.3}", r.delta),
-                    format!("{:.4}", m.stop_time),
-                    format!("{:.5}", m.max_error_norm),
-                    m.reason.to_string(),
-                    m.samples_outside.to_string(),
-                ];
-                if ws {
-                    row.push(m.workspace_samples_outside.to_string());
-                    row.push(
-                        m.min_workspace_clearance_m
-                            .map_or("-".into(), |c| format!("{c:.4}")),
-                    );
-                }
-                t.push_row(row);
+    let mut t = Table::new(head);
+    for r in rs {
+        for (l, m) in trial_rows(r) {
+            let mut row = vec![
+                l.to_string(),
+                r.method.as_str().to_string(),
+                format!("{:.3}", r.delta),
+                format!("{:.4}", m.stop_time),
+                format!("{:.5}", m.max_error_norm),
+                m.reason.to_string(),
+                m.samples_outside.to_string(),
+            ];
+            if ws {
+                row.push(m.workspace_samples_outside.to_string());
+                row.push(
+                    m.min_workspace_clearance_m
+                        .map_or("-".into(), |c| format!("{c:.4}")),
+                );
             }
+            t.push_row(row);
         }
-        rep = rep.section(
-            Section::new(format!("Per trial — {}", part.title)).table(t.caption("Per trial")),
-        );
     }
-    rep.render()
+    t
 }

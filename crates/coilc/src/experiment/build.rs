@@ -490,14 +490,7 @@ fn build_inner(exp: &Experiment, ck: &mut Ck, base_dir: &Path, verdict: bool) ->
         &mut resolved,
         &mut inputs,
     )?;
-    // resolved.toml names every file by its copy in the results folder.
-    for f in &inputs {
-        match f.key.as_str() {
-            "arm.urdf" => resolved.arm.urdf = Some(f.path.clone()),
-            "estimate.urdf" => resolved.estimate.urdf = Some(f.path.clone()),
-            _ => {}
-        }
-    }
+    name_inputs(&mut resolved, &inputs);
 
     let (mu, delta) = accuracy_section(ck, exp)?;
 
@@ -849,21 +842,7 @@ fn part_jobs(
                 };
                 let margin = admissibility::position_margin(reference, position_box)
                     .map_or(0.0, |w| w.margin);
-                let (rule, fix) = match m.0 {
-                    Method::Bea => (
-                        " (paper eq. 11: y_d stays at least ε inside every position bound)",
-                        format!(
-                            "; a BEA margin `accuracy.delta_rad` ≤ {:.4} rad would be admissible (ε ≤ {margin:.4} rad)",
-                            margin - mu
-                        ),
-                    ),
-                    _ => (
-                        " (paper eq. 13: y_d stays more than μ inside every position bound)",
-                        format!(
-                            "; `accuracy.mu_rad` < {margin:.4} rad would be admissible, or keep y_d further inside the box"
-                        ),
-                    ),
-                };
+                let (rule, fix) = box_refusal_text(m.0, margin, mu);
                 refused.push(Refusal {
                     part: index,
                     method: m.0,
@@ -1469,6 +1448,38 @@ fn shared_admissibility(
     }
 
     inside_box
+}
+
+/// `resolved.toml` names every file by its copy in the results folder.
+fn name_inputs(resolved: &mut Experiment, inputs: &[InputFile]) {
+    for f in inputs {
+        match f.key.as_str() {
+            "arm.urdf" => resolved.arm.urdf = Some(f.path.clone()),
+            "estimate.urdf" => resolved.estimate.urdf = Some(f.path.clone()),
+            _ => {}
+        }
+    }
+}
+
+/// The rule a method's box refusal cites (paper eq. 11 for BEA, eq. 13
+/// for COILC) and the setting that would make it admissible, from the
+/// desired path's smallest distance to a position bound `margin` (rad).
+fn box_refusal_text(method: Method, margin: f64, mu: f64) -> (&'static str, String) {
+    match method {
+        Method::Bea => (
+            " (paper eq. 11: y_d stays at least ε inside every position bound)",
+            format!(
+                "; a BEA margin `accuracy.delta_rad` ≤ {:.4} rad would be admissible (ε ≤ {margin:.4} rad)",
+                margin - mu
+            ),
+        ),
+        _ => (
+            " (paper eq. 13: y_d stays more than μ inside every position bound)",
+            format!(
+                "; `accuracy.mu_rad` < {margin:.4} rad would be admissible, or keep y_d further inside the box"
+            ),
+        ),
+    }
 }
 
 /// COILC's velocity margin: where it stops on velocity limits, the desired

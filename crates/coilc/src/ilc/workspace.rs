@@ -363,7 +363,6 @@ struct Resolved {
     local: Vector3<f64>,
     reach: Vec<f64>,
     reach_norm: f64,
-    reach_sum: f64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -613,14 +612,12 @@ fn resolve(model: &Model, spec: WorkspaceConstraint) -> Result<Resolved> {
     };
     let reach = reach(model, link, &local, spec.name())?;
     let reach_norm = reach.iter().map(|r| r * r).sum::<f64>().sqrt();
-    let reach_sum = reach.iter().sum();
     Ok(Resolved {
         spec,
         link,
         local,
         reach,
         reach_norm,
-        reach_sum,
     })
 }
 
@@ -669,11 +666,4 @@ fn reach(model: &Model, link: Option<usize>, local: &Vector3<f64>, name: &str) -
         acc += seg;
     }
     Ok(out)
-}
-
-impl Workspace {
-    /// `Σ_j R_j` of constraint `i` (m/rad).
-    pub fn reach_sum(&self, i: usize) -> f64 {
-        self.items()[i].reach_sum
-    }
 }
